@@ -1,0 +1,246 @@
+//! Evaluation of IR expressions: the one interpreter of [`Expr`] that the engine (rule tests and
+//! actions) and the runtime (task actions and guards) share.
+//!
+//! Expressions of a checked program are well-typed, so most errors here cannot happen for them;
+//! the ones that can are arithmetic (division by zero, overflow) and host-function failures.
+//! They are returned, never panicked on.
+
+use std::fmt;
+
+use crate::{BinOp, Builtin, CmpOp, Expr, FieldId, FnId, TaskVarId, UnOp, Value, VarId};
+
+/// Where an expression finds the values its leaves name.
+pub trait Env {
+    /// The value of a rule variable. Fact variables have no value: the engine never asks.
+    fn var(&self, var: VarId) -> Result<Value, EvalError>;
+    /// The value of a task variable.
+    fn task_var(&self, _var: TaskVarId) -> Result<Value, EvalError> {
+        Err(EvalError::Unavailable("task variables"))
+    }
+    /// A field of the triggering event, ack or message.
+    fn data(&self, _field: FieldId) -> Result<Value, EvalError> {
+        Err(EvalError::Unavailable("`data` fields"))
+    }
+    /// Calls a declared host function.
+    fn call(&self, _func: FnId, _args: &[Value]) -> Result<Value, EvalError> {
+        Err(EvalError::Unavailable("host functions"))
+    }
+}
+
+#[derive(Clone, Debug, PartialEq)]
+pub enum EvalError {
+    DivisionByZero,
+    Overflow,
+    /// A value of the wrong type reached an operator (only in an unchecked program).
+    Type(&'static str),
+    /// The environment cannot supply this kind of leaf (a task variable in a rule, say).
+    Unavailable(&'static str),
+    /// A host function reported an error.
+    Host(String),
+}
+
+impl fmt::Display for EvalError {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        match self {
+            EvalError::DivisionByZero => f.write_str("division by zero"),
+            EvalError::Overflow => f.write_str("integer overflow"),
+            EvalError::Type(what) => write!(f, "type error: {what}"),
+            EvalError::Unavailable(what) => write!(f, "{what} are not available here"),
+            EvalError::Host(msg) => write!(f, "host function failed: {msg}"),
+        }
+    }
+}
+
+impl std::error::Error for EvalError {}
+
+/// Evaluates `expr` in `env`.
+pub fn eval(expr: &Expr, env: &dyn Env) -> Result<Value, EvalError> {
+    match expr {
+        Expr::Const(v) => Ok(v.clone()),
+        Expr::Var(v) => env.var(*v),
+        Expr::TaskVar(v) => env.task_var(*v),
+        Expr::Data(f) => env.data(*f),
+        Expr::Component(e, i) => match eval(e, env)? {
+            Value::Vec3(v) => Ok(Value::Float(v[(*i as usize).min(2)])),
+            _ => Err(EvalError::Type("component of a non-vector")),
+        },
+        Expr::Unary(op, e) => unary(*op, eval(e, env)?),
+        Expr::Binary(BinOp::And, a, b) => Ok(Value::Bool(truth(&eval(a, env)?)? && truth(&eval(b, env)?)?)),
+        Expr::Binary(BinOp::Or, a, b) => Ok(Value::Bool(truth(&eval(a, env)?)? || truth(&eval(b, env)?)?)),
+        Expr::Binary(op, a, b) => binary(*op, &eval(a, env)?, &eval(b, env)?),
+        Expr::Builtin(f, args) => {
+            let args = args.iter().map(|a| eval(a, env)).collect::<Result<Vec<_>, _>>()?;
+            builtin(*f, &args)
+        }
+        Expr::Call(f, args) => {
+            let args = args.iter().map(|a| eval(a, env)).collect::<Result<Vec<_>, _>>()?;
+            env.call(*f, &args)
+        }
+    }
+}
+
+/// Evaluates a condition: `Ok(true)` only for `Value::Bool(true)`.
+pub fn eval_bool(expr: &Expr, env: &dyn Env) -> Result<bool, EvalError> {
+    truth(&eval(expr, env)?)
+}
+
+fn truth(v: &Value) -> Result<bool, EvalError> {
+    v.as_bool().ok_or(EvalError::Type("expected a bool"))
+}
+
+fn unary(op: UnOp, v: Value) -> Result<Value, EvalError> {
+    match (op, v) {
+        (UnOp::Neg, Value::Int(i)) => i.checked_neg().map(Value::Int).ok_or(EvalError::Overflow),
+        (UnOp::Neg, Value::Float(f)) => Ok(Value::Float(-f)),
+        (UnOp::Neg, Value::Vec3([x, y, z])) => Ok(Value::Vec3([-x, -y, -z])),
+        (UnOp::Not, Value::Bool(b)) => Ok(Value::Bool(!b)),
+        _ => Err(EvalError::Type("bad operand of a unary operator")),
+    }
+}
+
+/// Applies a binary operator to two values (`And`/`Or` included, without short-circuit).
+pub fn binary(op: BinOp, a: &Value, b: &Value) -> Result<Value, EvalError> {
+    use Value::*;
+    match op {
+        BinOp::Cmp(c) => compare(c, a, b).map(Bool),
+        BinOp::And => Ok(Bool(truth(a)? && truth(b)?)),
+        BinOp::Or => Ok(Bool(truth(a)? || truth(b)?)),
+        _ => match (a, b) {
+            (Int(x), Int(y)) => int_arith(op, *x, *y).map(Int),
+            (Vec3(x), Vec3(y)) => match op {
+                BinOp::Add => Ok(Vec3([x[0] + y[0], x[1] + y[1], x[2] + y[2]])),
+                BinOp::Sub => Ok(Vec3([x[0] - y[0], x[1] - y[1], x[2] - y[2]])),
+                _ => Err(EvalError::Type("vectors only add and subtract")),
+            },
+            (Vec3(v), s) | (s, Vec3(v)) if op == BinOp::Mul => {
+                let k = s.as_f64().ok_or(EvalError::Type("vector times a non-number"))?;
+                Ok(Vec3([v[0] * k, v[1] * k, v[2] * k]))
+            }
+            (Vec3(v), s) if op == BinOp::Div => {
+                let k = s.as_f64().ok_or(EvalError::Type("vector over a non-number"))?;
+                Ok(Vec3([v[0] / k, v[1] / k, v[2] / k]))
+            }
+            _ => {
+                let x = a.as_f64().ok_or(EvalError::Type("arithmetic on a non-number"))?;
+                let y = b.as_f64().ok_or(EvalError::Type("arithmetic on a non-number"))?;
+                Ok(Float(match op {
+                    BinOp::Add => x + y,
+                    BinOp::Sub => x - y,
+                    BinOp::Mul => x * y,
+                    BinOp::Div => x / y,
+                    BinOp::Rem => x % y,
+                    _ => unreachable!("logical and comparison operators are handled above"),
+                }))
+            }
+        },
+    }
+}
+
+fn int_arith(op: BinOp, x: i64, y: i64) -> Result<i64, EvalError> {
+    let r = match op {
+        BinOp::Add => x.checked_add(y),
+        BinOp::Sub => x.checked_sub(y),
+        BinOp::Mul => x.checked_mul(y),
+        BinOp::Div | BinOp::Rem if y == 0 => return Err(EvalError::DivisionByZero),
+        BinOp::Div => x.checked_div(y),
+        BinOp::Rem => x.checked_rem(y),
+        _ => return Err(EvalError::Type("not an arithmetic operator")),
+    };
+    r.ok_or(EvalError::Overflow)
+}
+
+/// Compares two values. Ints and floats compare numerically with each other; other values
+/// compare only with values of their own type (ordering by [`Value`]'s total order).
+pub fn compare(op: CmpOp, a: &Value, b: &Value) -> Result<bool, EvalError> {
+    let ord = match (a, b) {
+        (Value::Int(x), Value::Float(y)) => (*x as f64).total_cmp(y),
+        (Value::Float(x), Value::Int(y)) => x.total_cmp(&(*y as f64)),
+        _ if a.ty() == b.ty() => a.cmp(b),
+        _ => return Err(EvalError::Type("comparison of values of different types")),
+    };
+    Ok(match op {
+        CmpOp::Eq => ord.is_eq(),
+        CmpOp::Ne => ord.is_ne(),
+        CmpOp::Lt => ord.is_lt(),
+        CmpOp::Le => ord.is_le(),
+        CmpOp::Gt => ord.is_gt(),
+        CmpOp::Ge => ord.is_ge(),
+    })
+}
+
+fn builtin(f: Builtin, args: &[Value]) -> Result<Value, EvalError> {
+    use Value::*;
+    let num = |i: usize| args.get(i).and_then(Value::as_f64).ok_or(EvalError::Type("expected a number"));
+    let vec = |i: usize| match args.get(i) {
+        Some(Vec3(v)) => Ok(*v),
+        _ => Err(EvalError::Type("expected a vector")),
+    };
+    match f {
+        Builtin::Vec3 => Ok(Vec3([num(0)?, num(1)?, num(2)?])),
+        Builtin::Abs => match args.first() {
+            Some(Int(i)) => i.checked_abs().map(Int).ok_or(EvalError::Overflow),
+            _ => Ok(Float(num(0)?.abs())),
+        },
+        Builtin::Min | Builtin::Max => match (args.first(), args.get(1)) {
+            (Some(Int(a)), Some(Int(b))) => Ok(Int(if f == Builtin::Min { *a.min(b) } else { *a.max(b) })),
+            _ => Ok(Float(if f == Builtin::Min { num(0)?.min(num(1)?) } else { num(0)?.max(num(1)?) })),
+        },
+        Builtin::Sqrt => Ok(Float(num(0)?.sqrt())),
+        Builtin::Norm => {
+            let v = vec(0)?;
+            Ok(Float((v[0] * v[0] + v[1] * v[1] + v[2] * v[2]).sqrt()))
+        }
+        Builtin::Dist => {
+            let (a, b) = (vec(0)?, vec(1)?);
+            let d = [a[0] - b[0], a[1] - b[1], a[2] - b[2]];
+            Ok(Float((d[0] * d[0] + d[1] * d[1] + d[2] * d[2]).sqrt()))
+        }
+        Builtin::Int => match args.first() {
+            Some(Int(i)) => Ok(Int(*i)),
+            _ => {
+                let x = num(0)?;
+                if x.is_finite() && x.abs() < 9.2e18 { Ok(Int(x as i64)) } else { Err(EvalError::Overflow) }
+            }
+        },
+        Builtin::Float => Ok(Float(num(0)?)),
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    struct NoVars;
+    impl Env for NoVars {
+        fn var(&self, _: VarId) -> Result<Value, EvalError> {
+            Err(EvalError::Unavailable("variables"))
+        }
+    }
+
+    fn c(v: Value) -> Box<Expr> {
+        Box::new(Expr::Const(v))
+    }
+
+    #[test]
+    fn arithmetic_widens_and_checks() {
+        let e = Expr::Binary(BinOp::Add, c(Value::Int(1)), c(Value::Float(0.5)));
+        assert_eq!(eval(&e, &NoVars), Ok(Value::Float(1.5)));
+        let e = Expr::Binary(BinOp::Div, c(Value::Int(7)), c(Value::Int(2)));
+        assert_eq!(eval(&e, &NoVars), Ok(Value::Int(3)));
+        let e = Expr::Binary(BinOp::Div, c(Value::Int(7)), c(Value::Int(0)));
+        assert_eq!(eval(&e, &NoVars), Err(EvalError::DivisionByZero));
+        let e = Expr::Binary(BinOp::Add, c(Value::Int(i64::MAX)), c(Value::Int(1)));
+        assert_eq!(eval(&e, &NoVars), Err(EvalError::Overflow));
+    }
+
+    #[test]
+    fn comparisons_mix_numbers_only() {
+        assert_eq!(compare(CmpOp::Lt, &Value::Int(1), &Value::Float(1.5)), Ok(true));
+        assert!(compare(CmpOp::Eq, &Value::Int(1), &Value::Bool(true)).is_err());
+        let d = Expr::Builtin(
+            Builtin::Dist,
+            vec![Expr::Const(Value::Vec3([0.0, 3.0, 0.0])), Expr::Const(Value::Vec3([4.0, 0.0, 0.0]))],
+        );
+        assert_eq!(eval(&d, &NoVars), Ok(Value::Float(5.0)));
+    }
+}

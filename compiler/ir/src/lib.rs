@@ -1,0 +1,546 @@
+//! `prodc-ir`: the typed intermediate representation of a `.rules` program.
+//!
+//! The IR is the contract between the front end (`prodc-compiler`, which parses and checks source
+//! text and lowers it into a [`Program`]) and its consumers (`prodc-engine`, which builds a Rete
+//! network from the rules, and `prodc-runtime`, which executes the task state machines). It is
+//! documented as a spec in `docs/ir.md`; keep the two in step.
+//!
+//! What the IR must not know: source syntax (no tokens, no parse trees; only [`Span`]s, kept so
+//! that later stages can point at the source) and execution (no Rete nodes, no task inboxes).
+//!
+//! Storage follows rapier's Set + Handle style: every kind of item lives in one `Vec` of the
+//! [`Program`], and is referred to by a typed index (`TemplateId`, `RuleId`, ...). A well-formed
+//! program (one that `prodc check` accepts) has every handle in range and every expression
+//! well-typed; consumers may rely on it.
+
+use serde::{Deserialize, Serialize};
+
+pub mod eval;
+mod value;
+
+pub use value::{Symbol, Symbols, Type, Value};
+
+/// Version of the IR's serialized form; bumped on every incompatible change.
+pub const IR_VERSION: u32 = 1;
+
+macro_rules! handle {
+    ($($(#[$doc:meta])* $name:ident),* $(,)?) => {$(
+        $(#[$doc])*
+        #[derive(Clone, Copy, Debug, PartialEq, Eq, PartialOrd, Ord, Hash, Serialize, Deserialize)]
+        pub struct $name(pub u32);
+        impl $name {
+            /// The index of the item in its `Vec`.
+            pub fn index(self) -> usize { self.0 as usize }
+        }
+    )*};
+}
+
+handle!(
+    /// A source file, as numbered by the front end.
+    FileId,
+    /// An [`EnumDef`] in [`Program::enums`].
+    EnumId,
+    /// A [`Template`] in [`Program::templates`].
+    TemplateId,
+    /// A slot of a template: index into [`Template::slots`].
+    SlotId,
+    /// A [`HostFn`] in [`Program::functions`].
+    FnId,
+    /// A [`Signal`] (event, ack or message type) in [`Program::signals`].
+    SignalId,
+    /// A field of a signal: index into [`Signal::fields`].
+    FieldId,
+    /// A [`Rule`] in [`Program::rules`].
+    RuleId,
+    /// A [`DecisionTable`] in [`Program::tables`].
+    TableId,
+    /// A [`Task`] in [`Program::tasks`].
+    TaskId,
+    /// A [`State`] of a task: index into [`Task::states`].
+    StateId,
+    /// A variable of a rule: index into [`Rule::vars`].
+    VarId,
+    /// A variable of a task: index into [`Task::vars`].
+    TaskVarId,
+);
+
+/// A byte range in a source file.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Hash, Serialize, Deserialize)]
+pub struct Span {
+    pub file: u32,
+    pub start: u32,
+    pub end: u32,
+}
+
+impl Span {
+    pub fn new(file: FileId, start: usize, end: usize) -> Span {
+        Span { file: file.0, start: start as u32, end: end as u32 }
+    }
+    pub fn range(self) -> std::ops::Range<usize> {
+        self.start as usize..self.end as usize
+    }
+}
+
+/// A whole checked program.
+#[derive(Clone, Debug, Default, PartialEq, Serialize, Deserialize)]
+pub struct Program {
+    pub symbols: Symbols,
+    pub enums: Vec<EnumDef>,
+    pub templates: Vec<Template>,
+    pub functions: Vec<HostFn>,
+    pub signals: Vec<Signal>,
+    pub rules: Vec<Rule>,
+    pub tables: Vec<DecisionTable>,
+    pub tasks: Vec<Task>,
+    /// Facts asserted when a session starts (the language's `facts { ... }` blocks).
+    pub facts: Vec<Fact>,
+}
+
+impl Program {
+    pub fn template(&self, id: TemplateId) -> &Template {
+        &self.templates[id.index()]
+    }
+    pub fn rule(&self, id: RuleId) -> &Rule {
+        &self.rules[id.index()]
+    }
+    pub fn task(&self, id: TaskId) -> &Task {
+        &self.tasks[id.index()]
+    }
+    pub fn signal(&self, id: SignalId) -> &Signal {
+        &self.signals[id.index()]
+    }
+    pub fn enum_def(&self, id: EnumId) -> &EnumDef {
+        &self.enums[id.index()]
+    }
+    pub fn template_by_name(&self, name: &str) -> Option<TemplateId> {
+        position(&self.templates, |t| t.name == name).map(TemplateId)
+    }
+    pub fn rule_by_name(&self, name: &str) -> Option<RuleId> {
+        position(&self.rules, |r| r.name == name).map(RuleId)
+    }
+    pub fn task_by_name(&self, name: &str) -> Option<TaskId> {
+        position(&self.tasks, |t| t.name == name).map(TaskId)
+    }
+    pub fn signal_by_name(&self, name: &str) -> Option<SignalId> {
+        position(&self.signals, |s| s.name == name).map(SignalId)
+    }
+}
+
+fn position<T>(items: &[T], pred: impl Fn(&T) -> bool) -> Option<u32> {
+    items.iter().position(pred).map(|i| i as u32)
+}
+
+/// `enum Name { a, b, c }`: a closed set of named values.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct EnumDef {
+    pub name: String,
+    pub doc: Option<String>,
+    pub variants: Vec<String>,
+    pub span: Span,
+}
+
+/// `template name { slot: type = default, ... }`: the shape of a fact.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct Template {
+    pub name: String,
+    pub doc: Option<String>,
+    pub slots: Vec<SlotDef>,
+    pub span: Span,
+}
+
+impl Template {
+    pub fn slot_by_name(&self, name: &str) -> Option<SlotId> {
+        position(&self.slots, |s| s.name == name).map(SlotId)
+    }
+}
+
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct SlotDef {
+    pub name: String,
+    pub ty: Type,
+    /// The declared default, or the type's zero value (0, 0.0, false, "", the first variant...).
+    pub default: Value,
+    pub span: Span,
+}
+
+/// `extern fn name(a: type, ...) -> type;`: a function the host application provides.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct HostFn {
+    pub name: String,
+    pub doc: Option<String>,
+    pub params: Vec<(String, Type)>,
+    /// `None` for a function called only for its effect.
+    pub ret: Option<Type>,
+    pub span: Span,
+}
+
+/// The three kinds of communication of the paper (Sec. II-B).
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Hash, Serialize, Deserialize)]
+pub enum SignalKind {
+    /// Sent by a task to its children or to tasks of its own level.
+    Event,
+    /// Sent back to the sender of an event.
+    Ack,
+    /// Posted by a child, delivered upward by the Post-office to the tasks that registered.
+    Message,
+}
+
+/// `event Name { field: type } -> AckName timeout 2s;`, `ack Name {...}`, `message Name {...}`.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct Signal {
+    pub name: String,
+    pub doc: Option<String>,
+    pub kind: SignalKind,
+    pub fields: Vec<FieldDef>,
+    /// For an event: the ack its receiver answers with.
+    pub ack: Option<SignalId>,
+    /// For an event with an ack: how long the sender waits before it gets a timeout.
+    pub timeout_ms: Option<u64>,
+    pub span: Span,
+}
+
+impl Signal {
+    pub fn field_by_name(&self, name: &str) -> Option<FieldId> {
+        position(&self.fields, |f| f.name == name).map(FieldId)
+    }
+}
+
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct FieldDef {
+    pub name: String,
+    pub ty: Type,
+    pub default: Value,
+    pub span: Span,
+}
+
+/// A production rule: `rule name salience N { when ... then ... }`.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct Rule {
+    pub name: String,
+    pub doc: Option<String>,
+    pub salience: i32,
+    /// The conscious task whose production system holds the rule; `None` for a top-level rule.
+    pub task: Option<TaskId>,
+    /// The decision table the rule belongs to, if any.
+    pub table: Option<TableId>,
+    /// Every variable of the rule, fact variables included. A variable is bound by its first
+    /// occurrence in the conditions, in order (`Constraint::Bind` or `Pattern::fact_var`).
+    pub vars: Vec<VarDef>,
+    pub conditions: Vec<Condition>,
+    pub actions: Vec<Action>,
+    pub span: Span,
+}
+
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct VarDef {
+    /// Without the leading `?`.
+    pub name: String,
+    /// `None` for a fact variable (`?f <- pattern`).
+    pub ty: Option<Type>,
+    pub span: Span,
+}
+
+/// A conditional element of a rule's left-hand side.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub enum Condition {
+    /// A fact of the template matching every constraint.
+    Pattern(Pattern),
+    /// No combination of facts matches the inner conditions (with the outer bindings).
+    /// Variables first bound inside are local to it.
+    Not(Vec<Condition>, Span),
+    /// At least one combination matches; the rule fires once however many do.
+    Exists(Vec<Condition>, Span),
+    /// A boolean expression over variables bound before it.
+    Test(Expr, Span),
+}
+
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct Pattern {
+    pub template: TemplateId,
+    /// `?f <- template {...}`: binds the fact itself, for `modify` and `retract`.
+    pub fact_var: Option<VarId>,
+    pub constraints: Vec<Constraint>,
+    pub span: Span,
+}
+
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub enum Constraint {
+    /// First occurrence of a variable: binds it to the slot's value.
+    Bind { slot: SlotId, var: VarId, span: Span },
+    /// `slot op rhs`. The front end folds constant right-hand sides to `Expr::Const`; an
+    /// `Expr::Var` right-hand side bound in an earlier pattern is a join.
+    Compare { slot: SlotId, op: CmpOp, rhs: Expr, span: Span },
+}
+
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Hash, Serialize, Deserialize)]
+pub enum CmpOp {
+    Eq,
+    Ne,
+    Lt,
+    Le,
+    Gt,
+    Ge,
+}
+
+impl CmpOp {
+    pub fn symbol(self) -> &'static str {
+        match self {
+            CmpOp::Eq => "==",
+            CmpOp::Ne => "!=",
+            CmpOp::Lt => "<",
+            CmpOp::Le => "<=",
+            CmpOp::Gt => ">",
+            CmpOp::Ge => ">=",
+        }
+    }
+}
+
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Hash, Serialize, Deserialize)]
+pub enum BinOp {
+    Add,
+    Sub,
+    Mul,
+    Div,
+    Rem,
+    And,
+    Or,
+    Cmp(CmpOp),
+}
+
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Hash, Serialize, Deserialize)]
+pub enum UnOp {
+    Neg,
+    Not,
+}
+
+/// Functions every program has, without a declaration.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Hash, Serialize, Deserialize)]
+pub enum Builtin {
+    /// `vec(x, y, z)`
+    Vec3,
+    /// `abs(x)`, int or float
+    Abs,
+    /// `min(a, b)`, `max(a, b)`
+    Min,
+    Max,
+    /// `sqrt(x)`
+    Sqrt,
+    /// `norm(v)`: Euclidean length of a vector
+    Norm,
+    /// `dist(a, b)`: Euclidean distance between two vectors
+    Dist,
+    /// `int(x)`: truncates a float; `float(x)`: widens an int
+    Int,
+    Float,
+}
+
+impl Builtin {
+    pub const ALL: [Builtin; 9] = [
+        Builtin::Vec3,
+        Builtin::Abs,
+        Builtin::Min,
+        Builtin::Max,
+        Builtin::Sqrt,
+        Builtin::Norm,
+        Builtin::Dist,
+        Builtin::Int,
+        Builtin::Float,
+    ];
+    pub fn name(self) -> &'static str {
+        match self {
+            Builtin::Vec3 => "vec",
+            Builtin::Abs => "abs",
+            Builtin::Min => "min",
+            Builtin::Max => "max",
+            Builtin::Sqrt => "sqrt",
+            Builtin::Norm => "norm",
+            Builtin::Dist => "dist",
+            Builtin::Int => "int",
+            Builtin::Float => "float",
+        }
+    }
+}
+
+/// An expression. Arithmetic on an int and a float widens the int; `/` on two ints truncates.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub enum Expr {
+    Const(Value),
+    /// A rule variable.
+    Var(VarId),
+    /// A task variable (`var name: type = init` in a task).
+    TaskVar(TaskVarId),
+    /// `data.field`: a field of the event, ack or message that triggered the running handler,
+    /// transition or state entry.
+    Data(FieldId),
+    /// `v.x`, `v.y`, `v.z`: a component (0, 1, 2) of a vector.
+    Component(Box<Expr>, u8),
+    Unary(UnOp, Box<Expr>),
+    Binary(BinOp, Box<Expr>, Box<Expr>),
+    Builtin(Builtin, Vec<Expr>),
+    Call(FnId, Vec<Expr>),
+}
+
+/// A right-hand-side action, or an entry/transition/handler action of a task.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub enum Action {
+    /// `insert t { slot: e }` and `insert logical t {...}`; slots not given take defaults.
+    /// A logical insert is supported by the activation that made it (truth maintenance).
+    Insert { template: TemplateId, slots: Vec<(SlotId, Expr)>, logical: bool },
+    /// `modify ?f { slot: e }`: changes slots in place; the fact keeps its identity.
+    Modify { fact: VarId, slots: Vec<(SlotId, Expr)> },
+    /// `retract ?f`
+    Retract { fact: VarId },
+    /// `rewrite t { slot: e }`: modify the one fact of the template (insert it when there is
+    /// none). This is how sensor values are "rewritten in the working memory" (Sec. II-D).
+    Rewrite { template: TemplateId, slots: Vec<(SlotId, Expr)> },
+    /// `send Event { field: e } to TASK`
+    Send { signal: SignalId, to: TaskId, args: Vec<(FieldId, Expr)> },
+    /// `ack Ack { field: e }`: answers the event being handled, to its sender.
+    Ack { signal: SignalId, args: Vec<(FieldId, Expr)> },
+    /// `post Message { field: e }`: hands a message to the Post-office.
+    Post { signal: SignalId, args: Vec<(FieldId, Expr)> },
+    /// `set var = e`: assigns a task variable.
+    Set { var: TaskVarId, value: Expr },
+    /// `call f(args)`: a host function, for its effect.
+    Call { func: FnId, args: Vec<Expr> },
+    /// `print "text", e, ...`: writes a line to the trace.
+    Print { parts: Vec<Expr> },
+    /// `halt`: stops the rule engine after this activation.
+    Halt,
+}
+
+/// `table name { rule ... }`: rules meant to cover every combination of their enum and bool
+/// conditions exactly once.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct DecisionTable {
+    pub name: String,
+    pub doc: Option<String>,
+    pub rules: Vec<RuleId>,
+    pub span: Span,
+}
+
+/// The three levels of the task hierarchy (Sec. II-A, Fig. 1).
+#[derive(Clone, Copy, Debug, PartialEq, Eq, PartialOrd, Ord, Hash, Serialize, Deserialize)]
+pub enum Level {
+    Conscious,
+    Unconscious,
+    Control,
+}
+
+impl Level {
+    pub fn name(self) -> &'static str {
+        match self {
+            Level::Conscious => "conscious",
+            Level::Unconscious => "unconscious",
+            Level::Control => "control",
+        }
+    }
+}
+
+/// What the Supervisor does when a task fails.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Hash, Serialize, Deserialize)]
+pub enum RestartPolicy {
+    /// Leave it failed; its parent is told.
+    #[default]
+    Never,
+    /// Start it again, at most this many times.
+    Limit(u32),
+}
+
+/// A task of the hierarchy.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct Task {
+    pub name: String,
+    pub doc: Option<String>,
+    pub level: Level,
+    pub parent: Option<TaskId>,
+    pub children: Vec<TaskId>,
+    /// The events this task can receive. For a task with states: the events its transitions
+    /// and handlers name; for a control task: those it declares with `accepts`.
+    pub accepts: Vec<SignalId>,
+    /// The messages this task may post.
+    pub posts: Vec<SignalId>,
+    /// The messages this task registered for at the Post-office.
+    pub registers: Vec<SignalId>,
+    pub vars: Vec<TaskVar>,
+    pub states: Vec<State>,
+    /// `None` only for a task without states (a control task, or a conscious task that only
+    /// runs rules and handlers).
+    pub initial: Option<StateId>,
+    /// Task-level `on` handlers, run in every state, before any transition.
+    pub handlers: Vec<Handler>,
+    /// The rules of the task's production system.
+    pub rules: Vec<RuleId>,
+    pub restart: RestartPolicy,
+    /// For a control task: the name of the hardware implementation it is bound to.
+    pub binding: Option<String>,
+    pub span: Span,
+}
+
+impl Task {
+    pub fn state_by_name(&self, name: &str) -> Option<StateId> {
+        position(&self.states, |s| s.name == name).map(StateId)
+    }
+}
+
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct TaskVar {
+    pub name: String,
+    pub ty: Type,
+    pub init: Value,
+    pub span: Span,
+}
+
+/// A state of a task's state machine. A primitive task (Fig. 6) is a state whose entry
+/// actions do its work and whose transitions lead back to the idle state.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct State {
+    pub name: String,
+    pub doc: Option<String>,
+    pub primitive: bool,
+    pub entry: Vec<Action>,
+    pub transitions: Vec<Transition>,
+    pub span: Span,
+}
+
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct Transition {
+    pub trigger: Trigger,
+    /// `if e`: the transition is taken only when it holds.
+    pub guard: Option<Expr>,
+    pub actions: Vec<Action>,
+    pub target: StateId,
+    pub span: Span,
+}
+
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct Handler {
+    pub trigger: Trigger,
+    pub actions: Vec<Action>,
+    pub span: Span,
+}
+
+/// What fires a transition or handler.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Hash, Serialize, Deserialize)]
+pub enum Trigger {
+    /// `on Event`
+    Event(SignalId),
+    /// `on ack Ack`
+    Ack(SignalId),
+    /// `on message Message` (the task must register for it)
+    Message(SignalId),
+    /// `on timeout Event`: an event this task sent was not acknowledged in time.
+    Timeout(SignalId),
+    /// `after 250ms`: time spent in the state.
+    After(u64),
+    /// `done`: taken as soon as the entry actions have run.
+    Done,
+}
+
+/// A fact given in the program or a facts file: every slot's value, defaults filled in.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct Fact {
+    pub template: TemplateId,
+    pub slots: Vec<Value>,
+    pub span: Span,
+}

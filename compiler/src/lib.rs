@@ -1,0 +1,5 @@
+//! `prodc-compiler`: the front end. Parses `.rules` text (grammar in `grammar/rules.pest`),
+//! resolves names, checks types and the paper's communication rule, and lowers to `prodc-ir`.
+//!
+//! Does no I/O (callers hand it source text and print its diagnostics) and knows nothing of
+//! execution.
