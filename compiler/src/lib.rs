@@ -3,3 +3,9 @@
 //!
 //! Does no I/O (callers hand it source text and print its diagnostics) and knows nothing of
 //! execution.
+
+pub mod diag;
+mod front_codes;
+pub mod validate;
+
+pub use diag::{Diagnostic, Label, Severity};
