@@ -7,7 +7,7 @@
 
 use std::fmt;
 
-use crate::{BinOp, Builtin, CmpOp, Expr, FieldId, FnId, TaskVarId, UnOp, Value, VarId};
+use crate::{BinOp, Builtin, CmpOp, Expr, FieldId, FnId, SignalId, TaskId, TaskVarId, UnOp, Value, VarId};
 
 /// Where an expression finds the values its leaves name.
 pub trait Env {
@@ -52,6 +52,24 @@ impl fmt::Display for EvalError {
 }
 
 impl std::error::Error for EvalError {}
+
+/// An evaluated action that leaves the working memory: what the engine hands its host (the
+/// runtime, or a test) when a rule fires, and what the runtime's task actions produce.
+#[derive(Clone, Debug, PartialEq)]
+pub enum Effect {
+    /// `send Event {..} to TASK`: every field's value, defaults filled in, in field order.
+    Send { signal: SignalId, to: TaskId, args: Vec<Value> },
+    /// `ack Ack {..}`: to the sender of the event being handled.
+    Ack { signal: SignalId, args: Vec<Value> },
+    /// `post Message {..}`: to the Post-office.
+    Post { signal: SignalId, args: Vec<Value> },
+    /// `set self.var = e`
+    Set { var: TaskVarId, value: Value },
+    /// `call f(args)`
+    Call { func: FnId, args: Vec<Value> },
+    /// `print ...`: the parts rendered and joined.
+    Print(String),
+}
 
 /// Evaluates `expr` in `env`.
 pub fn eval(expr: &Expr, env: &dyn Env) -> Result<Value, EvalError> {
