@@ -1,6 +1,8 @@
 //! Rendering diagnostics: rustc-style text (through codespan-reporting) and JSON lines.
 
-use codespan_reporting::diagnostic::{Diagnostic as Report, Label as ReportLabel, LabelStyle, Severity as ReportSeverity};
+use codespan_reporting::diagnostic::{
+    Diagnostic as Report, Label as ReportLabel, LabelStyle, Severity as ReportSeverity,
+};
 use codespan_reporting::files::{Files as _, SimpleFiles};
 use codespan_reporting::term;
 use prodc_compiler::{Diagnostic, Severity};
@@ -62,7 +64,8 @@ pub fn human(sources: &Sources, diag: &Diagnostic) -> String {
         .with_labels(labels)
         .with_notes(notes);
     let config = term::Config::default();
-    term::emit_into_string(&config, &sources.files, &report).unwrap_or_else(|e| format!("{}: {e}\n", diag.message))
+    term::emit_into_string(&config, &sources.files, &report)
+        .unwrap_or_else(|e| format!("{}: {e}\n", diag.message))
 }
 
 #[derive(Serialize)]

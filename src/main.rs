@@ -31,9 +31,7 @@ enum Command {
         format: Format,
     },
     /// Print the long explanation of a diagnostic code, like `P0301`.
-    Explain {
-        code: String,
-    },
+    Explain { code: String },
 }
 
 #[derive(Clone, Copy, PartialEq, Eq, ValueEnum)]

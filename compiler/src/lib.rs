@@ -32,8 +32,8 @@ impl Checked {
 /// Parses, lowers and validates one `.rules` file.
 pub fn check(file: FileId, source: &str) -> Checked {
     let mut diagnostics = Vec::new();
-    let items = parse::parse_items(file, source, &mut diagnostics);
-    let program = lower::lower(file, &items, &mut diagnostics);
+    let parsed = parse::parse_items(file, source, &mut diagnostics);
+    let program = lower::lower(file, &parsed, &mut diagnostics);
     let program = if diagnostics.iter().any(Diagnostic::is_error) {
         None
     } else {
@@ -52,10 +52,14 @@ pub fn compile(file: FileId, source: &str) -> Result<Program, Vec<Diagnostic>> {
 
 /// Reads a facts file (fact literals of `program`'s templates). Returns the facts and the
 /// program's symbol table extended with the symbols the facts introduce.
-pub fn parse_facts(program: &Program, file: FileId, source: &str) -> Result<(Vec<Fact>, Symbols), Vec<Diagnostic>> {
+pub fn parse_facts(
+    program: &Program,
+    file: FileId,
+    source: &str,
+) -> Result<(Vec<Fact>, Symbols), Vec<Diagnostic>> {
     let mut diagnostics = Vec::new();
-    let items = parse::parse_facts(file, source, &mut diagnostics);
-    let (facts, symbols) = lower::lower_facts(program, file, &items, &mut diagnostics);
+    let parsed = parse::parse_facts(file, source, &mut diagnostics);
+    let (facts, symbols) = lower::lower_facts(program, file, &parsed.items, &mut diagnostics);
     if diagnostics.iter().any(Diagnostic::is_error) {
         sort(&mut diagnostics);
         Err(diagnostics)

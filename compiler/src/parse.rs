@@ -18,47 +18,51 @@ pub(crate) struct RulesParser;
 /// A parse tree node; its spans are relative to `Parsed::offset`.
 pub(crate) type Node<'i> = Pair<'i, Rule>;
 
-/// The items of a file that parsed, each with the byte offset of the text it was parsed from.
+/// An item that parsed, with the byte offset of the text it was parsed from.
 pub(crate) struct ParsedItem<'i> {
     pub node: Node<'i>,
     pub offset: usize,
+}
+
+/// The items of a file that parsed, and the names of those that did not: uses of those names
+/// are not reported again as unknown.
+pub(crate) struct Parsed<'i> {
+    pub items: Vec<ParsedItem<'i>>,
+    pub broken_names: Vec<String>,
 }
 
 const ITEM_KEYWORDS: [&str; 10] =
     ["enum", "template", "extern", "event", "ack", "message", "facts", "rule", "table", "task"];
 
 /// Parses a `.rules` file into its items, reporting every syntax error it can find.
-pub(crate) fn parse_items<'i>(file: FileId, source: &'i str, diags: &mut Vec<Diagnostic>) -> Vec<ParsedItem<'i>> {
+pub(crate) fn parse_items<'i>(file: FileId, source: &'i str, diags: &mut Vec<Diagnostic>) -> Parsed<'i> {
     parse_sequence(file, source, Rule::lone_item, diags)
 }
 
 /// Parses a facts file (fact literals, one after another).
-pub(crate) fn parse_facts<'i>(file: FileId, source: &'i str, diags: &mut Vec<Diagnostic>) -> Vec<ParsedItem<'i>> {
+pub(crate) fn parse_facts<'i>(file: FileId, source: &'i str, diags: &mut Vec<Diagnostic>) -> Parsed<'i> {
     parse_sequence(file, source, Rule::lone_fact, diags)
 }
 
-fn parse_sequence<'i>(
-    file: FileId,
-    source: &'i str,
-    rule: Rule,
-    diags: &mut Vec<Diagnostic>,
-) -> Vec<ParsedItem<'i>> {
+fn parse_sequence<'i>(file: FileId, source: &'i str, rule: Rule, diags: &mut Vec<Diagnostic>) -> Parsed<'i> {
     // Literal tokens (`;`, `{`, `->`) are not rules: only detailed attempts report them.
     pest::set_error_detail(true);
     let mut items = Vec::new();
+    let mut broken_names = Vec::new();
     let mut pos = skip_trivia(source, 0);
     while pos < source.len() {
         let rest = &source[pos..];
         match RulesParser::parse(rule, rest) {
             Ok(mut pairs) => {
-                let Some(node) = pairs.next().and_then(|top| top.into_inner().find(|p| p.as_rule() != Rule::EOI))
+                let Some(node) =
+                    pairs.next().and_then(|top| top.into_inner().find(|p| p.as_rule() != Rule::EOI))
                 else {
                     break;
                 };
                 let end = pos + node.as_span().end();
                 items.push(ParsedItem { node, offset: pos });
                 // An item always consumes at least its keyword; guard against a zero-width match.
-                pos = skip_trivia(source, end.max(pos + 1));
+                pos = skip_trivia(source, end.max(next_char(source, pos)));
             }
             Err(err) => {
                 let (at, expected) = match expected_from_attempts(&err) {
@@ -72,11 +76,31 @@ fn parse_sequence<'i>(
                     }
                 };
                 diags.push(syntax_error(file, source, at, &expected));
-                pos = skip_trivia(source, resync(source, at.max(pos + 1)));
+                broken_names.extend(item_name(rest));
+                pos = skip_trivia(source, resync(source, at.max(next_char(source, pos))));
             }
         }
     }
-    items
+    Parsed { items, broken_names }
+}
+
+/// The byte offset of the character after the one at `pos`.
+fn next_char(source: &str, pos: usize) -> usize {
+    pos + source[pos..].chars().next().map_or(1, char::len_utf8)
+}
+
+/// The name an item declares: the word after its keyword (`task LOOK` -> `LOOK`).
+fn item_name(text: &str) -> Option<String> {
+    let mut rest = text;
+    while rest.starts_with("///") {
+        rest = rest.find('\n').map_or("", |n| rest[n + 1..].trim_start());
+    }
+    let mut words = rest.split(|c: char| !(c.is_alphanumeric() || c == '_')).filter(|w| !w.is_empty());
+    match words.next()? {
+        "extern" => words.nth(1),
+        _ => words.next(),
+    }
+    .map(str::to_string)
 }
 
 /// Skips whitespace and `//` comments (not `///` docs, which belong to the next item).
@@ -105,7 +129,8 @@ fn resync(source: &str, pos: usize) -> usize {
         let line = &source[line_start..];
         let starts_item = line.starts_with("///")
             || ITEM_KEYWORDS.iter().any(|kw| {
-                line.strip_prefix(kw).is_some_and(|after| !after.starts_with(|c: char| c.is_alphanumeric() || c == '_'))
+                line.strip_prefix(kw)
+                    .is_some_and(|after| !after.starts_with(|c: char| c.is_alphanumeric() || c == '_'))
             });
         if starts_item {
             return line_start;
@@ -162,14 +187,28 @@ fn is_lexical(rule: Rule) -> bool {
 }
 
 fn syntax_error(file: FileId, source: &str, at: usize, expected: &str) -> Diagnostic {
+    // Lookaheads can leave the furthest position on the space before the offending token, or,
+    // for a keyword used as a name, just after the keyword.
+    let mut at = skip_trivia(source, at);
+    if expected.contains("a name") {
+        let before = source[..at].trim_end();
+        let word_start = before.rfind(|c: char| !(c.is_alphanumeric() || c == '_')).map_or(0, |i| i + 1);
+        if RESERVED.contains(&&before[word_start..]) {
+            at = word_start;
+        }
+    }
     let found = describe_found(source, at);
-    let word = source[at..].chars().take_while(|c| c.is_alphanumeric() || *c == '_').map(char::len_utf8).sum::<usize>();
+    let word = source[at..]
+        .chars()
+        .take_while(|c| c.is_alphanumeric() || *c == '_')
+        .map(char::len_utf8)
+        .sum::<usize>();
     let first = source[at..].chars().next().map_or(0, char::len_utf8);
     let end = (at + word.max(first)).min(source.len());
     let expected = if expected.is_empty() { "something else" } else { expected };
     let mut diag = Diagnostic::error("P0101", format!("expected {expected}, found {found}"))
         .primary(Span::new(file, at, end), format!("expected {expected}"));
-    if let Some(help) = syntax_help(source, at) {
+    if let Some(help) = syntax_help(source, at, expected) {
         diag = diag.help(help);
     }
     diag
@@ -180,23 +219,25 @@ fn describe_found(source: &str, at: usize) -> String {
     match rest.chars().next() {
         None => "end of file".to_string(),
         Some(c) if c.is_alphanumeric() || c == '_' || c == '?' => {
-            let word: String = rest.chars().take_while(|c| c.is_alphanumeric() || *c == '_' || *c == '?').collect();
+            let word: String =
+                rest.chars().take_while(|c| c.is_alphanumeric() || *c == '_' || *c == '?').collect();
             format!("`{word}`")
         }
         Some(c) => format!("`{c}`"),
     }
 }
 
-fn syntax_help(source: &str, at: usize) -> Option<String> {
+/// The words `ident` refuses (the grammar's `reserved`).
+const RESERVED: [&str; 19] = [
+    "enum", "template", "extern", "event", "ack", "message", "facts", "rule", "table", "task", "when",
+    "then", "not", "exists", "test", "true", "false", "self", "data",
+];
+
+fn syntax_help(source: &str, at: usize, expected: &str) -> Option<String> {
     let rest = &source[at..];
     let word: String = rest.chars().take_while(|c| c.is_alphanumeric() || *c == '_').collect();
-    if ["when", "then", "not", "exists", "test", "true", "false", "self", "data", "rule", "task", "event", "ack"]
-        .contains(&word.as_str())
-    {
-        let before = source[..at].trim_end();
-        if before.ends_with("template") || before.ends_with("task") || before.ends_with("rule") {
-            return Some(format!("`{word}` is a keyword and cannot be used as a name"));
-        }
+    if expected.contains("a name") && RESERVED.contains(&word.as_str()) {
+        return Some(format!("`{word}` is a keyword and cannot be used as a name"));
     }
     let before = source[..at].trim_end();
     if !before.is_empty() && before.ends_with(|c: char| c.is_alphanumeric() || c == ')' || c == '}') {
@@ -231,7 +272,9 @@ const OPERATORS: [&str; 13] =
 fn rule_words(rule: Rule) -> &'static str {
     use Rule::*;
     match rule {
-        item | lone_item => "an item (`enum`, `template`, `extern fn`, `event`, `ack`, `message`, `facts`, `rule`, `table` or `task`)",
+        item | lone_item => {
+            "an item (`enum`, `template`, `extern fn`, `event`, `ack`, `message`, `facts`, `rule`, `table` or `task`)"
+        }
         doc => "a doc comment",
         ident | symbol_ref => "a name",
         name | type_ref => "a name",
@@ -243,8 +286,12 @@ fn rule_words(rule: Rule) -> &'static str {
         duration => "a duration (like `250ms` or `2s`)",
         expr => "an expression",
         condition | pattern_ce => "a condition (a pattern, `not`, `exists` or `test`)",
-        action => "an action (`insert`, `modify`, `retract`, `rewrite`, `send`, `ack`, `post`, `call`, `print`, `set` or `halt`)",
-        task_member => "a task member (`level`, `parent`, `children`, `var`, `register`, `on`, `state`, `rule`, ...)",
+        action => {
+            "an action (`insert`, `modify`, `retract`, `rewrite`, `send`, `ack`, `post`, `call`, `print`, `set` or `halt`)"
+        }
+        task_member => {
+            "a task member (`level`, `parent`, `children`, `var`, `register`, `on`, `state`, `rule`, ...)"
+        }
         state_member => "`entry` or a transition (`on`, `after`, `done`)",
         transition => "a transition",
         trigger | event_t => "an event name, `ack`, `message` or `timeout`",

@@ -16,10 +16,18 @@ impl Lowerer<'_> {
         let mut inner = a.into_inner().filter(|p| !is_keyword(p.as_rule())).peekable();
         match rule {
             Rule::insert_a | Rule::rewrite_a => {
-                self.require_working_memory(scope, span, if rule == Rule::insert_a { "insert" } else { "rewrite" })?;
+                self.require_working_memory(
+                    scope,
+                    span,
+                    if rule == Rule::insert_a { "insert" } else { "rewrite" },
+                )?;
                 let tnode = inner.next().expect("grammar: template");
                 let template = self.template_ref(&tnode)?;
-                let slots = self.slot_inits(inner.next().expect("grammar: slots"), Target::Template(template), scope)?;
+                let slots = self.slot_inits(
+                    inner.next().expect("grammar: slots"),
+                    Target::Template(template),
+                    scope,
+                )?;
                 let slots = slots.into_iter().map(|(i, e)| (prodc_ir::SlotId(i as u32), e)).collect();
                 if rule == Rule::rewrite_a {
                     Some(Action::Rewrite { template, slots })
@@ -33,8 +41,15 @@ impl Lowerer<'_> {
                 if rule == Rule::retract_a {
                     return Some(Action::Retract { fact });
                 }
-                let slots = self.slot_inits(inner.next().expect("grammar: slots"), Target::Template(template), scope)?;
-                Some(Action::Modify { fact, slots: slots.into_iter().map(|(i, e)| (prodc_ir::SlotId(i as u32), e)).collect() })
+                let slots = self.slot_inits(
+                    inner.next().expect("grammar: slots"),
+                    Target::Template(template),
+                    scope,
+                )?;
+                Some(Action::Modify {
+                    fact,
+                    slots: slots.into_iter().map(|(i, e)| (prodc_ir::SlotId(i as u32), e)).collect(),
+                })
             }
             Rule::send_a | Rule::ack_a | Rule::post_a => {
                 let kind = match rule {
@@ -76,12 +91,21 @@ impl Lowerer<'_> {
                     let is_builtin = prodc_ir::Builtin::ALL.iter().any(|b| b.name() == fname.as_str());
                     if is_builtin {
                         self.error(
-                            Diagnostic::error("P0210", format!("`{}` is a built-in function with no effect", fname.as_str()))
-                                .primary(fspan, "`call` is for host functions")
-                                .help("use it inside an expression instead"),
+                            Diagnostic::error(
+                                "P0210",
+                                format!("`{}` is a built-in function with no effect", fname.as_str()),
+                            )
+                            .primary(fspan, "`call` is for host functions")
+                            .help("use it inside an expression instead"),
                         );
                     } else {
-                        self.unknown("P0210", "function", fname.as_str(), fspan, known.iter().map(String::as_str));
+                        self.unknown(
+                            "P0210",
+                            "function",
+                            fname.as_str(),
+                            fspan,
+                            known.iter().map(String::as_str),
+                        );
                     }
                     return None;
                 };
@@ -121,9 +145,12 @@ impl Lowerer<'_> {
         if let Some(t) = task.filter(|t| t.level != Level::Conscious) {
             let (name, level) = (t.name.clone(), t.level.name());
             self.error(
-                Diagnostic::error("P0310", format!("`{what}` in the {level} task `{name}`, which has no working memory"))
-                    .primary(span, "working-memory action here")
-                    .help("the production system lives in conscious tasks: post a message to one instead"),
+                Diagnostic::error(
+                    "P0310",
+                    format!("`{what}` in the {level} task `{name}`, which has no working memory"),
+                )
+                .primary(span, "working-memory action here")
+                .help("the production system lives in conscious tasks: post a message to one instead"),
             );
             return None;
         }
@@ -143,7 +170,12 @@ impl Lowerer<'_> {
         };
         match vars.lookup(name) {
             Lookup::Bound(id, None) => {
-                let template = vars.facts.iter().find(|(v, _)| *v == id).map(|(_, t)| *t).expect("fact vars have templates");
+                let template = vars
+                    .facts
+                    .iter()
+                    .find(|(v, _)| *v == id)
+                    .map(|(_, t)| *t)
+                    .expect("fact vars have templates");
                 Some((id, template))
             }
             Lookup::Bound(id, Some(_)) => {
@@ -180,17 +212,37 @@ impl Lowerer<'_> {
     }
 
     /// `{ name: expr, ... }` for a template's slots or a signal's fields: (index, value) pairs.
-    pub(crate) fn slot_inits(&mut self, node: Node<'_>, target: Target, scope: &mut Scope) -> Option<Vec<(usize, Expr)>> {
-        let (owner, what, names, types, decl): (String, &str, Vec<String>, Vec<Type>, Span) = match target {
+    pub(crate) fn slot_inits(
+        &mut self,
+        node: Node<'_>,
+        target: Target,
+        scope: &mut Scope,
+    ) -> Option<Vec<(usize, Expr)>> {
+        let (owner_name, owner, what, names, types, decl): (
+            String,
+            String,
+            &str,
+            Vec<String>,
+            Vec<Type>,
+            Span,
+        ) = match target {
             Target::Template(t) => {
                 let t = self.program.template(t);
                 let names = t.slots.iter().map(|s| s.name.clone()).collect();
-                (format!("template `{}`", t.name), "slot", names, t.slots.iter().map(|s| s.ty).collect(), t.span)
+                let types = t.slots.iter().map(|s| s.ty).collect();
+                (t.name.clone(), format!("template `{}`", t.name), "slot", names, types, t.span)
             }
             Target::Signal(s) => {
                 let s = self.program.signal(s);
                 let names = s.fields.iter().map(|f| f.name.clone()).collect();
-                (format!("`{}`", s.name), "field", names, s.fields.iter().map(|f| f.ty).collect(), s.span)
+                (
+                    s.name.clone(),
+                    format!("`{}`", s.name),
+                    "field",
+                    names,
+                    s.fields.iter().map(|f| f.ty).collect(),
+                    s.span,
+                )
             }
         };
         let mut out: Vec<(usize, Expr)> = Vec::new();
@@ -202,16 +254,20 @@ impl Lowerer<'_> {
             let value = inner.next().expect("grammar: slot value");
             let nspan = self.span(&name);
             let Some(index) = names.iter().position(|n| n == name.as_str()) else {
-                let mut diag = Diagnostic::error("P0203", format!("{owner} has no {what} `{}`", name.as_str()))
-                    .primary(nspan, format!("unknown {what}"))
-                    .secondary(decl, format!("{owner} is declared here"));
+                ok = false;
+                if self.broken_slots.contains(&format!("{owner_name}.{}", name.as_str())) {
+                    continue; // its declaration had an error, reported already
+                }
+                let mut diag =
+                    Diagnostic::error("P0203", format!("{owner} has no {what} `{}`", name.as_str()))
+                        .primary(nspan, format!("unknown {what}"))
+                        .secondary(decl, format!("{owner} is declared here"));
                 diag = match did_you_mean(name.as_str(), names.iter().map(String::as_str)) {
                     Some(best) => diag.help(format!("did you mean `{best}`?")),
                     None if names.is_empty() => diag.help(format!("{owner} has no {what}s")),
                     None => diag.help(format!("its {what}s are: {}", names.join(", "))),
                 };
                 self.error(diag);
-                ok = false;
                 continue;
             };
             if let Some((_, prev)) = given.iter().find(|(i, _)| *i == index) {

@@ -146,7 +146,12 @@ impl Lowerer<'_> {
     }
 
     /// Lowers and checks an `expr` node; with `expected`, converts it to that type or reports why not.
-    pub(crate) fn expr(&mut self, node: Node<'_>, scope: &mut Scope, expected: Option<Type>) -> Option<Typed> {
+    pub(crate) fn expr(
+        &mut self,
+        node: Node<'_>,
+        scope: &mut Scope,
+        expected: Option<Type>,
+    ) -> Option<Typed> {
         let syn = self.syn(node);
         let typed = self.check(&syn, scope, expected)?;
         match expected {
@@ -272,7 +277,14 @@ impl Lowerer<'_> {
         }
     }
 
-    fn binary(&mut self, op: BinOp, a: &Syn<'_>, b: &Syn<'_>, span: Span, scope: &mut Scope) -> Option<Typed> {
+    fn binary(
+        &mut self,
+        op: BinOp,
+        a: &Syn<'_>,
+        b: &Syn<'_>,
+        span: Span,
+        scope: &mut Scope,
+    ) -> Option<Typed> {
         // A bare name on one side of a comparison reads as the other side's enum or symbol.
         let bare = |s: &Syn<'_>| matches!(s, Syn::Atom(n) if n.as_rule() == Rule::symbol_ref);
         let (x, y) = if bare(a) && !bare(b) {
@@ -322,7 +334,8 @@ impl Lowerer<'_> {
             }
             _ => {
                 let vec_scale = matches!(op, BinOp::Mul | BinOp::Div)
-                    && ((x.ty == Type::Vec3 && numeric(y.ty)) || (op == BinOp::Mul && numeric(x.ty) && y.ty == Type::Vec3));
+                    && ((x.ty == Type::Vec3 && numeric(y.ty))
+                        || (op == BinOp::Mul && numeric(x.ty) && y.ty == Type::Vec3));
                 if numeric(x.ty) && numeric(y.ty) {
                     unify_numbers(x, y)
                 } else if x.ty == Type::Vec3 && y.ty == Type::Vec3 && matches!(op, BinOp::Add | BinOp::Sub) {
@@ -332,11 +345,14 @@ impl Lowerer<'_> {
                 } else {
                     let (xn, yn) = (self.type_name(x.ty), self.type_name(y.ty));
                     self.error(
-                        Diagnostic::error("P0301", format!("type mismatch: no arithmetic on `{xn}` and `{yn}`"))
-                            .primary(span, "in this expression")
-                            .secondary(x.span, format!("`{xn}`"))
-                            .secondary(y.span, format!("`{yn}`"))
-                            .help("arithmetic works on numbers; vectors add, subtract and scale"),
+                        Diagnostic::error(
+                            "P0301",
+                            format!("type mismatch: no arithmetic on `{xn}` and `{yn}`"),
+                        )
+                        .primary(span, "in this expression")
+                        .secondary(x.span, format!("`{xn}`"))
+                        .secondary(y.span, format!("`{yn}`"))
+                        .help("arithmetic works on numbers; vectors add, subtract and scale"),
                     );
                     return None;
                 }
@@ -379,7 +395,9 @@ impl Lowerer<'_> {
         let typed = |expr, ty| Some(Typed { expr, ty, span });
         match node.as_rule() {
             Rule::int => match node.as_str().parse::<i64>() {
-                Ok(i) if expected == Some(Type::Float) => typed(Expr::Const(Value::Float(i as f64)), Type::Float),
+                Ok(i) if expected == Some(Type::Float) => {
+                    typed(Expr::Const(Value::Float(i as f64)), Type::Float)
+                }
                 Ok(i) => typed(Expr::Const(Value::Int(i)), Type::Int),
                 Err(_) => {
                     self.error(
@@ -434,9 +452,12 @@ impl Lowerer<'_> {
                 let span = self.span(node);
                 let ename = def.name.clone();
                 let variants = def.variants.clone();
-                let mut diag = Diagnostic::error("P0204", format!("`{}` is not a variant of enum `{ename}`", node.as_str()))
-                    .primary(span, format!("not in `{ename}`"))
-                    .secondary(def.span, format!("`{ename}` is declared here"));
+                let mut diag = Diagnostic::error(
+                    "P0204",
+                    format!("`{}` is not a variant of enum `{ename}`", node.as_str()),
+                )
+                .primary(span, format!("not in `{ename}`"))
+                .secondary(def.span, format!("`{ename}` is declared here"));
                 diag = match did_you_mean(node.as_str(), variants.iter().map(String::as_str)) {
                     Some(best) => diag.help(format!("did you mean `{best}`?")),
                     None => diag.help(format!("the variants are: {}", variants.join(", "))),
@@ -475,10 +496,16 @@ impl Lowerer<'_> {
             }
             Some(ty) => {
                 let tname = self.type_name(ty);
-                let mut diag = Diagnostic::error("P0301", format!("type mismatch: expected `{tname}`, found the name `{name}`"))
-                    .primary(span, format!("expected `{tname}`"));
+                let mut diag = Diagnostic::error(
+                    "P0301",
+                    format!("type mismatch: expected `{tname}`, found the name `{name}`"),
+                )
+                .primary(span, format!("expected `{tname}`"));
                 if let Some(e) = self.enum_with_variant(name) {
-                    diag = diag.note(format!("`{name}` is a variant of enum `{}`", self.program.enums[e.index()].name));
+                    diag = diag.note(format!(
+                        "`{name}` is a variant of enum `{}`",
+                        self.program.enums[e.index()].name
+                    ));
                 }
                 self.error(diag);
                 None
@@ -488,7 +515,8 @@ impl Lowerer<'_> {
 
     /// The enum that has `name` as a variant, if exactly one has.
     fn enum_with_variant(&self, name: &str) -> Option<prodc_ir::EnumId> {
-        let mut found = self.program.enums.iter().enumerate().filter(|(_, e)| e.variants.iter().any(|v| v == name));
+        let mut found =
+            self.program.enums.iter().enumerate().filter(|(_, e)| e.variants.iter().any(|v| v == name));
         match (found.next(), found.next()) {
             (Some((i, _)), None) => Some(prodc_ir::EnumId(i as u32)),
             _ => None,
@@ -598,8 +626,14 @@ impl Lowerer<'_> {
                         Some((g, t)) if g != f || t != ty => {
                             let sname = sig.name.clone();
                             self.error(
-                                Diagnostic::error("P0213", format!("`data.{fname}` differs between the signals that lead here"))
-                                    .primary(span, format!("`{sname}` has it at another position or with another type")),
+                                Diagnostic::error(
+                                    "P0213",
+                                    format!("`data.{fname}` differs between the signals that lead here"),
+                                )
+                                .primary(
+                                    span,
+                                    format!("`{sname}` has it at another position or with another type"),
+                                ),
                             );
                             return None;
                         }
@@ -631,10 +665,16 @@ impl Lowerer<'_> {
         Some(Typed { expr: Expr::TaskVar(id), ty, span })
     }
 
-    pub(crate) fn task_var(&mut self, name: &Node<'_>, task: Option<TaskId>, span: Span) -> Option<(prodc_ir::TaskVarId, Type)> {
+    pub(crate) fn task_var(
+        &mut self,
+        name: &Node<'_>,
+        task: Option<TaskId>,
+        span: Span,
+    ) -> Option<(prodc_ir::TaskVarId, Type)> {
         let Some(task) = task else {
             self.error(
-                Diagnostic::error("P0212", "`self` is available only inside a task").primary(span, "not in a task"),
+                Diagnostic::error("P0212", "`self` is available only inside a task")
+                    .primary(span, "not in a task"),
             );
             return None;
         };
@@ -645,7 +685,14 @@ impl Lowerer<'_> {
                 let tname = t.name.clone();
                 let known: Vec<String> = t.vars.iter().map(|v| v.name.clone()).collect();
                 let nspan = self.span(name);
-                self.unknown("P0212", &format!("variable of task `{tname}`:"), name.as_str(), nspan, known.iter().map(String::as_str));
+                self.unknown_in(
+                    "P0212",
+                    "variable",
+                    Some(&tname),
+                    name.as_str(),
+                    nspan,
+                    known.iter().map(String::as_str),
+                );
                 None
             }
         }
@@ -673,8 +720,11 @@ impl Lowerer<'_> {
         let def = self.program.functions[f.index()].clone();
         if scope.constant {
             self.error(
-                Diagnostic::error("P0305", format!("the host function `{}` cannot be called in a constant", def.name))
-                    .primary(span, "not a constant"),
+                Diagnostic::error(
+                    "P0305",
+                    format!("the host function `{}` cannot be called in a constant", def.name),
+                )
+                .primary(span, "not a constant"),
             );
             return None;
         }
@@ -703,7 +753,12 @@ impl Lowerer<'_> {
             self.error(
                 Diagnostic::error(
                     "P0306",
-                    format!("`{}` takes {} argument(s), but {} were given", def.name, def.params.len(), args.len()),
+                    format!(
+                        "`{}` takes {} argument(s), but {} were given",
+                        def.name,
+                        def.params.len(),
+                        args.len()
+                    ),
                 )
                 .primary(span, "in this call")
                 .secondary(def.span, "declared here"),
@@ -729,8 +784,11 @@ impl Lowerer<'_> {
         };
         if args.len() != arity {
             self.error(
-                Diagnostic::error("P0306", format!("`{}` takes {arity} argument(s), but {} were given", b.name(), args.len()))
-                    .primary(span, "in this call"),
+                Diagnostic::error(
+                    "P0306",
+                    format!("`{}` takes {arity} argument(s), but {} were given", b.name(), args.len()),
+                )
+                .primary(span, "in this call"),
             );
             return None;
         }
@@ -751,8 +809,12 @@ impl Lowerer<'_> {
         let all_int = typed.iter().all(|t| t.ty == Type::Int);
         let (args, ty) = match b {
             Builtin::Vec3 => (typed.into_iter().map(|t| widen(t).expr).collect(), Type::Vec3),
-            Builtin::Abs => (typed.into_iter().map(|t| t.expr).collect(), if all_int { Type::Int } else { Type::Float }),
-            Builtin::Min | Builtin::Max if all_int => (typed.into_iter().map(|t| t.expr).collect(), Type::Int),
+            Builtin::Abs => {
+                (typed.into_iter().map(|t| t.expr).collect(), if all_int { Type::Int } else { Type::Float })
+            }
+            Builtin::Min | Builtin::Max if all_int => {
+                (typed.into_iter().map(|t| t.expr).collect(), Type::Int)
+            }
             Builtin::Int => (typed.into_iter().map(|t| t.expr).collect(), Type::Int),
             Builtin::Norm | Builtin::Dist => (typed.into_iter().map(|t| t.expr).collect(), Type::Float),
             _ => (typed.into_iter().map(|t| widen(t).expr).collect(), Type::Float),

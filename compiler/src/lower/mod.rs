@@ -11,7 +11,7 @@ mod expr;
 mod rules;
 mod tasks;
 
-use std::collections::HashMap;
+use std::collections::{HashMap, HashSet};
 
 use prodc_ir::{
     DecisionTable, EnumDef, EnumId, FieldDef, FileId, FnId, HostFn, Program, RuleId, Signal, SignalId,
@@ -19,13 +19,15 @@ use prodc_ir::{
 };
 
 use crate::diag::{Diagnostic, did_you_mean};
-use crate::parse::{Node, ParsedItem, Rule};
+use crate::parse::{Node, Parsed, ParsedItem, Rule};
 
 pub(crate) use expr::Scope;
 
 /// Lowers the parsed items of one file.
-pub(crate) fn lower(file: FileId, items: &[ParsedItem<'_>], diags: &mut Vec<Diagnostic>) -> Program {
+pub(crate) fn lower(file: FileId, parsed: &Parsed<'_>, diags: &mut Vec<Diagnostic>) -> Program {
+    let items = &parsed.items;
     let mut cx = Lowerer::new(file, diags);
+    cx.broken_names = parsed.broken_names.iter().cloned().collect();
     cx.declare(items);
     cx.lower_declarations(items);
     cx.lower_tasks_and_rules(items);
@@ -72,6 +74,10 @@ pub(crate) struct Lowerer<'d> {
     tasks: HashMap<String, Declared<TaskId>>,
     rules: HashMap<String, Declared<RuleId>>,
     tables: HashMap<String, Declared<TableId>>,
+    /// Names of items that failed to parse: already reported, not to be reported as unknown.
+    broken_names: HashSet<String>,
+    /// Slots and fields left out because their declaration had an error.
+    broken_slots: HashSet<String>,
 }
 
 impl<'d> Lowerer<'d> {
@@ -88,12 +94,17 @@ impl<'d> Lowerer<'d> {
             tasks: HashMap::new(),
             rules: HashMap::new(),
             tables: HashMap::new(),
+            broken_names: HashSet::new(),
+            broken_slots: HashSet::new(),
         }
     }
 
     /// Fills the name maps from `self.program` (for lowering facts against a finished program).
     fn index_program(&mut self) {
-        fn index<T>(names: impl Iterator<Item = (String, Span)>, id: impl Fn(u32) -> T) -> HashMap<String, Declared<T>> {
+        fn index<T>(
+            names: impl Iterator<Item = (String, Span)>,
+            id: impl Fn(u32) -> T,
+        ) -> HashMap<String, Declared<T>> {
             names.enumerate().map(|(i, (n, span))| (n, Declared { id: id(i as u32), span })).collect()
         }
         let p = &self.program;
@@ -122,8 +133,30 @@ impl<'d> Lowerer<'d> {
         span: Span,
         known: impl IntoIterator<Item = &'a str>,
     ) {
-        let mut diag = Diagnostic::error(code, format!("unknown {what} `{name}`"))
-            .primary(span, format!("no {what} of this name"));
+        self.unknown_in(code, what, None, name, span, known)
+    }
+
+    /// Like [`Lowerer::unknown`], for names that live in an owner (a task's states and variables).
+    fn unknown_in<'a>(
+        &mut self,
+        code: &'static str,
+        what: &str,
+        owner: Option<&str>,
+        name: &str,
+        span: Span,
+        known: impl IntoIterator<Item = &'a str>,
+    ) {
+        if self.broken_names.contains(name) {
+            return; // its declaration has a syntax error, reported already
+        }
+        let (message, label) = match owner {
+            Some(owner) => (
+                format!("unknown {what} `{name}` in `{owner}`"),
+                format!("`{owner}` has no {what} of this name"),
+            ),
+            None => (format!("unknown {what} `{name}`"), format!("no {what} of this name")),
+        };
+        let mut diag = Diagnostic::error(code, message).primary(span, label);
         if let Some(best) = did_you_mean(name, known) {
             diag = diag.help(format!("did you mean `{best}`?"));
         }
@@ -165,7 +198,14 @@ impl<'d> Lowerer<'d> {
                     let name = first_ident(&node);
                     let span = self.span(&name);
                     let id = TemplateId(self.program.templates.len() as u32);
-                    if Self::check_unique(&mut self.templates, self.diags, "template", name.as_str(), span, id) {
+                    if Self::check_unique(
+                        &mut self.templates,
+                        self.diags,
+                        "template",
+                        name.as_str(),
+                        span,
+                        id,
+                    ) {
                         self.program.templates.push(Template {
                             name: name.as_str().to_string(),
                             doc,
@@ -186,7 +226,14 @@ impl<'d> Lowerer<'d> {
                         continue;
                     }
                     let id = FnId(self.program.functions.len() as u32);
-                    if Self::check_unique(&mut self.functions, self.diags, "function", name.as_str(), span, id) {
+                    if Self::check_unique(
+                        &mut self.functions,
+                        self.diags,
+                        "function",
+                        name.as_str(),
+                        span,
+                        id,
+                    ) {
                         self.program.functions.push(HostFn {
                             name: name.as_str().to_string(),
                             doc,
@@ -279,7 +326,12 @@ impl<'d> Lowerer<'d> {
         if !Self::check_unique(&mut self.tables, self.diags, "table", name.as_str(), span, id) {
             return None;
         }
-        self.program.tables.push(DecisionTable { name: name.as_str().to_string(), doc, rules: Vec::new(), span });
+        self.program.tables.push(DecisionTable {
+            name: name.as_str().to_string(),
+            doc,
+            rules: Vec::new(),
+            span,
+        });
         for rule in node.into_inner().filter(|p| p.as_rule() == Rule::rule_def) {
             self.declare_rule_name(&rule);
         }
@@ -347,7 +399,12 @@ impl<'d> Lowerer<'d> {
         }
         let mut slots: Vec<SlotDef> = Vec::new();
         for slot in node.into_inner().filter(|p| p.as_rule() == Rule::slot_def) {
-            let Some((sname, ty, default, span)) = self.field_def(slot) else { continue };
+            let slot_name =
+                slot.clone().into_inner().find(|p| p.as_rule() == Rule::name).map(|n| n.as_str().to_string());
+            let Some((sname, ty, default, span)) = self.field_def(slot) else {
+                self.broken_slots.extend(slot_name.map(|n| format!("{}.{n}", name.as_str())));
+                continue;
+            };
             if let Some(prev) = slots.iter().find(|s| s.name == sname) {
                 let prev = prev.span;
                 self.error(
@@ -375,7 +432,8 @@ impl<'d> Lowerer<'d> {
                 Rule::param => {
                     let mut inner = p.into_inner();
                     let pname = inner.next().expect("grammar: param name");
-                    let pty = inner.next().expect("grammar: param type").into_inner().next().expect("type name");
+                    let pty =
+                        inner.next().expect("grammar: param type").into_inner().next().expect("type name");
                     if let Some(ty) = self.type_ref(&pty) {
                         params.push((pname.as_str().to_string(), ty));
                     }
@@ -403,7 +461,15 @@ impl<'d> Lowerer<'d> {
             match p.as_rule() {
                 Rule::fields => {
                     for f in p.into_inner() {
-                        let Some((fname, ty, default, span)) = self.field_def(f) else { continue };
+                        let field_name = f
+                            .clone()
+                            .into_inner()
+                            .find(|p| p.as_rule() == Rule::name)
+                            .map(|n| n.as_str().to_string());
+                        let Some((fname, ty, default, span)) = self.field_def(f) else {
+                            self.broken_slots.extend(field_name.map(|n| format!("{}.{n}", name.as_str())));
+                            continue;
+                        };
                         if let Some(prev) = fields.iter().find(|x| x.name == fname) {
                             let prev = prev.span;
                             self.error(
@@ -445,21 +511,24 @@ impl<'d> Lowerer<'d> {
                 } else {
                     let decl = d.span;
                     self.error(
-                        Diagnostic::error("P0218", format!("`{name}` is {} {}, not {} {what}", article(found), kind_word(found), article(kind)))
-                            .primary(span, format!("expected {} {what}", article(kind)))
-                            .secondary(decl, format!("declared as {} {} here", article(found), kind_word(found))),
+                        Diagnostic::error(
+                            "P0218",
+                            format!(
+                                "`{name}` is {} {}, not {} {what}",
+                                article(found),
+                                kind_word(found),
+                                article(kind)
+                            ),
+                        )
+                        .primary(span, format!("expected {} {what}", article(kind)))
+                        .secondary(decl, format!("declared as {} {} here", article(found), kind_word(found))),
                     );
                     None
                 }
             }
             None => {
-                let known: Vec<String> = self
-                    .program
-                    .signals
-                    .iter()
-                    .filter(|s| s.kind == kind)
-                    .map(|s| s.name.clone())
-                    .collect();
+                let known: Vec<String> =
+                    self.program.signals.iter().filter(|s| s.kind == kind).map(|s| s.name.clone()).collect();
                 let code = match kind {
                     SignalKind::Event => "P0207",
                     SignalKind::Ack => "P0208",
@@ -510,7 +579,10 @@ impl<'d> Lowerer<'d> {
         let ms = number.parse::<f64>().ok().map(|n| n * unit_ms).filter(|ms| *ms < 1e15);
         if ms.is_none() {
             let span = self.span(node);
-            self.error(Diagnostic::error("P0102", format!("the duration `{text}` is out of range")).primary(span, "too long"));
+            self.error(
+                Diagnostic::error("P0102", format!("the duration `{text}` is out of range"))
+                    .primary(span, "too long"),
+            );
         }
         ms.map(|ms| ms.round() as u64)
     }
@@ -537,8 +609,13 @@ impl<'d> Lowerer<'d> {
         let mut inner = node.into_inner();
         let tname = inner.next().expect("grammar: fact template");
         let template = self.template_ref(&tname)?;
-        let mut slots: Vec<Value> = self.program.template(template).slots.iter().map(|s| s.default.clone()).collect();
-        let inits = self.slot_inits(inner.next().expect("grammar: fact slots"), Target::Template(template), &mut Scope::constant())?;
+        let mut slots: Vec<Value> =
+            self.program.template(template).slots.iter().map(|s| s.default.clone()).collect();
+        let inits = self.slot_inits(
+            inner.next().expect("grammar: fact slots"),
+            Target::Template(template),
+            &mut Scope::constant(),
+        )?;
         for (slot, e) in inits {
             match e {
                 prodc_ir::Expr::Const(v) => slots[slot] = v,
@@ -566,8 +643,8 @@ fn kind_word(kind: SignalKind) -> &'static str {
 
 fn article(kind: SignalKind) -> &'static str {
     match kind {
-        SignalKind::Ack => "an",
-        _ => "a",
+        SignalKind::Event | SignalKind::Ack => "an",
+        SignalKind::Message => "a",
     }
 }
 

@@ -33,8 +33,11 @@ impl Lowerer<'_> {
                     Err(_) => {
                         let sspan = self.span(&p);
                         self.error(
-                            Diagnostic::error("P0102", format!("the salience `{}` is out of range", p.as_str()))
-                                .primary(sspan, "salience is a 32-bit integer"),
+                            Diagnostic::error(
+                                "P0102",
+                                format!("the salience `{}` is out of range", p.as_str()),
+                            )
+                            .primary(sspan, "salience is a 32-bit integer"),
                         );
                     }
                 },
@@ -105,7 +108,11 @@ impl Lowerer<'_> {
                 if inner_conds.is_empty() {
                     return None;
                 }
-                Some(if negated { Condition::Not(inner_conds, span) } else { Condition::Exists(inner_conds, span) })
+                Some(if negated {
+                    Condition::Not(inner_conds, span)
+                } else {
+                    Condition::Exists(inner_conds, span)
+                })
             }
             other => unreachable!("grammar: {other:?} is not a condition"),
         }
@@ -166,7 +173,12 @@ impl Lowerer<'_> {
         Some(id)
     }
 
-    fn constraint(&mut self, node: Node<'_>, template: prodc_ir::TemplateId, scope: &mut Scope) -> Option<Constraint> {
+    fn constraint(
+        &mut self,
+        node: Node<'_>,
+        template: prodc_ir::TemplateId,
+        scope: &mut Scope,
+    ) -> Option<Constraint> {
         let span = self.span(&node);
         let mut inner = node.into_inner();
         let sname = inner.next().expect("grammar: slot name");
@@ -175,11 +187,15 @@ impl Lowerer<'_> {
         let t = self.program.template(template);
         let Some(slot) = t.slot_by_name(sname.as_str()) else {
             let (tname, tspan) = (t.name.clone(), t.span);
+            if self.broken_slots.contains(&format!("{tname}.{}", sname.as_str())) {
+                return None; // its declaration had an error, reported already
+            }
             let known: Vec<String> = t.slots.iter().map(|s| s.name.clone()).collect();
             let nspan = self.span(&sname);
-            let mut diag = Diagnostic::error("P0203", format!("template `{tname}` has no slot `{}`", sname.as_str()))
-                .primary(nspan, "unknown slot")
-                .secondary(tspan, format!("`{tname}` is declared here"));
+            let mut diag =
+                Diagnostic::error("P0203", format!("template `{tname}` has no slot `{}`", sname.as_str()))
+                    .primary(nspan, "unknown slot")
+                    .secondary(tspan, format!("`{tname}` is declared here"));
             diag = match did_you_mean(sname.as_str(), known.iter().map(String::as_str)) {
                 Some(best) => diag.help(format!("did you mean `{best}`?")),
                 None if known.is_empty() => diag.help(format!("`{tname}` has no slots")),
@@ -215,7 +231,7 @@ impl Lowerer<'_> {
                 let tn = self.type_name(slot_ty);
                 let sspan = self.span(&sname);
                 self.error(
-                    Diagnostic::error("P0301", format!("type mismatch: a `{tn}` slot can be compared only with `:`, `==` and `!=`"))
+                    Diagnostic::error("P0301", format!("type mismatch: a slot of type `{tn}` can be compared only with `:`, `==` and `!=`"))
                         .primary(sspan, format!("this slot is `{tn}`")),
                 );
                 return None;
@@ -226,8 +242,11 @@ impl Lowerer<'_> {
                 let expected = format!("`{}`", self.type_name(slot_ty));
                 let found = self.type_name(t.ty);
                 self.error(
-                    Diagnostic::error("P0301", format!("type mismatch: expected {expected}, found `{found}`"))
-                        .primary(t.span, format!("this is `{found}`")),
+                    Diagnostic::error(
+                        "P0301",
+                        format!("type mismatch: expected {expected}, found `{found}`"),
+                    )
+                    .primary(t.span, format!("this is `{found}`")),
                 );
                 return None;
             }

@@ -2,8 +2,8 @@
 //! live inside tasks (top-level rules and tables are lowered here too, after the tasks).
 
 use prodc_ir::{
-    Handler, Level, RestartPolicy, SignalId, SignalKind, Span, State, StateId, TableId, Task, TaskId, TaskVar,
-    Transition, Trigger, Value,
+    Handler, Level, RestartPolicy, SignalId, SignalKind, Span, State, StateId, TableId, Task, TaskId,
+    TaskVar, Transition, Trigger, Value,
 };
 
 use super::expr::Scope;
@@ -106,7 +106,10 @@ impl Lowerer<'_> {
             let (_, m) = split_docs(member);
             let span = self.span(&m);
             let rule = m.as_rule();
-            if matches!(rule, Rule::level_m | Rule::parent_m | Rule::restart_m | Rule::binding_m | Rule::initial_m) {
+            if matches!(
+                rule,
+                Rule::level_m | Rule::parent_m | Rule::restart_m | Rule::binding_m | Rule::initial_m
+            ) {
                 if let Some((_, prev)) = seen.iter().find(|(r, _)| *r == rule) {
                     let prev = *prev;
                     self.error(
@@ -164,8 +167,11 @@ impl Lowerer<'_> {
                             Err(_) => {
                                 let rspan = self.span(&r);
                                 self.error(
-                                    Diagnostic::error("P0102", format!("the restart count `{}` is out of range", r.as_str()))
-                                        .primary(rspan, "at most 4294967295"),
+                                    Diagnostic::error(
+                                        "P0102",
+                                        format!("the restart count `{}` is out of range", r.as_str()),
+                                    )
+                                    .primary(rspan, "at most 4294967295"),
                                 );
                                 None
                             }
@@ -182,7 +188,8 @@ impl Lowerer<'_> {
                 }
                 Rule::var_m => {
                     let name = inner.nth(1).expect("grammar: var name");
-                    let ty_node = inner.next().expect("grammar: var type").into_inner().next().expect("type name");
+                    let ty_node =
+                        inner.next().expect("grammar: var type").into_inner().next().expect("type name");
                     let vspan = self.span(&name);
                     let Some(ty) = self.type_ref(&ty_node) else { continue };
                     let init = match inner.next() {
@@ -196,13 +203,21 @@ impl Lowerer<'_> {
                     if let Some(prev) = vars.iter().find(|v| v.name == name.as_str()) {
                         let prev = prev.span;
                         self.error(
-                            Diagnostic::error("P0201", format!("the task variable `{}` is declared twice", name.as_str()))
-                                .primary(vspan, "declared again here")
-                                .secondary(prev, "first declared here"),
+                            Diagnostic::error(
+                                "P0201",
+                                format!("the task variable `{}` is declared twice", name.as_str()),
+                            )
+                            .primary(vspan, "declared again here")
+                            .secondary(prev, "first declared here"),
                         );
                         continue;
                     }
-                    self.program.tasks[id.index()].vars.push(TaskVar { name: name.as_str().to_string(), ty, init, span: vspan });
+                    self.program.tasks[id.index()].vars.push(TaskVar {
+                        name: name.as_str().to_string(),
+                        ty,
+                        init,
+                        span: vspan,
+                    });
                 }
                 _ => {}
             }
@@ -284,7 +299,10 @@ impl Lowerer<'_> {
         let mut entries: Vec<(StateId, Node<'_>)> = Vec::new();
         for (_, m) in members.iter().filter(|(_, m)| m.as_rule() == Rule::state_def) {
             let name = m.clone().into_inner().nth(1).expect("grammar: state name");
-            let Some(sid) = self.state_ref(id, &name).filter(|s| self.program.tasks[id.index()].states[s.index()].span == self.span(&name)) else {
+            let Some(sid) = self
+                .state_ref(id, &name)
+                .filter(|s| self.program.tasks[id.index()].states[s.index()].span == self.span(&name))
+            else {
                 continue;
             };
             for sm in m.clone().into_inner().filter(|p| p.as_rule() == Rule::state_member) {
@@ -302,7 +320,8 @@ impl Lowerer<'_> {
         for (sid, entry) in entries {
             let data = self.entry_data(id, sid);
             let mut scope = Scope::task(id, data);
-            let block = entry.into_inner().find(|p| p.as_rule() == Rule::action_block).expect("grammar: entry block");
+            let block =
+                entry.into_inner().find(|p| p.as_rule() == Rule::action_block).expect("grammar: entry block");
             let actions = block.into_inner().filter_map(|a| self.action(a, &mut scope)).collect::<Vec<_>>();
             self.program.tasks[id.index()].states[sid.index()].entry.extend(actions);
         }
@@ -350,7 +369,14 @@ impl Lowerer<'_> {
                 let tname = t.name.clone();
                 let known: Vec<String> = t.states.iter().map(|s| s.name.clone()).collect();
                 let span = self.span(name);
-                self.unknown("P0206", &format!("state of task `{tname}`:"), name.as_str(), span, known.iter().map(String::as_str));
+                self.unknown_in(
+                    "P0206",
+                    "state",
+                    Some(&tname),
+                    name.as_str(),
+                    span,
+                    known.iter().map(String::as_str),
+                );
                 None
             }
         }
@@ -363,10 +389,16 @@ impl Lowerer<'_> {
         };
         let name = t.clone().into_inner().find(|p| p.as_rule() == Rule::ident);
         match t.as_rule() {
-            Rule::event_t => self.signal_ref(&name.expect("event name"), SignalKind::Event).map(Trigger::Event),
+            Rule::event_t => {
+                self.signal_ref(&name.expect("event name"), SignalKind::Event).map(Trigger::Event)
+            }
             Rule::ack_t => self.signal_ref(&name.expect("ack name"), SignalKind::Ack).map(Trigger::Ack),
-            Rule::message_t => self.signal_ref(&name.expect("message name"), SignalKind::Message).map(Trigger::Message),
-            Rule::timeout_t => self.signal_ref(&name.expect("event name"), SignalKind::Event).map(Trigger::Timeout),
+            Rule::message_t => {
+                self.signal_ref(&name.expect("message name"), SignalKind::Message).map(Trigger::Message)
+            }
+            Rule::timeout_t => {
+                self.signal_ref(&name.expect("event name"), SignalKind::Event).map(Trigger::Timeout)
+            }
             Rule::after_t => {
                 let d = t.into_inner().find(|p| p.as_rule() == Rule::duration).expect("grammar: duration");
                 self.duration(&d).map(Trigger::After)
@@ -438,7 +470,11 @@ impl Lowerer<'_> {
                         signals.push(s);
                     }
                 }
-                None => return Err("in this entry: the state can be entered by `after` or `done`, with no signal"),
+                None => {
+                    return Err(
+                        "in this entry: the state can be entered by `after` or `done`, with no signal",
+                    );
+                }
             }
         }
         Ok(signals)
