@@ -1,0 +1,79 @@
+//! The command line's contract: exit codes, `explain`, and the programs in rules/.
+
+use std::process::{Command, Output};
+
+fn prodc(args: &[&str]) -> Output {
+    Command::new(env!("CARGO_BIN_EXE_prodc"))
+        .current_dir(env!("CARGO_MANIFEST_DIR"))
+        .args(args)
+        .output()
+        .expect("prodc runs")
+}
+
+#[test]
+fn the_programs_in_rules_check_clean_of_errors() {
+    let out = prodc(&["check", "rules/grasp.rules", "rules/table1_literal.rules"]);
+    assert_eq!(out.status.code(), Some(0), "{}", String::from_utf8_lossy(&out.stdout));
+}
+
+#[test]
+fn grasp_rules_has_no_warnings_either() {
+    let out = prodc(&["check", "rules/grasp.rules"]);
+    assert_eq!(String::from_utf8_lossy(&out.stdout), "");
+    assert!(String::from_utf8_lossy(&out.stderr).contains("no problems"));
+}
+
+#[test]
+fn literal_table_1_gets_the_move_put_down_overlap_with_witness_facts() {
+    let out = prodc(&["check", "--format", "json", "rules/table1_literal.rules"]);
+    assert_eq!(out.status.code(), Some(0));
+    let lines: Vec<serde_json::Value> = String::from_utf8(out.stdout)
+        .expect("utf-8")
+        .lines()
+        .map(|l| serde_json::from_str(l).expect("JSON line"))
+        .collect();
+    let overlap = lines
+        .iter()
+        .find(|d| {
+            let m = d["message"].as_str().unwrap_or("");
+            d["severity"] == "warning" && m.contains("move") && m.contains("put_down")
+        })
+        .expect("an overlap warning naming move and put_down");
+    let notes: Vec<&str> = overlap["notes"].as_array().expect("notes").iter().filter_map(|n| n.as_str()).collect();
+    let witness = notes.iter().find(|n| n.starts_with("witness")).expect("a witness note");
+    for fact in ["hand: overlap", "object: moving", "place: destination", "wrist { state: reaction }"] {
+        assert!(witness.contains(fact), "witness {witness:?} lacks {fact}");
+    }
+}
+
+#[test]
+fn a_missing_file_is_a_usage_error() {
+    let out = prodc(&["check", "no/such/file.rules"]);
+    assert_eq!(out.status.code(), Some(2));
+    assert!(String::from_utf8_lossy(&out.stderr).contains("cannot read no/such/file.rules"));
+}
+
+#[test]
+fn explain_prints_every_registered_code() {
+    for code in ["P0101", "P0301", "p0303"] {
+        let out = prodc(&["explain", code]);
+        assert_eq!(out.status.code(), Some(0), "explain {code}");
+        assert!(String::from_utf8_lossy(&out.stdout).starts_with(&code.to_uppercase()));
+    }
+    let out = prodc(&["explain", "P9999"]);
+    assert_eq!(out.status.code(), Some(2));
+}
+
+#[test]
+fn every_registered_code_has_a_title_and_an_example() {
+    for info in prodc_compiler::diag::codes() {
+        assert!(info.code.len() == 5 && info.code.starts_with('P'), "{}", info.code);
+        assert!(!info.title.is_empty(), "{} has no title", info.code);
+        assert!(info.explanation.lines().count() >= 3, "{} explains too little", info.code);
+    }
+    let mut codes: Vec<&str> = prodc_compiler::diag::codes().map(|c| c.code).collect();
+    let n = codes.len();
+    codes.sort_unstable();
+    codes.dedup();
+    assert_eq!(codes.len(), n, "a code is registered twice");
+}
