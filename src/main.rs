@@ -4,6 +4,7 @@
 //! errors. All I/O of the project's libraries happens here.
 
 mod diagnostics;
+mod graph;
 
 use std::io::Write as _;
 use std::path::PathBuf;
@@ -30,6 +31,19 @@ enum Command {
         #[arg(long, value_enum, default_value_t = Format::Human)]
         format: Format,
     },
+    /// Print a program as Graphviz DOT: a task's state machine, or the task hierarchy.
+    Graph {
+        file: PathBuf,
+        /// The task whose state machine to draw.
+        #[arg(long, conflicts_with = "hierarchy")]
+        task: Option<String>,
+        /// Draw the task hierarchy: parents, children, events between peers, messages.
+        #[arg(long)]
+        hierarchy: bool,
+        /// Also render the graph to this SVG file with Graphviz's `dot`.
+        #[arg(long)]
+        svg: Option<PathBuf>,
+    },
     /// Print the long explanation of a diagnostic code, like `P0301`.
     Explain { code: String },
 }
@@ -53,6 +67,9 @@ fn main() -> ExitCode {
     let result = match cli.command {
         Command::Check { files, format } => check(&files, format),
         Command::Explain { code } => explain(&code),
+        Command::Graph { file, task, hierarchy, svg } => {
+            graph(&file, task.as_deref(), hierarchy, svg.as_deref())
+        }
     };
     match result {
         Ok(()) => ExitCode::SUCCESS,
@@ -99,6 +116,63 @@ fn check(files: &[PathBuf], format: Format) -> Result<(), Failure> {
         eprintln!("{summary}");
     }
     if errors > 0 { Err(Failure::Input) } else { Ok(()) }
+}
+
+/// Reads and checks one program; on errors prints them and fails with `Failure::Input`.
+fn load(path: &PathBuf) -> Result<prodc_ir::Program, Failure> {
+    let mut sources = Sources::default();
+    let file = sources.add(path.display().to_string(), read(path)?);
+    let checked = prodc_compiler::check(file, sources.text(file));
+    for d in checked.diagnostics.iter().filter(|d| d.is_error()) {
+        eprint!("{}", diagnostics::human(&sources, d));
+    }
+    checked.program.ok_or(Failure::Input)
+}
+
+fn graph(
+    path: &PathBuf,
+    task: Option<&str>,
+    hierarchy: bool,
+    svg: Option<&std::path::Path>,
+) -> Result<(), Failure> {
+    let program = load(path)?;
+    let text = match task {
+        Some(name) => {
+            let id = program.task_by_name(name).ok_or_else(|| {
+                let known: Vec<&str> = program.tasks.iter().map(|t| t.name.as_str()).collect();
+                Failure::Usage(format!(
+                    "no task `{name}` in {}; its tasks are: {}",
+                    path.display(),
+                    known.join(", ")
+                ))
+            })?;
+            graph::task_dot(&program, id)
+        }
+        None if hierarchy => graph::hierarchy_dot(&program),
+        None => return Err(Failure::Usage("say which graph: `--task NAME` or `--hierarchy`".into())),
+    };
+    print!("{text}");
+    if let Some(out) = svg {
+        render_svg(&text, out)?;
+    }
+    Ok(())
+}
+
+/// Renders DOT text to SVG with Graphviz, when it is installed.
+fn render_svg(dot: &str, out: &std::path::Path) -> Result<(), Failure> {
+    use std::process::{Command, Stdio};
+    let mut child =
+        Command::new("dot").args(["-Tsvg", "-o"]).arg(out).stdin(Stdio::piped()).spawn().map_err(|e| {
+            Failure::Usage(format!("cannot run Graphviz `dot` (is graphviz installed?): {e}"))
+        })?;
+    child
+        .stdin
+        .take()
+        .expect("piped stdin")
+        .write_all(dot.as_bytes())
+        .map_err(|e| Failure::Usage(format!("cannot feed `dot`: {e}")))?;
+    let status = child.wait().map_err(|e| Failure::Usage(format!("`dot` failed: {e}")))?;
+    if status.success() { Ok(()) } else { Err(Failure::Usage(format!("`dot` exited with {status}"))) }
 }
 
 fn explain(code: &str) -> Result<(), Failure> {
