@@ -39,7 +39,8 @@ fn literal_table_1_gets_the_move_put_down_overlap_with_witness_facts() {
             d["severity"] == "warning" && m.contains("move") && m.contains("put_down")
         })
         .expect("an overlap warning naming move and put_down");
-    let notes: Vec<&str> = overlap["notes"].as_array().expect("notes").iter().filter_map(|n| n.as_str()).collect();
+    let notes: Vec<&str> =
+        overlap["notes"].as_array().expect("notes").iter().filter_map(|n| n.as_str()).collect();
     let witness = notes.iter().find(|n| n.starts_with("witness")).expect("a witness note");
     for fact in ["hand: overlap", "object: moving", "place: destination", "wrist { state: reaction }"] {
         assert!(witness.contains(fact), "witness {witness:?} lacks {fact}");
