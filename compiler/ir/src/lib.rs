@@ -15,6 +15,7 @@
 
 use serde::{Deserialize, Serialize};
 
+pub mod compiled;
 pub mod eval;
 mod value;
 
