@@ -4,3 +4,28 @@
 //!
 //! Knows nothing of syntax and nothing of any particular robot: control tasks are reached only
 //! through the hardware-interface trait.
+//!
+//! It does not know the rule engine either: a conscious task's production system is reached
+//! through [`ProductionSystem`] (implemented over `prodc-engine` by whoever wires the two), and
+//! every expression is evaluated by the IR's one interpreter, [`prodc_ir::eval`]. Time is
+//! simulated (integer microseconds, no wall clock) and every collection that reaches an output
+//! is ordered, so the same program, inputs and hardware script give a byte-identical trace.
+//! All traffic crosses the [`Transport`] boundary as serializable [`Envelope`]s, so a networked
+//! transport can replace the in-process one without touching task code. The design, the
+//! scheduling and the trace format are described in `docs/runtime.md`.
+
+pub mod hardware;
+pub mod production;
+pub mod routes;
+mod runtime;
+pub mod tmdb;
+pub mod trace;
+pub mod transport;
+
+pub use hardware::{Hardware, HardwareCtx, HardwareOutput, Request, ScriptedHardware};
+pub use production::{EffectSink, ProductionSystem};
+pub use routes::{RouteCount, declared_routes};
+pub use runtime::{Config, HostFunction, LOCAL_NODE, Runtime, RuntimeError, SupervisorAck};
+pub use tmdb::{Status, TaskRecord, Tmdb};
+pub use trace::{TraceEntry, TraceKind, render_entries, render_trace, to_jsonl};
+pub use transport::{Endpoint, Envelope, InProcess, Transport, TransportError};
