@@ -45,7 +45,14 @@ impl Diagnostic {
 
     fn new(code: &'static str, severity: Severity, message: impl Into<String>) -> Diagnostic {
         debug_assert!(explain(code).is_some(), "diagnostic code {code} is not registered");
-        Diagnostic { code, severity, message: message.into(), labels: Vec::new(), help: None, notes: Vec::new() }
+        Diagnostic {
+            code,
+            severity,
+            message: message.into(),
+            labels: Vec::new(),
+            help: None,
+            notes: Vec::new(),
+        }
     }
 
     /// Adds the primary label (call it first).

@@ -336,11 +336,11 @@ impl Lowerer<'_> {
                 let vec_scale = matches!(op, BinOp::Mul | BinOp::Div)
                     && ((x.ty == Type::Vec3 && numeric(y.ty))
                         || (op == BinOp::Mul && numeric(x.ty) && y.ty == Type::Vec3));
+                let vec_sum =
+                    x.ty == Type::Vec3 && y.ty == Type::Vec3 && matches!(op, BinOp::Add | BinOp::Sub);
                 if numeric(x.ty) && numeric(y.ty) {
                     unify_numbers(x, y)
-                } else if x.ty == Type::Vec3 && y.ty == Type::Vec3 && matches!(op, BinOp::Add | BinOp::Sub) {
-                    (x, y, Type::Vec3)
-                } else if vec_scale {
+                } else if vec_sum || vec_scale {
                     (x, y, Type::Vec3)
                 } else {
                     let (xn, yn) = (self.type_name(x.ty), self.type_name(y.ty));

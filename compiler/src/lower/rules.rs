@@ -214,15 +214,13 @@ impl Lowerer<'_> {
             _ => CmpOp::Ge,
         };
         // `slot: ?x` binds ?x on its first occurrence, and joins on later ones.
-        if op.as_str() == ":" {
-            if let Some(var) = lone_variable(&rhs) {
-                let vspan = self.span(&var);
-                let name = &var.as_str()[1..];
-                let vars = scope.rule.as_mut().expect("in a rule");
-                if let Lookup::Unbound = vars.lookup(name) {
-                    let id = vars.bind(name, Some(slot_ty), vspan);
-                    return Some(Constraint::Bind { slot, var: id, span });
-                }
+        if let Some(var) = lone_variable(&rhs).filter(|_| op.as_str() == ":") {
+            let vspan = self.span(&var);
+            let name = &var.as_str()[1..];
+            let vars = scope.rule.as_mut().expect("in a rule");
+            if let Lookup::Unbound = vars.lookup(name) {
+                let id = vars.bind(name, Some(slot_ty), vspan);
+                return Some(Constraint::Bind { slot, var: id, span });
             }
         }
         let ordered = !matches!(cmp, CmpOp::Eq | CmpOp::Ne);
