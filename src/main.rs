@@ -44,6 +44,13 @@ enum Command {
         #[arg(long)]
         svg: Option<PathBuf>,
     },
+    /// Print a JSON-lines trace (from `prodc run --trace`) readably.
+    Trace {
+        file: PathBuf,
+        /// Keep only what concerns this task (as sender, receiver or subject).
+        #[arg(long)]
+        task: Option<String>,
+    },
     /// Print the long explanation of a diagnostic code, like `P0301`.
     Explain { code: String },
 }
@@ -67,6 +74,9 @@ fn main() -> ExitCode {
     let result = match cli.command {
         Command::Check { files, format } => check(&files, format),
         Command::Explain { code } => explain(&code),
+        Command::Trace { file, task } => {
+            read(&file).map(|text| print!("{}", prodc_runtime::render_trace(&text, task.as_deref())))
+        }
         Command::Graph { file, task, hierarchy, svg } => {
             graph(&file, task.as_deref(), hierarchy, svg.as_deref())
         }
