@@ -46,9 +46,11 @@ pub fn human(sources: &Sources, diag: &Diagnostic) -> String {
         Severity::Error => ReportSeverity::Error,
         Severity::Warning => ReportSeverity::Warning,
     };
+    // Labels into a file whose text is not at hand (a compiled program) are left out.
     let labels = diag
         .labels
         .iter()
+        .filter(|l| l.span.end as usize <= sources.text(FileId(l.span.file)).len())
         .map(|l| {
             let style = if l.primary { LabelStyle::Primary } else { LabelStyle::Secondary };
             ReportLabel::new(style, l.span.file as usize, l.span.range()).with_message(l.message.clone())

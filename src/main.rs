@@ -5,6 +5,7 @@
 
 mod diagnostics;
 mod graph;
+mod rules_run;
 
 use std::io::Write as _;
 use std::path::PathBuf;
@@ -44,6 +45,36 @@ enum Command {
         #[arg(long)]
         svg: Option<PathBuf>,
     },
+    /// Compile a program into a file the runtime loads without the source.
+    Compile {
+        file: PathBuf,
+        /// Where to write it.
+        #[arg(short, long)]
+        output: PathBuf,
+        /// `binary` (the versioned container) or `json` (the same content, readable).
+        #[arg(long, value_enum, default_value_t = Emit::Binary)]
+        emit: Emit,
+    },
+    /// Run a program's rules on facts and print the firing trace.
+    Run {
+        /// A `.rules` source or a file written by `prodc compile`.
+        file: PathBuf,
+        /// A file of facts in the language's syntax (`template { slot: value }` ...).
+        #[arg(long)]
+        facts: Option<PathBuf>,
+        /// Also trace these, as CLIPS's `watch` does: facts, rules, activations.
+        #[arg(long, value_enum, value_delimiter = ',')]
+        watch: Vec<rules_run::WatchItem>,
+        /// Show the partial matches of this rule after the run ("why did it not fire?").
+        #[arg(long)]
+        matches: Option<String>,
+        /// Conflict-resolution strategy.
+        #[arg(long, value_enum, default_value_t = rules_run::StrategyName::Depth)]
+        strategy: rules_run::StrategyName,
+        /// Stop after this many firings.
+        #[arg(long)]
+        limit: Option<u64>,
+    },
     /// Print a JSON-lines trace (from `prodc run --trace`) readably.
     Trace {
         file: PathBuf,
@@ -53,6 +84,12 @@ enum Command {
     },
     /// Print the long explanation of a diagnostic code, like `P0301`.
     Explain { code: String },
+}
+
+#[derive(Clone, Copy, PartialEq, Eq, ValueEnum)]
+enum Emit {
+    Binary,
+    Json,
 }
 
 #[derive(Clone, Copy, PartialEq, Eq, ValueEnum)]
@@ -74,6 +111,10 @@ fn main() -> ExitCode {
     let result = match cli.command {
         Command::Check { files, format } => check(&files, format),
         Command::Explain { code } => explain(&code),
+        Command::Compile { file, output, emit } => compile(&file, &output, emit),
+        Command::Run { file, facts, watch, matches, strategy, limit } => {
+            run_rules(&file, facts.as_deref(), &watch, matches.as_deref(), strategy, limit)
+        }
         Command::Trace { file, task } => {
             read(&file).map(|text| print!("{}", prodc_runtime::render_trace(&text, task.as_deref())))
         }
@@ -128,15 +169,86 @@ fn check(files: &[PathBuf], format: Format) -> Result<(), Failure> {
     if errors > 0 { Err(Failure::Input) } else { Ok(()) }
 }
 
-/// Reads and checks one program; on errors prints them and fails with `Failure::Input`.
+/// Reads a program: a compiled file (recognized by its header) or a source, which is checked;
+/// on errors prints them and fails with `Failure::Input`.
 fn load(path: &PathBuf) -> Result<prodc_ir::Program, Failure> {
-    let mut sources = Sources::default();
-    let file = sources.add(path.display().to_string(), read(path)?);
+    load_into(path, &mut Sources::default())
+}
+
+/// [`load`], keeping the source in `sources` (so that files read later get other ids).
+fn load_into(path: &PathBuf, sources: &mut Sources) -> Result<prodc_ir::Program, Failure> {
+    let bytes =
+        std::fs::read(path).map_err(|e| Failure::Usage(format!("cannot read {}: {e}", path.display())))?;
+    if bytes.starts_with(&prodc_ir::compiled::MAGIC) {
+        // No source text: the program's spans have nothing to point at, but keep its file id.
+        sources.add(path.display().to_string(), String::new());
+        return prodc_ir::compiled::decode(&bytes).map(|c| c.program).map_err(|e| {
+            eprintln!("error: {}: {e}", path.display());
+            Failure::Input
+        });
+    }
+    let text = String::from_utf8(bytes)
+        .map_err(|_| Failure::Usage(format!("{} is not UTF-8 text", path.display())))?;
+    let file = sources.add(path.display().to_string(), text);
     let checked = prodc_compiler::check(file, sources.text(file));
     for d in checked.diagnostics.iter().filter(|d| d.is_error()) {
-        eprint!("{}", diagnostics::human(&sources, d));
+        eprint!("{}", diagnostics::human(sources, d));
     }
     checked.program.ok_or(Failure::Input)
+}
+
+fn compile(path: &PathBuf, output: &PathBuf, emit: Emit) -> Result<(), Failure> {
+    let compiled = prodc_ir::compiled::Compiled { program: load(path)? };
+    let bytes = match emit {
+        Emit::Binary => prodc_ir::compiled::encode(&compiled),
+        Emit::Json => {
+            let mut text = serde_json::to_string_pretty(&compiled).expect("programs serialize");
+            text.push('\n');
+            text.into_bytes()
+        }
+    };
+    std::fs::write(output, bytes)
+        .map_err(|e| Failure::Usage(format!("cannot write {}: {e}", output.display())))
+}
+
+fn run_rules(
+    path: &PathBuf,
+    facts: Option<&std::path::Path>,
+    watch: &[rules_run::WatchItem],
+    matches: Option<&str>,
+    strategy: rules_run::StrategyName,
+    limit: Option<u64>,
+) -> Result<(), Failure> {
+    let mut sources = Sources::default();
+    let mut program = load_into(path, &mut sources)?;
+    let mut extra = Vec::new();
+    if let Some(facts_path) = facts {
+        let text = read(&facts_path.to_path_buf())?;
+        let file = sources.add(facts_path.display().to_string(), text);
+        match prodc_compiler::parse_facts(&program, file, sources.text(file)) {
+            Ok((facts, symbols)) => {
+                program.symbols = symbols;
+                extra = facts;
+            }
+            Err(diags) => {
+                for d in &diags {
+                    eprint!("{}", diagnostics::human(&sources, d));
+                }
+                return Err(Failure::Input);
+            }
+        }
+    }
+    let job = rules_run::RulesRun { program, facts: extra, watch, strategy, limit, matches };
+    match rules_run::run(job) {
+        Ok(text) => {
+            print!("{text}");
+            Ok(())
+        }
+        Err(message) => {
+            eprintln!("error: {message}");
+            Err(Failure::Input)
+        }
+    }
 }
 
 fn graph(

@@ -2,3 +2,848 @@
 //!
 //! Consumes `prodc-ir`; knows nothing of syntax (no parser, no source text) and nothing of
 //! tasks or time (the runtime hosts it inside a conscious task).
+//!
+//! A [`Session`] builds one Rete network for a program's rules (or one task's), keeps the
+//! working memory (facts with time tags, CLIPS duplicate policy, truth maintenance for
+//! `insert logical`) and the agenda (salience, then the depth / breadth / LEX / MEA strategy,
+//! refraction), and runs match-select-act. Actions that change the working memory it executes
+//! itself; every other action is evaluated into a [`prodc_ir::eval::Effect`] and handed to the
+//! [`Host`]. Every expression is evaluated by `prodc_ir::eval`: the engine has no evaluator of
+//! its own. The design (network, unlinking, tie-breaking) is written up in `docs/engine.md`.
+
+pub mod clips_facts;
+
+mod agenda;
+mod hash;
+mod network;
+mod report;
+mod trace;
+mod wm;
+
+use std::rc::Rc;
+use std::sync::Arc;
+
+use prodc_ir::eval::{self, Effect, Env, EvalError};
+use prodc_ir::{
+    Action, Expr, FieldId, FnId, Program, Rule, RuleId, SignalId, SlotId, TaskId, TemplateId, Type, Value,
+    VarId,
+};
+
+pub use agenda::Strategy;
+pub use report::{MatchesReport, PatternMatches};
+pub use trace::{FactView, TraceEvent, Watch, render_effect, render_fact, render_trace};
+pub use wm::{Fact, FactId};
+
+use network::{Ctx, Functions, Loc, Network, RuleNet, Tok};
+use wm::FactStore;
+
+#[derive(Debug, Clone, PartialEq, thiserror::Error)]
+pub enum EngineError {
+    #[error("rule `{rule}` cannot be built: {message}")]
+    Build { rule: String, message: String },
+    #[error("unknown template #{0}")]
+    UnknownTemplate(u32),
+    #[error("unknown task #{0}")]
+    UnknownTask(u32),
+    #[error("unknown rule #{0}")]
+    UnknownRule(u32),
+    #[error("no such fact: {0:?}")]
+    UnknownFact(FactId),
+    #[error("`{template}` has {expected} slots, {got} given")]
+    Arity { template: String, expected: usize, got: usize },
+    #[error("slot `{template}.{slot}` is {expected:?}, got a {got:?}")]
+    SlotType { template: String, slot: String, expected: Type, got: Type },
+    #[error("template `{template}` has no slot #{slot}")]
+    UnknownSlot { template: String, slot: u32 },
+    #[error("no extern fn `{0}` in the program")]
+    UnknownFunction(String),
+    #[error("rule `{rule}`: {error}")]
+    Eval { rule: String, error: EvalError },
+    #[error("rule `{rule}`: {message}")]
+    Action { rule: String, message: String },
+    #[error("rule `{rule}`: the host failed: {message}")]
+    Host { rule: String, message: String },
+}
+
+/// Where the effects of firings go: the runtime (events, acks, messages, task variables, host
+/// calls, prints), or a test.
+pub trait Host {
+    fn effect(&mut self, effect: Effect) -> Result<(), String>;
+}
+
+/// A host that keeps every effect, for tests.
+#[derive(Clone, Debug, Default, PartialEq)]
+pub struct Recorder(pub Vec<Effect>);
+
+impl Host for Recorder {
+    fn effect(&mut self, effect: Effect) -> Result<(), String> {
+        self.0.push(effect);
+        Ok(())
+    }
+}
+
+/// A host that drops every effect (benchmarks).
+#[derive(Clone, Copy, Debug, Default)]
+pub struct NullHost;
+
+impl Host for NullHost {
+    fn effect(&mut self, _: Effect) -> Result<(), String> {
+        Ok(())
+    }
+}
+
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum StopReason {
+    /// The agenda is empty.
+    Empty,
+    /// A rule executed `halt`.
+    Halt,
+    /// The firing limit was reached.
+    Limit,
+}
+
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub struct RunOutcome {
+    /// Firings in this run.
+    pub fired: u64,
+    pub reason: StopReason,
+}
+
+/// An activation on the agenda.
+#[derive(Clone, Debug, PartialEq, Eq)]
+pub struct Activation {
+    pub rule: RuleId,
+    pub name: String,
+    pub salience: i32,
+    /// The token's facts, in pattern order (negated patterns contribute none).
+    pub facts: Vec<FactId>,
+    pub tags: Vec<u64>,
+}
+
+struct RuleEntry {
+    rule: Arc<Rule>,
+    net: RuleNet,
+}
+
+/// A rule engine session: network, working memory and agenda of one program (or one task).
+pub struct Session {
+    program: Arc<Program>,
+    net: Network,
+    facts: FactStore,
+    fns: Rc<Functions>,
+    rules: Vec<Option<RuleEntry>>,
+    fired: u64,
+    watch: Watch,
+    trace: Vec<TraceEvent>,
+    in_firing: bool,
+}
+
+/// A rule's variables, captured when it fires (CLIPS binds variables at the start of the RHS).
+struct RhsEnv {
+    values: Vec<Option<Value>>,
+    fns: Rc<Functions>,
+}
+
+impl Env for RhsEnv {
+    fn var(&self, var: VarId) -> Result<Value, EvalError> {
+        self.values.get(var.index()).cloned().flatten().ok_or(EvalError::Unavailable("unbound variables"))
+    }
+    fn call(&self, func: FnId, args: &[Value]) -> Result<Value, EvalError> {
+        self.fns.call(func, args)
+    }
+}
+
+fn type_ok(ty: Type, v: &Value, program: &Program) -> bool {
+    match (ty, v) {
+        (Type::Enum(e), Value::Enum(f, variant)) => {
+            e == *f && program.enums.get(e.index()).is_some_and(|d| (*variant as usize) < d.variants.len())
+        }
+        _ => v.ty() == ty,
+    }
+}
+
+impl Session {
+    /// Builds the network for every rule of the program; asserts nothing yet (rules without
+    /// patterns are activated at once, as after a CLIPS reset).
+    pub fn new(program: Arc<Program>) -> Result<Session, EngineError> {
+        let ids: Vec<RuleId> = (0..program.rules.len() as u32).map(RuleId).collect();
+        Session::with_rules(program, &ids)
+    }
+
+    /// Only the rules whose `Rule::task == Some(task)` (a conscious task's production system).
+    pub fn for_task(program: Arc<Program>, task: TaskId) -> Result<Session, EngineError> {
+        if task.index() >= program.tasks.len() {
+            return Err(EngineError::UnknownTask(task.0));
+        }
+        let ids: Vec<RuleId> = (0..program.rules.len() as u32)
+            .map(RuleId)
+            .filter(|r| program.rules[r.index()].task == Some(task))
+            .collect();
+        Session::with_rules(program, &ids)
+    }
+
+    fn with_rules(program: Arc<Program>, ids: &[RuleId]) -> Result<Session, EngineError> {
+        let names = program.functions.iter().map(|f| f.name.clone()).collect();
+        let mut s = Session {
+            program: program.clone(),
+            net: Network::new(),
+            facts: FactStore::default(),
+            fns: Rc::new(Functions { by_id: Default::default(), names }),
+            rules: (0..program.rules.len()).map(|_| None).collect(),
+            fired: 0,
+            watch: Watch::default(),
+            trace: Vec::new(),
+            in_firing: false,
+        };
+        for &id in ids {
+            let rule = Arc::new(program.rules[id.index()].clone());
+            s.install(id, rule)?;
+        }
+        Ok(s)
+    }
+
+    fn install(&mut self, id: RuleId, rule: Arc<Rule>) -> Result<(), EngineError> {
+        let ctx = Ctx { facts: &self.facts, fns: &self.fns };
+        let net = self
+            .net
+            .add_rule(id, &rule, &self.program, &ctx)
+            .map_err(|message| EngineError::Build { rule: rule.name.clone(), message })?;
+        if self.rules.len() <= id.index() {
+            self.rules.resize_with(id.index() + 1, || None);
+        }
+        self.rules[id.index()] = Some(RuleEntry { rule, net });
+        self.flush_activations();
+        self.after_change()
+    }
+
+    pub fn program(&self) -> &Arc<Program> {
+        &self.program
+    }
+
+    /// Clears the working memory and the agenda, then asserts `program.facts` (CLIPS reset).
+    /// Time tags start again from 1; ids of facts from before are invalid.
+    pub fn reset(&mut self) -> Result<(), EngineError> {
+        self.facts.clear();
+        self.net.stamp += 1;
+        let ctx = Ctx { facts: &self.facts, fns: &self.fns };
+        self.net.clear(&ctx);
+        self.flush_activations();
+        let program = self.program.clone();
+        for f in &program.facts {
+            self.validate(f.template, &f.slots)?;
+            self.assert_fact(f.template, f.slots.clone(), None);
+        }
+        self.after_change()
+    }
+
+    fn template(&self, id: TemplateId) -> Result<&prodc_ir::Template, EngineError> {
+        self.program.templates.get(id.index()).ok_or(EngineError::UnknownTemplate(id.0))
+    }
+
+    fn validate(&self, template: TemplateId, slots: &[Value]) -> Result<(), EngineError> {
+        let t = self.template(template)?;
+        if t.slots.len() != slots.len() {
+            return Err(EngineError::Arity {
+                template: t.name.clone(),
+                expected: t.slots.len(),
+                got: slots.len(),
+            });
+        }
+        for (def, v) in t.slots.iter().zip(slots) {
+            if !type_ok(def.ty, v, &self.program) {
+                return Err(EngineError::SlotType {
+                    template: t.name.clone(),
+                    slot: def.name.clone(),
+                    expected: def.ty,
+                    got: v.ty(),
+                });
+            }
+        }
+        Ok(())
+    }
+
+    /// Asserts a fact. A fact equal to a live one is not asserted again: its id is returned
+    /// (CLIPS duplicate policy); a logically supported fact asserted this way becomes
+    /// unconditional.
+    pub fn insert(&mut self, template: TemplateId, slots: Vec<Value>) -> Result<FactId, EngineError> {
+        self.validate(template, &slots)?;
+        let id = self.assert_fact(template, slots, None);
+        self.after_change()?;
+        Ok(id)
+    }
+
+    /// Changes slots of a fact in place: same id, new time tag; for matching it is a retract
+    /// and an assert (refraction starts afresh). If the new contents equal another live fact,
+    /// the modified fact is retracted instead (the assert half is a duplicate).
+    pub fn modify(&mut self, fact: FactId, changes: &[(SlotId, Value)]) -> Result<(), EngineError> {
+        let slots = self.changed_slots(fact, changes)?;
+        self.modify_fact(fact, slots);
+        self.after_change()
+    }
+
+    pub fn retract(&mut self, fact: FactId) -> Result<(), EngineError> {
+        if self.facts.get(fact).is_none() {
+            return Err(EngineError::UnknownFact(fact));
+        }
+        self.retract_fact(fact);
+        self.after_change()
+    }
+
+    /// Modifies the fact of `template` (the oldest, if there are several), inserting it
+    /// (defaults + changes) if there is none.
+    pub fn rewrite(
+        &mut self,
+        template: TemplateId,
+        changes: &[(SlotId, Value)],
+    ) -> Result<FactId, EngineError> {
+        let id = self.rewrite_fact(template, changes)?;
+        self.after_change()?;
+        Ok(id)
+    }
+
+    fn rewrite_fact(
+        &mut self,
+        template: TemplateId,
+        changes: &[(SlotId, Value)],
+    ) -> Result<FactId, EngineError> {
+        match self.facts.oldest_of(template) {
+            Some(id) => {
+                let slots = self.changed_slots(id, changes)?;
+                Ok(self.modify_fact(id, slots))
+            }
+            None => {
+                let mut slots: Vec<Value> =
+                    self.template(template)?.slots.iter().map(|s| s.default.clone()).collect();
+                self.apply_changes(template, &mut slots, changes)?;
+                self.validate(template, &slots)?;
+                Ok(self.assert_fact(template, slots, None))
+            }
+        }
+    }
+
+    fn apply_changes(
+        &self,
+        template: TemplateId,
+        slots: &mut [Value],
+        changes: &[(SlotId, Value)],
+    ) -> Result<(), EngineError> {
+        for (slot, v) in changes {
+            let Some(target) = slots.get_mut(slot.index()) else {
+                return Err(EngineError::UnknownSlot {
+                    template: self.template(template)?.name.clone(),
+                    slot: slot.0,
+                });
+            };
+            *target = v.clone();
+        }
+        Ok(())
+    }
+
+    fn changed_slots(&self, fact: FactId, changes: &[(SlotId, Value)]) -> Result<Vec<Value>, EngineError> {
+        let f = self.facts.fact(fact).ok_or(EngineError::UnknownFact(fact))?;
+        let mut slots = f.slots.clone();
+        self.apply_changes(f.template, &mut slots, changes)?;
+        self.validate(f.template, &slots)?;
+        Ok(slots)
+    }
+
+    fn view(&self, id: FactId) -> Option<FactView> {
+        self.facts.fact(id).map(|f| FactView {
+            tag: f.time_tag,
+            template: f.template,
+            slots: f.slots.clone(),
+        })
+    }
+
+    /// Asserts (or finds the duplicate of) a fact; `logical` is the supporting activation.
+    fn assert_fact(&mut self, template: TemplateId, slots: Vec<Value>, logical: Option<u64>) -> FactId {
+        if let Some(dup) = self.facts.find_duplicate(template, &slots) {
+            if let Some(e) = self.facts.get_mut(dup) {
+                match logical {
+                    None => e.unconditional = true,
+                    Some(serial) if !e.unconditional => {
+                        e.support += 1;
+                        self.net.supports.entry(serial).or_default().push(dup);
+                    }
+                    Some(_) => {}
+                }
+            }
+            return dup;
+        }
+        self.net.stamp += 1;
+        let id = self.facts.add(template, slots, logical.is_none());
+        if let Some(serial) = logical {
+            if let Some(e) = self.facts.get_mut(id) {
+                e.support = 1;
+            }
+            self.net.supports.entry(serial).or_default().push(id);
+        }
+        if self.watch.facts || (self.watch.rules && self.in_firing) {
+            let fact = self.view(id).expect("just asserted");
+            self.trace.push(TraceEvent::Assert { fact, in_firing: self.in_firing });
+        }
+        let ctx = Ctx { facts: &self.facts, fns: &self.fns };
+        self.net.add_fact(id, &ctx);
+        self.flush_activations();
+        id
+    }
+
+    fn retract_fact(&mut self, id: FactId) {
+        if self.facts.get(id).is_none() {
+            return;
+        }
+        self.net.stamp += 1;
+        if self.watch.facts || (self.watch.rules && self.in_firing) {
+            let fact = self.view(id).expect("live");
+            self.trace.push(TraceEvent::Retract { fact, in_firing: self.in_firing });
+        }
+        let ctx = Ctx { facts: &self.facts, fns: &self.fns };
+        self.net.remove_fact(id, &ctx);
+        self.facts.remove(id);
+        self.flush_activations();
+    }
+
+    /// Returns the fact that holds the new contents (the duplicate, if there was one).
+    fn modify_fact(&mut self, id: FactId, slots: Vec<Value>) -> FactId {
+        let Some(entry) = self.facts.get(id) else { return id };
+        let template = entry.fact.template;
+        if let Some(dup) = self.facts.find_duplicate(template, &slots)
+            && dup != id
+        {
+            self.retract_fact(id);
+            return dup;
+        }
+        let old_tag = entry.fact.time_tag;
+        self.net.stamp += 1;
+        let ctx = Ctx { facts: &self.facts, fns: &self.fns };
+        self.net.remove_fact(id, &ctx);
+        self.facts.update(id, slots);
+        let ctx = Ctx { facts: &self.facts, fns: &self.fns };
+        self.net.add_fact(id, &ctx);
+        if self.watch.facts || (self.watch.rules && self.in_firing) {
+            let fact = self.view(id).expect("live");
+            self.trace.push(TraceEvent::Modify { fact, old_tag, in_firing: self.in_firing });
+        }
+        self.flush_activations();
+        id
+    }
+
+    fn rule_name(&self, id: RuleId) -> String {
+        self.rules
+            .get(id.index())
+            .and_then(Option::as_ref)
+            .map_or_else(|| format!("#{}", id.0), |e| e.rule.name.clone())
+    }
+
+    fn flush_activations(&mut self) {
+        if self.net.activation_log.is_empty() {
+            return;
+        }
+        let log = std::mem::take(&mut self.net.activation_log);
+        for change in log {
+            let rule = self.rule_name(change.rule);
+            let in_firing = self.in_firing;
+            self.trace.push(if change.added {
+                TraceEvent::Activate { rule, tags: change.tags, in_firing }
+            } else {
+                TraceEvent::Deactivate { rule, tags: change.tags, in_firing }
+            });
+        }
+    }
+
+    /// Truth maintenance, then the errors matching met: after every top-level change.
+    fn after_change(&mut self) -> Result<(), EngineError> {
+        loop {
+            let lost = std::mem::take(&mut self.net.lost_support);
+            if lost.is_empty() {
+                break;
+            }
+            for f in lost {
+                let Some(e) = self.facts.get_mut(f) else { continue };
+                e.support = e.support.saturating_sub(1);
+                if e.support == 0 && !e.unconditional {
+                    self.retract_fact(f);
+                }
+            }
+        }
+        if self.net.errors.is_empty() {
+            return Ok(());
+        }
+        let (rule, error) = self.net.errors.remove(0);
+        self.net.errors.clear();
+        Err(EngineError::Eval { rule: self.rule_name(rule), error })
+    }
+
+    pub fn fact(&self, id: FactId) -> Option<&Fact> {
+        self.facts.fact(id)
+    }
+
+    /// The live facts, in time-tag order.
+    pub fn facts(&self) -> impl Iterator<Item = (FactId, &Fact)> {
+        self.facts.iter()
+    }
+
+    pub fn fact_count(&self) -> usize {
+        self.facts.len()
+    }
+
+    /// Registers the implementation of a program's `extern fn` (used in tests and actions).
+    pub fn register_fn(
+        &mut self,
+        name: &str,
+        f: impl Fn(&[Value]) -> Result<Value, String> + 'static,
+    ) -> Result<(), EngineError> {
+        let id = self
+            .program
+            .functions
+            .iter()
+            .position(|h| h.name == name)
+            .ok_or_else(|| EngineError::UnknownFunction(name.to_string()))?;
+        Rc::make_mut(&mut self.fns).by_id.insert(FnId(id as u32), Rc::new(f));
+        Ok(())
+    }
+
+    pub fn set_strategy(&mut self, strategy: Strategy) {
+        self.net.set_strategy(strategy);
+    }
+
+    pub fn strategy(&self) -> Strategy {
+        self.net.strategy
+    }
+
+    pub fn set_watch(&mut self, watch: Watch) {
+        self.watch = watch;
+        self.net.watch_activations = watch.activations;
+    }
+
+    pub fn take_trace(&mut self) -> Vec<TraceEvent> {
+        std::mem::take(&mut self.trace)
+    }
+
+    /// Renders and clears the trace.
+    pub fn take_trace_text(&mut self) -> String {
+        let events = self.take_trace();
+        render_trace(&events, &self.program)
+    }
+
+    /// The agenda, in firing order.
+    pub fn agenda(&self) -> Vec<Activation> {
+        self.net
+            .agenda_entries()
+            .into_iter()
+            .map(|(rule, salience, tok)| Activation {
+                rule,
+                name: self.rule_name(rule),
+                salience,
+                facts: tok.to_vec(),
+                tags: tok.iter().map(|&f| self.facts.tag(f)).collect(),
+            })
+            .collect()
+    }
+
+    /// Every (rule, token) that matches now, fired or not, sorted: the conflict set without
+    /// refraction. The differential test compares it with a naive matcher.
+    pub fn conflict_set(&self) -> Vec<(RuleId, Vec<FactId>)> {
+        let mut out: Vec<(RuleId, Vec<FactId>)> = self
+            .rules
+            .iter()
+            .enumerate()
+            .filter_map(|(i, e)| e.as_ref().map(|e| (RuleId(i as u32), e)))
+            .flat_map(|(id, e)| {
+                self.net.terminal_tokens(e.net.terminal).into_iter().map(move |t| (id, t.to_vec()))
+            })
+            .collect();
+        out.sort();
+        out
+    }
+
+    /// Adds a rule to a running session; it sees the facts already asserted.
+    pub fn add_rule(&mut self, rule: Rule) -> Result<RuleId, EngineError> {
+        let id = RuleId(self.rules.len() as u32);
+        self.install(id, Arc::new(rule))?;
+        Ok(id)
+    }
+
+    /// Removes a rule: its activations go, and logical facts only it supported are retracted.
+    pub fn remove_rule(&mut self, id: RuleId) -> Result<(), EngineError> {
+        let entry =
+            self.rules.get_mut(id.index()).and_then(Option::take).ok_or(EngineError::UnknownRule(id.0))?;
+        self.net.remove_rule(&entry.net);
+        // Names are looked up while flushing: keep the rule's name reachable until then.
+        self.rules[id.index()] = Some(entry);
+        self.flush_activations();
+        self.rules[id.index()] = None;
+        self.after_change()
+    }
+
+    pub fn rule(&self, id: RuleId) -> Option<&Rule> {
+        self.rules.get(id.index()).and_then(Option::as_ref).map(|e| &*e.rule)
+    }
+
+    /// What the rule's part of the network holds (CLIPS `matches`).
+    pub fn matches(&self, rule: RuleId) -> MatchesReport {
+        let Some(entry) = self.rules.get(rule.index()).and_then(Option::as_ref) else {
+            return MatchesReport {
+                rule: format!("#{} (not in this session)", rule.0),
+                patterns: Vec::new(),
+                partial: Vec::new(),
+                activations: Vec::new(),
+            };
+        };
+        let tags = |toks: Vec<Tok>| {
+            let mut v: Vec<Vec<u64>> =
+                toks.iter().map(|t| t.iter().map(|&f| self.facts.tag(f)).collect()).collect();
+            v.sort();
+            v
+        };
+        let patterns = entry
+            .net
+            .patterns
+            .iter()
+            .map(|&(alpha, template, nested)| {
+                let mut facts: Vec<u64> =
+                    self.net.alpha_facts(alpha).iter().map(|&f| self.facts.tag(f)).collect();
+                facts.sort();
+                PatternMatches {
+                    template: self
+                        .program
+                        .templates
+                        .get(template.index())
+                        .map_or("?".into(), |t| t.name.clone()),
+                    nested,
+                    facts,
+                }
+            })
+            .collect();
+        let partial = entry.net.top_nodes.iter().map(|&n| tags(self.net.node_tokens(n))).collect();
+        MatchesReport {
+            rule: entry.rule.name.clone(),
+            patterns,
+            partial,
+            activations: tags(self.net.pending(entry.net.terminal)),
+        }
+    }
+
+    /// How many alpha memories and beta nodes (root and terminals included) the network has:
+    /// what node sharing saves shows here.
+    pub fn network_size(&self) -> (usize, usize) {
+        (self.net.alpha_count(), self.net.node_count())
+    }
+
+    /// How many times a node was activated (from the left or the right) since the session was
+    /// made: with unlinking, an insert visits only nodes whose other side is non-empty.
+    pub fn match_visits(&self) -> u64 {
+        self.net.visits
+    }
+
+    /// Total firings since the session was made.
+    pub fn fired(&self) -> u64 {
+        self.fired
+    }
+
+    /// Match-select-act until the agenda is empty, a rule halts, or `limit` firings.
+    pub fn run(&mut self, limit: Option<u64>, host: &mut dyn Host) -> Result<RunOutcome, EngineError> {
+        let mut fired = 0;
+        loop {
+            if limit.is_some_and(|l| fired >= l) {
+                return Ok(RunOutcome { fired, reason: StopReason::Limit });
+            }
+            let Some((rule, tok, serial)) = self.net.pop() else {
+                return Ok(RunOutcome { fired, reason: StopReason::Empty });
+            };
+            fired += 1;
+            self.fired += 1;
+            let halted = self.fire(rule, tok, serial, host);
+            self.in_firing = false;
+            if halted? {
+                return Ok(RunOutcome { fired, reason: StopReason::Halt });
+            }
+        }
+    }
+
+    fn fire(
+        &mut self,
+        rule_id: RuleId,
+        tok: Tok,
+        serial: u64,
+        host: &mut dyn Host,
+    ) -> Result<bool, EngineError> {
+        let Some(entry) = self.rules.get(rule_id.index()).and_then(Option::as_ref) else {
+            return Err(EngineError::UnknownRule(rule_id.0));
+        };
+        let rule = entry.rule.clone();
+        let terminal = entry.net.terminal;
+        let mut values = vec![None; rule.vars.len()];
+        let mut fact_vars = vec![None; rule.vars.len()];
+        for (v, loc) in entry.net.locs.iter().enumerate() {
+            let Some(Loc { pos, slot }) = *loc else { continue };
+            let Some(&fid) = tok.get(pos as usize) else { continue };
+            match slot {
+                None => fact_vars[v] = Some(fid),
+                Some(s) => values[v] = self.facts.fact(fid).and_then(|f| f.slots.get(s.index()).cloned()),
+            }
+        }
+        if self.watch.rules {
+            let facts = tok.iter().filter_map(|&f| self.view(f)).collect();
+            self.trace.push(TraceEvent::Fire { cycle: self.fired, rule: rule.name.clone(), facts });
+        }
+        self.in_firing = true;
+        let env = RhsEnv { values, fns: self.fns.clone() };
+        let eval_err = |error: EvalError| EngineError::Eval { rule: rule.name.clone(), error };
+        let action_err = |message: String| EngineError::Action { rule: rule.name.clone(), message };
+        let mut halted = false;
+        for action in &rule.actions {
+            match action {
+                Action::Insert { template, slots, logical } => {
+                    let values = self.slot_values(*template, slots, &env).map_err(|e| match e {
+                        Ok(error) => eval_err(error),
+                        Err(message) => action_err(message),
+                    })?;
+                    if *logical {
+                        // Support that is already gone (the RHS retracted one of its facts)
+                        // supports nothing.
+                        if self.net.activation_alive(terminal, &tok, serial) {
+                            self.assert_fact(*template, values, Some(serial));
+                        }
+                    } else {
+                        self.assert_fact(*template, values, None);
+                    }
+                }
+                Action::Modify { fact, slots } => {
+                    let id = self.fact_var(&fact_vars, *fact, &rule)?;
+                    let changes = self.changes(slots, &env).map_err(eval_err)?;
+                    let new = self.changed_slots(id, &changes).map_err(|e| action_err(e.to_string()))?;
+                    self.modify_fact(id, new);
+                }
+                Action::Retract { fact } => {
+                    let id = self.fact_var(&fact_vars, *fact, &rule)?;
+                    self.retract_fact(id);
+                }
+                Action::Rewrite { template, slots } => {
+                    let changes = self.changes(slots, &env).map_err(eval_err)?;
+                    self.rewrite_fact(*template, &changes).map_err(|e| action_err(e.to_string()))?;
+                }
+                Action::Send { signal, to, args } => {
+                    let args = self
+                        .signal_args(*signal, args, &env)
+                        .map_err(|e| e.map_or_else(action_err, eval_err))?;
+                    self.effect(Effect::Send { signal: *signal, to: *to, args }, host, &rule)?;
+                }
+                Action::Ack { signal, args } => {
+                    let args = self
+                        .signal_args(*signal, args, &env)
+                        .map_err(|e| e.map_or_else(action_err, eval_err))?;
+                    self.effect(Effect::Ack { signal: *signal, args }, host, &rule)?;
+                }
+                Action::Post { signal, args } => {
+                    let args = self
+                        .signal_args(*signal, args, &env)
+                        .map_err(|e| e.map_or_else(action_err, eval_err))?;
+                    self.effect(Effect::Post { signal: *signal, args }, host, &rule)?;
+                }
+                Action::Set { var, value } => {
+                    let value = eval::eval(value, &env).map_err(eval_err)?;
+                    self.effect(Effect::Set { var: *var, value }, host, &rule)?;
+                }
+                Action::Call { func, args } => {
+                    let args = args
+                        .iter()
+                        .map(|a| eval::eval(a, &env))
+                        .collect::<Result<Vec<_>, _>>()
+                        .map_err(eval_err)?;
+                    self.effect(Effect::Call { func: *func, args }, host, &rule)?;
+                }
+                Action::Print { parts } => {
+                    let mut text = String::new();
+                    for p in parts {
+                        match eval::eval(p, &env).map_err(eval_err)? {
+                            Value::Str(s) => text.push_str(&s),
+                            v => text.push_str(&v.display(&*self.program).to_string()),
+                        }
+                    }
+                    self.effect(Effect::Print(text), host, &rule)?;
+                }
+                Action::Halt => {
+                    halted = true;
+                    if self.watch.rules {
+                        self.trace.push(TraceEvent::Halt);
+                    }
+                }
+            }
+            self.after_change()?;
+        }
+        Ok(halted)
+    }
+
+    fn fact_var(&self, fact_vars: &[Option<FactId>], var: VarId, rule: &Rule) -> Result<FactId, EngineError> {
+        let id = fact_vars.get(var.index()).copied().flatten().ok_or_else(|| EngineError::Action {
+            rule: rule.name.clone(),
+            message: format!("variable #{} is not a fact variable", var.0),
+        })?;
+        if self.facts.get(id).is_none() {
+            return Err(EngineError::Action {
+                rule: rule.name.clone(),
+                message: format!(
+                    "fact ?{} was retracted earlier in this firing",
+                    rule.vars.get(var.index()).map_or("?", |d| d.name.as_str())
+                ),
+            });
+        }
+        Ok(id)
+    }
+
+    fn changes(&self, slots: &[(SlotId, Expr)], env: &RhsEnv) -> Result<Vec<(SlotId, Value)>, EvalError> {
+        slots.iter().map(|(s, e)| Ok((*s, eval::eval(e, env)?))).collect()
+    }
+
+    /// A template's defaults overridden by the action's slot expressions, type-checked.
+    /// `Err(Ok(_))` is an evaluation error, `Err(Err(_))` a malformed action.
+    fn slot_values(
+        &self,
+        template: TemplateId,
+        slots: &[(SlotId, Expr)],
+        env: &RhsEnv,
+    ) -> Result<Vec<Value>, Result<EvalError, String>> {
+        let t = self.template(template).map_err(|e| Err(e.to_string()))?;
+        let mut values: Vec<Value> = t.slots.iter().map(|s| s.default.clone()).collect();
+        for (slot, e) in slots {
+            let v = eval::eval(e, env).map_err(Ok)?;
+            let target = values
+                .get_mut(slot.index())
+                .ok_or_else(|| Err(format!("template `{}` has no slot #{}", t.name, slot.0)))?;
+            *target = v;
+        }
+        self.validate(template, &values).map_err(|e| Err(e.to_string()))?;
+        Ok(values)
+    }
+
+    /// Every field of the signal, defaults filled in, in field order.
+    fn signal_args(
+        &self,
+        signal: SignalId,
+        args: &[(FieldId, Expr)],
+        env: &RhsEnv,
+    ) -> Result<Vec<Value>, Result<EvalError, String>> {
+        let sig = self
+            .program
+            .signals
+            .get(signal.index())
+            .ok_or_else(|| Err(format!("unknown signal #{}", signal.0)))?;
+        let mut values: Vec<Value> = sig.fields.iter().map(|f| f.default.clone()).collect();
+        for (field, e) in args {
+            let v = eval::eval(e, env).map_err(Ok)?;
+            let target = values
+                .get_mut(field.index())
+                .ok_or_else(|| Err(format!("signal `{}` has no field #{}", sig.name, field.0)))?;
+            *target = v;
+        }
+        Ok(values)
+    }
+
+    fn effect(&mut self, effect: Effect, host: &mut dyn Host, rule: &Rule) -> Result<(), EngineError> {
+        if self.watch.rules {
+            self.trace.push(TraceEvent::Effect { effect: effect.clone() });
+        }
+        host.effect(effect).map_err(|message| EngineError::Host { rule: rule.name.clone(), message })
+    }
+}

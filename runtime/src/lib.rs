@@ -5,8 +5,8 @@
 //! Knows nothing of syntax and nothing of any particular robot: control tasks are reached only
 //! through the hardware-interface trait.
 //!
-//! It does not know the rule engine either: a conscious task's production system is reached
-//! through [`ProductionSystem`] (implemented over `prodc-engine` by whoever wires the two), and
+//! A conscious task's production system is reached through [`ProductionSystem`], which
+//! [`EngineProduction`] implements over `prodc-engine`'s Rete engine; and
 //! every expression is evaluated by the IR's one interpreter, [`prodc_ir::eval`]. Time is
 //! simulated (integer microseconds, no wall clock) and every collection that reaches an output
 //! is ordered, so the same program, inputs and hardware script give a byte-identical trace.
@@ -14,6 +14,7 @@
 //! transport can replace the in-process one without touching task code. The design, the
 //! scheduling and the trace format are described in `docs/runtime.md`.
 
+mod engine;
 pub mod hardware;
 pub mod production;
 pub mod routes;
@@ -22,6 +23,7 @@ pub mod tmdb;
 pub mod trace;
 pub mod transport;
 
+pub use engine::EngineProduction;
 pub use hardware::{Hardware, HardwareCtx, HardwareOutput, Request, ScriptedHardware};
 pub use production::{EffectSink, ProductionSystem};
 pub use routes::{RouteCount, declared_routes};

@@ -13,14 +13,12 @@ use crate::{IR_VERSION, Program};
 pub const MAGIC: [u8; 8] = *b"PRODC\0IR";
 const HEADER: usize = 16;
 
-/// What a compiled file holds.
+/// What a compiled file holds: the checked program — templates, rules in the IR's normalized
+/// form (from which the engine builds its Rete network deterministically), signals, and the
+/// tasks' state-machine tables.
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 pub struct Compiled {
-    /// The checked program: templates, rules, signals and the tasks' state-machine tables.
     pub program: Program,
-    /// The Rete network built from the program's rules, in the engine's own serialized form
-    /// (the engine versions it); empty when the program has no rules.
-    pub network: Vec<u8>,
 }
 
 #[derive(Debug, PartialEq, Eq)]
@@ -89,7 +87,7 @@ mod tests {
     fn sample() -> Compiled {
         let mut program = Program::default();
         program.symbols.intern("nil");
-        Compiled { program, network: vec![1, 2, 3] }
+        Compiled { program }
     }
 
     #[test]

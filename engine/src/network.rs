@@ -1,0 +1,1568 @@
+//! The Rete network: alpha memories with hashed constant dispatch, beta nodes (joins with hashed
+//! equality indices, negative/exists nodes, NCC groups, tests, terminals), sharing, left/right
+//! unlinking and the agenda. `docs/engine.md` describes the design; the comments here say why
+//! the order of operations is what it is.
+//!
+//! Tokens are tuples of the facts matched by the positive patterns so far (`Rc<[FactId]>`);
+//! a variable is located by (position in the token, slot). Memories are sets of tokens, so a
+//! token is removed by recomputing it (parent token + fact) rather than by walking a token tree.
+
+use std::cmp::Reverse;
+use std::collections::{BTreeMap, BTreeSet};
+use std::rc::Rc;
+
+use smallvec::SmallVec;
+
+use prodc_ir::eval::{self, Env, EvalError};
+use prodc_ir::{
+    CmpOp, Condition, Constraint, Expr, FnId, Pattern, Program, Rule, RuleId, SlotId, TemplateId, Type,
+    Value, VarId,
+};
+
+use crate::agenda::{AgendaKey, Strategy, agenda_key};
+use crate::hash::{Bag, FxMap, IndexedSet};
+use crate::wm::{Fact, FactId, FactStore};
+
+pub(crate) type Tok = Rc<[FactId]>;
+
+/// Host functions callable from expressions, by the program's function id.
+pub(crate) type HostFnBox = Rc<dyn Fn(&[Value]) -> Result<Value, String>>;
+
+#[derive(Default, Clone)]
+pub(crate) struct Functions {
+    pub by_id: BTreeMap<FnId, HostFnBox>,
+    pub names: Vec<String>,
+}
+
+impl Functions {
+    pub fn call(&self, func: FnId, args: &[Value]) -> Result<Value, EvalError> {
+        match self.by_id.get(&func) {
+            Some(f) => f(args).map_err(EvalError::Host),
+            None => Err(EvalError::Host(format!(
+                "no host function registered for `{}`",
+                self.names.get(func.index()).map_or("?", String::as_str)
+            ))),
+        }
+    }
+}
+
+/// What matching reads: the facts and the host functions.
+pub(crate) struct Ctx<'a> {
+    pub facts: &'a FactStore,
+    pub fns: &'a Functions,
+}
+
+#[derive(Clone, Copy, Debug, PartialEq, Eq, PartialOrd, Ord, Hash)]
+pub(crate) struct NodeId(pub u32);
+#[derive(Clone, Copy, Debug, PartialEq, Eq, PartialOrd, Ord, Hash)]
+pub(crate) struct AlphaId(pub u32);
+
+/// Where a variable's value lives: the fact at `pos` of the token (the candidate fact when
+/// `pos` is the token's length), and its slot (`None` for a fact variable).
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Hash)]
+pub(crate) struct Loc {
+    pub pos: u32,
+    pub slot: Option<SlotId>,
+}
+
+/// One component of a hash key.
+#[derive(Clone, Debug, PartialEq, Eq, Hash)]
+enum Atom {
+    V(Value),
+    F(FactId),
+}
+
+/// Join keys are one or two values almost always: kept inline, no allocation per lookup.
+type Key = SmallVec<[Atom; 2]>;
+/// Buckets copied out of an index before the network is changed.
+type Toks = SmallVec<[Tok; 8]>;
+type Facts = SmallVec<[FactId; 8]>;
+type Nodes = SmallVec<[NodeId; 8]>;
+
+/// How a beta memory index computes a token's key.
+#[derive(Clone, Debug, PartialEq, Eq, Hash)]
+enum KeyPart {
+    Slot(u32, SlotId),
+    /// The fact itself: NCC partners are indexed by their owner-token prefix.
+    Fact(u32),
+}
+
+struct Index<T: std::hash::Hash + Eq + Clone, S> {
+    spec: S,
+    map: FxMap<Key, Bag<T>>,
+    /// Nodes reading it; an index nobody reads is not maintained.
+    refs: u32,
+}
+
+#[derive(Clone, Debug, PartialEq)]
+enum AlphaRhs {
+    Const(Value),
+    /// An expression whose variables are `VarId(slot index)` of the same fact.
+    Intra(Expr),
+}
+
+#[derive(Clone, Debug, PartialEq)]
+struct AlphaTest {
+    slot: SlotId,
+    op: CmpOp,
+    rhs: AlphaRhs,
+}
+
+struct AlphaMem {
+    template: TemplateId,
+    tests: Vec<AlphaTest>,
+    facts: IndexedSet<FactId>,
+    indices: Vec<Index<FactId, Vec<SlotId>>>,
+    /// Every node with this memory as right input.
+    successors: Vec<NodeId>,
+    /// The successors whose left memory is non-empty (right unlinking), deepest first.
+    linked: BTreeSet<(Reverse<u32>, NodeId)>,
+    dispatch: Option<(SlotId, Value)>,
+    share_key: String,
+    refs: u32,
+    rule: RuleId,
+}
+
+#[derive(Default)]
+struct TemplateDispatch {
+    unindexed: Vec<AlphaId>,
+    indexed: BTreeMap<SlotId, FxMap<Value, Vec<AlphaId>>>,
+}
+
+/// `slot op rhs` between the candidate fact and the token.
+#[derive(Clone, Debug, PartialEq)]
+struct BetaTest {
+    slot: SlotId,
+    op: CmpOp,
+    rhs: Expr,
+}
+
+struct JoinData {
+    alpha: AlphaId,
+    left_index: usize,
+    right_index: usize,
+    tests: Vec<BetaTest>,
+    /// Locations of the tests' variables (`VarId(i)` is `locs[i]`).
+    locs: Vec<Loc>,
+}
+
+pub(crate) struct Act {
+    pub serial: u64,
+    pub stamp: u64,
+    pub tags: Vec<u64>,
+    /// `Some` while on the agenda; `None` once fired (refraction).
+    pub key: Option<AgendaKey>,
+}
+
+enum Kind {
+    Root,
+    Join(JoinData),
+    Neg {
+        join: JoinData,
+        counts: FxMap<Tok, u32>,
+        exists: bool,
+    },
+    Ncc {
+        partner: NodeId,
+        partner_index: usize,
+        counts: FxMap<Tok, u32>,
+        exists: bool,
+    },
+    Test {
+        expr: Expr,
+        locs: Vec<Loc>,
+    },
+    /// Never matches: an empty `not {}`.
+    Never,
+    Terminal {
+        rule: RuleId,
+        salience: i32,
+        acts: FxMap<Tok, Act>,
+    },
+}
+
+struct Memory {
+    tokens: IndexedSet<Tok>,
+    indices: Vec<Index<Tok, Vec<KeyPart>>>,
+}
+
+struct Node {
+    parent: Option<NodeId>,
+    kind: Kind,
+    depth: u32,
+    /// Length of the tokens this node outputs.
+    len: u32,
+    memory: Memory,
+    all_children: Vec<NodeId>,
+    /// Children that receive left activations: all but joins whose alpha memory is empty (left
+    /// unlinking).
+    children: BTreeSet<NodeId>,
+    share_key: Option<String>,
+    refs: u32,
+    rule: RuleId,
+}
+
+/// Something that happened to the conflict set, for `watch activations`.
+#[derive(Clone, Debug, PartialEq)]
+pub(crate) struct ActivationChange {
+    pub added: bool,
+    pub rule: RuleId,
+    pub facts: Vec<FactId>,
+    pub tags: Vec<u64>,
+}
+
+/// What the session knows of one rule's place in the network.
+pub(crate) struct RuleNet {
+    pub terminal: NodeId,
+    /// Where each top-level variable is (RHS bindings).
+    pub locs: Vec<Option<Loc>>,
+    nodes: Vec<NodeId>,
+    alphas: Vec<AlphaId>,
+    /// For `matches`: every pattern's alpha memory (nested ones flagged) and the node after
+    /// each top-level condition.
+    pub patterns: Vec<(AlphaId, TemplateId, bool)>,
+    pub top_nodes: Vec<NodeId>,
+}
+
+pub(crate) struct Network {
+    nodes: Vec<Option<Node>>,
+    alphas: Vec<Option<AlphaMem>>,
+    dispatch: BTreeMap<TemplateId, TemplateDispatch>,
+    share: FxMap<String, NodeId>,
+    alpha_share: FxMap<String, AlphaId>,
+    fact_alphas: FxMap<FactId, Vec<AlphaId>>,
+    pub agenda: BTreeMap<AgendaKey, (NodeId, Tok)>,
+    pub strategy: Strategy,
+    /// The stamp of the working-memory change being propagated.
+    pub stamp: u64,
+    next_serial: u64,
+    /// Truth maintenance: activation serial -> facts it logically supports.
+    pub supports: FxMap<u64, Vec<FactId>>,
+    /// Facts that lost one support during the last propagation.
+    pub lost_support: Vec<FactId>,
+    pub watch_activations: bool,
+    pub activation_log: Vec<ActivationChange>,
+    /// Evaluation errors met while matching (the test counts as failed): the rule and error.
+    pub errors: Vec<(RuleId, EvalError)>,
+    /// Node activations (left and right) so far: what unlinking saves shows here.
+    pub visits: u64,
+}
+
+const ROOT: NodeId = NodeId(0);
+
+struct MatchEnv<'a> {
+    ctx: &'a Ctx<'a>,
+    tok: &'a [FactId],
+    extra: Option<FactId>,
+    locs: &'a [Loc],
+}
+
+impl Env for MatchEnv<'_> {
+    fn var(&self, var: VarId) -> Result<Value, EvalError> {
+        let loc = self.locs.get(var.index()).ok_or(EvalError::Unavailable("unlocated variables"))?;
+        let fact = match self.tok.get(loc.pos as usize) {
+            Some(&f) => f,
+            None => self.extra.ok_or(EvalError::Unavailable("unbound variables"))?,
+        };
+        let slot = loc.slot.ok_or(EvalError::Unavailable("values of fact variables"))?;
+        let fact = self.ctx.facts.fact(fact).ok_or(EvalError::Unavailable("retracted facts"))?;
+        fact.slots.get(slot.index()).cloned().ok_or(EvalError::Type("slot out of range"))
+    }
+    fn call(&self, func: FnId, args: &[Value]) -> Result<Value, EvalError> {
+        self.ctx.fns.call(func, args)
+    }
+}
+
+struct FactEnv<'a> {
+    ctx: &'a Ctx<'a>,
+    fact: &'a Fact,
+}
+
+impl Env for FactEnv<'_> {
+    fn var(&self, var: VarId) -> Result<Value, EvalError> {
+        self.fact.slots.get(var.index()).cloned().ok_or(EvalError::Type("slot out of range"))
+    }
+    fn call(&self, func: FnId, args: &[Value]) -> Result<Value, EvalError> {
+        self.ctx.fns.call(func, args)
+    }
+}
+
+fn run_beta_tests(j: &JoinData, tok: &[FactId], fact: FactId, ctx: &Ctx) -> Result<bool, EvalError> {
+    if j.tests.is_empty() {
+        return Ok(true);
+    }
+    let Some(f) = ctx.facts.fact(fact) else { return Ok(false) };
+    let env = MatchEnv { ctx, tok, extra: Some(fact), locs: &j.locs };
+    for t in &j.tests {
+        let Some(lhs) = f.slots.get(t.slot.index()) else { return Ok(false) };
+        let rhs = eval::eval(&t.rhs, &env)?;
+        if !eval::compare(t.op, lhs, &rhs)? {
+            return Ok(false);
+        }
+    }
+    Ok(true)
+}
+
+fn extend(tok: &[FactId], fact: FactId) -> Tok {
+    let mut v = Vec::with_capacity(tok.len() + 1);
+    v.extend_from_slice(tok);
+    v.push(fact);
+    v.into()
+}
+
+fn new_memory() -> Memory {
+    Memory { tokens: IndexedSet::default(), indices: Vec::new() }
+}
+
+fn token_key(spec: &[KeyPart], tok: &[FactId], facts: &FactStore) -> Key {
+    spec.iter()
+        .map(|p| match *p {
+            KeyPart::Fact(pos) => Atom::F(tok[pos as usize]),
+            KeyPart::Slot(pos, slot) => Atom::V(
+                facts
+                    .fact(tok[pos as usize])
+                    .and_then(|f| f.slots.get(slot.index()).cloned())
+                    .unwrap_or(Value::Bool(false)),
+            ),
+        })
+        .collect()
+}
+
+fn fact_key(spec: &[SlotId], fact: &Fact) -> Key {
+    spec.iter().map(|s| Atom::V(fact.slots.get(s.index()).cloned().unwrap_or(Value::Bool(false)))).collect()
+}
+
+fn collect_vars(e: &Expr, out: &mut Vec<VarId>) {
+    match e {
+        Expr::Var(v) => out.push(*v),
+        Expr::Const(_) | Expr::TaskVar(_) | Expr::Data(_) => {}
+        Expr::Component(e, _) | Expr::Unary(_, e) => collect_vars(e, out),
+        Expr::Binary(_, a, b) => {
+            collect_vars(a, out);
+            collect_vars(b, out);
+        }
+        Expr::Builtin(_, args) | Expr::Call(_, args) => args.iter().for_each(|a| collect_vars(a, out)),
+    }
+}
+
+/// Rewrites every variable of `e` through `map`.
+fn rename_vars(e: &Expr, map: &mut dyn FnMut(VarId) -> Result<VarId, String>) -> Result<Expr, String> {
+    Ok(match e {
+        Expr::Var(v) => Expr::Var(map(*v)?),
+        Expr::Const(_) | Expr::TaskVar(_) | Expr::Data(_) => e.clone(),
+        Expr::Component(x, i) => Expr::Component(Box::new(rename_vars(x, map)?), *i),
+        Expr::Unary(op, x) => Expr::Unary(*op, Box::new(rename_vars(x, map)?)),
+        Expr::Binary(op, a, b) => {
+            Expr::Binary(*op, Box::new(rename_vars(a, map)?), Box::new(rename_vars(b, map)?))
+        }
+        Expr::Builtin(f, args) => {
+            Expr::Builtin(*f, args.iter().map(|a| rename_vars(a, map)).collect::<Result<_, _>>()?)
+        }
+        Expr::Call(f, args) => {
+            Expr::Call(*f, args.iter().map(|a| rename_vars(a, map)).collect::<Result<_, _>>()?)
+        }
+    })
+}
+
+/// Maps a rule's variables to a node-local location table, so that nodes of different rules with
+/// the same tests compare (and share) equal.
+fn localize(e: &Expr, scope: &[Option<Loc>], locs: &mut Vec<Loc>, rule: &Rule) -> Result<Expr, String> {
+    rename_vars(e, &mut |v| {
+        let loc = scope.get(v.index()).copied().flatten().ok_or_else(|| unbound(rule, v))?;
+        if loc.slot.is_none() {
+            return Err(format!("fact variable ?{} used in an expression", var_name(rule, v)));
+        }
+        let i = match locs.iter().position(|l| *l == loc) {
+            Some(i) => i,
+            None => {
+                locs.push(loc);
+                locs.len() - 1
+            }
+        };
+        Ok(VarId(i as u32))
+    })
+}
+
+fn var_name(rule: &Rule, v: VarId) -> &str {
+    rule.vars.get(v.index()).map_or("?", |d| d.name.as_str())
+}
+
+fn unbound(rule: &Rule, v: VarId) -> String {
+    format!("variable ?{} is used before it is bound", var_name(rule, v))
+}
+
+enum Mode {
+    Positive,
+    Negative,
+    Exists,
+}
+
+/// What building one rule touched.
+#[derive(Default)]
+struct Build {
+    nodes: Vec<NodeId>,
+    new_nodes: Vec<NodeId>,
+    alphas: Vec<AlphaId>,
+    patterns: Vec<(AlphaId, TemplateId, bool)>,
+}
+
+impl Network {
+    pub fn new() -> Network {
+        let root = Node {
+            parent: None,
+            kind: Kind::Root,
+            depth: 0,
+            len: 0,
+            memory: new_memory(),
+            all_children: Vec::new(),
+            children: BTreeSet::new(),
+            share_key: None,
+            refs: 1,
+            rule: RuleId(0),
+        };
+        let mut net = Network {
+            nodes: vec![Some(root)],
+            alphas: Vec::new(),
+            dispatch: BTreeMap::new(),
+            share: FxMap::default(),
+            alpha_share: FxMap::default(),
+            fact_alphas: FxMap::default(),
+            agenda: BTreeMap::new(),
+            strategy: Strategy::Depth,
+            stamp: 0,
+            next_serial: 0,
+            supports: FxMap::default(),
+            lost_support: Vec::new(),
+            watch_activations: false,
+            activation_log: Vec::new(),
+            errors: Vec::new(),
+            visits: 0,
+        };
+        net.node_mut(ROOT).memory.tokens.insert(Rc::from(Vec::new()));
+        net
+    }
+
+    fn node(&self, n: NodeId) -> &Node {
+        self.nodes[n.0 as usize].as_ref().expect("live node id")
+    }
+    fn node_mut(&mut self, n: NodeId) -> &mut Node {
+        self.nodes[n.0 as usize].as_mut().expect("live node id")
+    }
+    fn alpha(&self, a: AlphaId) -> &AlphaMem {
+        self.alphas[a.0 as usize].as_ref().expect("live alpha id")
+    }
+    fn alpha_mut(&mut self, a: AlphaId) -> &mut AlphaMem {
+        self.alphas[a.0 as usize].as_mut().expect("live alpha id")
+    }
+
+    // ---------------------------------------------------------------- building
+
+    /// Adds a rule's nodes (sharing what exists) and primes the new ones from the current
+    /// memories, so a rule added to a running session sees the facts already asserted.
+    pub fn add_rule(
+        &mut self,
+        id: RuleId,
+        rule: &Rule,
+        program: &Program,
+        ctx: &Ctx,
+    ) -> Result<RuleNet, String> {
+        let mut b = Build::default();
+        let mut scope = vec![None; rule.vars.len()];
+        let mut top_nodes = Vec::new();
+        let mut parent = ROOT;
+        for cond in &rule.conditions {
+            parent =
+                self.compile_condition(&mut b, id, rule, program, ctx, parent, cond, &mut scope, false)?;
+            top_nodes.push(parent);
+        }
+        let terminal = self.new_node(
+            &mut b,
+            parent,
+            Kind::Terminal { rule: id, salience: rule.salience, acts: FxMap::default() },
+            None,
+            id,
+        );
+        self.prime(&b.new_nodes, ctx);
+        Ok(RuleNet {
+            terminal,
+            locs: scope,
+            nodes: b.nodes,
+            alphas: b.alphas,
+            patterns: b.patterns,
+            top_nodes,
+        })
+    }
+
+    #[allow(clippy::too_many_arguments)]
+    fn compile_condition(
+        &mut self,
+        b: &mut Build,
+        id: RuleId,
+        rule: &Rule,
+        program: &Program,
+        ctx: &Ctx,
+        parent: NodeId,
+        cond: &Condition,
+        scope: &mut [Option<Loc>],
+        nested: bool,
+    ) -> Result<NodeId, String> {
+        match cond {
+            Condition::Pattern(p) => {
+                self.compile_pattern(b, id, rule, program, ctx, parent, p, scope, Mode::Positive, nested)
+            }
+            Condition::Not(group, _) | Condition::Exists(group, _) => {
+                let exists = matches!(cond, Condition::Exists(..));
+                // Variables first bound inside are local: bind them in a copy.
+                let mut inner = scope.to_vec();
+                match group.as_slice() {
+                    [] if exists => Ok(parent),
+                    [] => Ok(self.new_node(b, parent, Kind::Never, Some(format!("{}|never", parent.0)), id)),
+                    [Condition::Pattern(p)] => {
+                        let mode = if exists { Mode::Exists } else { Mode::Negative };
+                        self.compile_pattern(b, id, rule, program, ctx, parent, p, &mut inner, mode, true)
+                    }
+                    _ => {
+                        let mut bottom = parent;
+                        for c in group {
+                            bottom = self
+                                .compile_condition(b, id, rule, program, ctx, bottom, c, &mut inner, true)?;
+                        }
+                        if bottom == parent {
+                            // An `exists {}` of nothing but empty groups: always true.
+                            return Ok(parent);
+                        }
+                        let len = self.node(parent).len;
+                        let spec: Vec<KeyPart> = (0..len).map(KeyPart::Fact).collect();
+                        let partner_index = self.beta_index(bottom, spec);
+                        let key = format!("{}|ncc|{}|{}", parent.0, bottom.0, exists);
+                        let kind =
+                            Kind::Ncc { partner: bottom, partner_index, counts: FxMap::default(), exists };
+                        let n = self.new_node(b, parent, kind, Some(key), id);
+                        if self.node(n).refs > 1 {
+                            self.release_beta_index(bottom, partner_index);
+                        }
+                        Ok(n)
+                    }
+                }
+            }
+            Condition::Test(expr, _) => {
+                let mut locs = Vec::new();
+                let expr = localize(expr, scope, &mut locs, rule)?;
+                let key = format!("{}|test|{:?}|{:?}", parent.0, expr, locs);
+                Ok(self.new_node(b, parent, Kind::Test { expr, locs }, Some(key), id))
+            }
+        }
+    }
+
+    #[allow(clippy::too_many_arguments)]
+    fn compile_pattern(
+        &mut self,
+        b: &mut Build,
+        id: RuleId,
+        rule: &Rule,
+        program: &Program,
+        ctx: &Ctx,
+        parent: NodeId,
+        p: &Pattern,
+        scope: &mut [Option<Loc>],
+        mode: Mode,
+        nested: bool,
+    ) -> Result<NodeId, String> {
+        let template = program
+            .templates
+            .get(p.template.index())
+            .ok_or_else(|| format!("unknown template #{}", p.template.0))?;
+        let len = self.node(parent).len;
+        let declared = |scope: &[Option<Loc>], v: VarId| {
+            if v.index() < scope.len() {
+                Ok(())
+            } else {
+                Err(format!("variable #{} is not declared in `Rule::vars`", v.0))
+            }
+        };
+        if let Some(fv) = p.fact_var {
+            declared(scope, fv)?;
+            if scope[fv.index()].is_some() {
+                return Err(format!("fact variable ?{} is bound twice", var_name(rule, fv)));
+            }
+            scope[fv.index()] = Some(Loc { pos: len, slot: None });
+        }
+        let mut alpha_tests = Vec::new();
+        let mut left_spec = Vec::new();
+        let mut right_spec = Vec::new();
+        let mut tests = Vec::new();
+        let mut locs = Vec::new();
+        for c in &p.constraints {
+            let (slot, op, rhs) = match c {
+                Constraint::Bind { slot, var, .. } => {
+                    declared(scope, *var)?;
+                    if scope[var.index()].is_none() {
+                        if slot.index() >= template.slots.len() {
+                            return Err(format!("template `{}` has no slot #{}", template.name, slot.0));
+                        }
+                        scope[var.index()] = Some(Loc { pos: len, slot: Some(*slot) });
+                        continue;
+                    }
+                    (*slot, CmpOp::Eq, Expr::Var(*var))
+                }
+                Constraint::Compare { slot, op, rhs, .. } => (*slot, *op, rhs.clone()),
+            };
+            let Some(slot_def) = template.slots.get(slot.index()) else {
+                return Err(format!("template `{}` has no slot #{}", template.name, slot.0));
+            };
+            let mut vars = Vec::new();
+            collect_vars(&rhs, &mut vars);
+            let mut all_local = true;
+            for v in &vars {
+                let loc = scope.get(v.index()).copied().flatten().ok_or_else(|| unbound(rule, *v))?;
+                all_local &= loc.pos == len;
+            }
+            if all_local {
+                let rhs = match rhs {
+                    Expr::Const(v) => AlphaRhs::Const(v),
+                    e => AlphaRhs::Intra(rename_vars(&e, &mut |v| {
+                        scope[v.index()].and_then(|l| l.slot).map(|s| VarId(s.0)).ok_or_else(|| {
+                            format!("fact variable ?{} used in an expression", var_name(rule, v))
+                        })
+                    })?),
+                };
+                alpha_tests.push(AlphaTest { slot, op, rhs });
+                continue;
+            }
+            if let (CmpOp::Eq, Expr::Var(v)) = (op, &rhs) {
+                let loc = scope[v.index()].expect("checked above");
+                let same_type = rule.vars.get(v.index()).and_then(|d| d.ty) == Some(slot_def.ty);
+                if let (Some(vslot), true) = (loc.slot, same_type) {
+                    left_spec.push(KeyPart::Slot(loc.pos, vslot));
+                    right_spec.push(slot);
+                    continue;
+                }
+            }
+            let rhs = localize(&rhs, scope, &mut locs, rule)?;
+            tests.push(BetaTest { slot, op, rhs });
+        }
+        let slot_types: Vec<Type> = template.slots.iter().map(|s| s.ty).collect();
+        let alpha = self.alpha_for(b, id, p.template, &slot_types, alpha_tests, ctx);
+        b.patterns.push((alpha, p.template, nested));
+        let left_index = self.beta_index(parent, left_spec.clone());
+        let right_index = self.alpha_index(alpha, right_spec.clone());
+        let tag = match mode {
+            Mode::Positive => "join",
+            Mode::Negative => "not",
+            Mode::Exists => "exists",
+        };
+        let key =
+            format!("{}|{tag}|{}|{:?}|{:?}|{:?}|{:?}", parent.0, alpha.0, left_spec, right_spec, tests, locs);
+        let join = JoinData { alpha, left_index, right_index, tests, locs };
+        let kind = match mode {
+            Mode::Positive => Kind::Join(join),
+            Mode::Negative => Kind::Neg { join, counts: FxMap::default(), exists: false },
+            Mode::Exists => Kind::Neg { join, counts: FxMap::default(), exists: true },
+        };
+        let n = self.new_node(b, parent, kind, Some(key), id);
+        // An index registered for a node that turned out to be shared is released again.
+        if self.node(n).refs > 1 {
+            self.release_beta_index(parent, left_index);
+            self.release_alpha_index(alpha, right_index);
+        }
+        Ok(n)
+    }
+
+    fn alpha_for(
+        &mut self,
+        b: &mut Build,
+        rule: RuleId,
+        template: TemplateId,
+        slot_types: &[Type],
+        tests: Vec<AlphaTest>,
+        ctx: &Ctx,
+    ) -> AlphaId {
+        let key = format!("{}|{:?}", template.0, tests);
+        if let Some(&a) = self.alpha_share.get(&key) {
+            self.alpha_mut(a).refs += 1;
+            b.alphas.push(a);
+            return a;
+        }
+        // Hashing finds only values equal by `Value`'s own equality: a constant of another type
+        // than the slot's (an int against a float slot) is left to `compare`, unhashed.
+        let dispatch = tests.iter().find_map(|t| match (&t.rhs, t.op) {
+            (AlphaRhs::Const(v), CmpOp::Eq) if slot_types.get(t.slot.index()) == Some(&v.ty()) => {
+                Some((t.slot, v.clone()))
+            }
+            _ => None,
+        });
+        let id = AlphaId(self.alphas.len() as u32);
+        let mut mem = AlphaMem {
+            template,
+            tests,
+            facts: IndexedSet::default(),
+            indices: Vec::new(),
+            successors: Vec::new(),
+            linked: BTreeSet::new(),
+            dispatch: dispatch.clone(),
+            share_key: key.clone(),
+            refs: 1,
+            rule,
+        };
+        // Prime from the working memory (rules added to a running session).
+        let existing: Vec<FactId> = ctx.facts.of_template(template).collect();
+        for f in existing {
+            if let Some(fact) = ctx.facts.fact(f)
+                && self.alpha_tests_pass(&mem, fact, ctx)
+            {
+                mem.facts.insert(f);
+                self.fact_alphas.entry(f).or_default().push(id);
+            }
+        }
+        self.alphas.push(Some(mem));
+        self.alpha_share.insert(key, id);
+        let d = self.dispatch.entry(template).or_default();
+        match dispatch {
+            Some((slot, value)) => d.indexed.entry(slot).or_default().entry(value).or_default().push(id),
+            None => d.unindexed.push(id),
+        }
+        b.alphas.push(id);
+        id
+    }
+
+    fn alpha_index(&mut self, a: AlphaId, spec: Vec<SlotId>) -> usize {
+        let mem = self.alpha_mut(a);
+        if let Some(i) = mem.indices.iter().position(|i| i.spec == spec) {
+            mem.indices[i].refs += 1;
+            return i;
+        }
+        mem.indices.push(Index { spec, map: FxMap::default(), refs: 1 });
+        mem.indices.len() - 1
+    }
+
+    fn beta_index(&mut self, n: NodeId, spec: Vec<KeyPart>) -> usize {
+        let mem = &mut self.node_mut(n).memory;
+        if let Some(i) = mem.indices.iter().position(|i| i.spec == spec) {
+            mem.indices[i].refs += 1;
+            return i;
+        }
+        mem.indices.push(Index { spec, map: FxMap::default(), refs: 1 });
+        mem.indices.len() - 1
+    }
+
+    fn release_alpha_index(&mut self, a: AlphaId, i: usize) {
+        let idx = &mut self.alpha_mut(a).indices[i];
+        idx.refs = idx.refs.saturating_sub(1);
+        if idx.refs == 0 {
+            idx.map.clear();
+        }
+    }
+
+    fn release_beta_index(&mut self, n: NodeId, i: usize) {
+        let idx = &mut self.node_mut(n).memory.indices[i];
+        idx.refs = idx.refs.saturating_sub(1);
+        if idx.refs == 0 {
+            idx.map.clear();
+        }
+    }
+
+    /// Fills indices that have a reader but no content yet (new, or revived after release).
+    fn fill_indices(&mut self, facts: &FactStore) {
+        for a in 0..self.alphas.len() {
+            let Some(mem) = self.alphas[a].as_mut() else { continue };
+            for idx in &mut mem.indices {
+                if idx.refs > 0 && idx.map.is_empty() {
+                    for &f in mem.facts.as_slice() {
+                        if let Some(fact) = facts.fact(f) {
+                            idx.map.entry(fact_key(&idx.spec, fact)).or_default().push(f);
+                        }
+                    }
+                }
+            }
+        }
+        for n in 0..self.nodes.len() {
+            let Some(node) = self.nodes[n].as_mut() else { continue };
+            for idx in &mut node.memory.indices {
+                if idx.refs > 0 && idx.map.is_empty() {
+                    for t in node.memory.tokens.as_slice() {
+                        idx.map.entry(token_key(&idx.spec, t, facts)).or_default().push(t.clone());
+                    }
+                }
+            }
+        }
+    }
+
+    fn new_node(
+        &mut self,
+        b: &mut Build,
+        parent: NodeId,
+        kind: Kind,
+        share_key: Option<String>,
+        rule: RuleId,
+    ) -> NodeId {
+        if let Some(key) = &share_key
+            && let Some(&n) = self.share.get(key)
+        {
+            self.node_mut(n).refs += 1;
+            b.nodes.push(n);
+            return n;
+        }
+        let p = self.node(parent);
+        let mut depth = p.depth + 1;
+        let len = match &kind {
+            Kind::Join(_) => p.len + 1,
+            _ => p.len,
+        };
+        if let Kind::Ncc { partner, .. } = &kind {
+            depth = depth.max(self.node(*partner).depth + 1);
+        }
+        let id = NodeId(self.nodes.len() as u32);
+        let alpha = match &kind {
+            Kind::Join(j) | Kind::Neg { join: j, .. } => Some(j.alpha),
+            _ => None,
+        };
+        let partner = match &kind {
+            Kind::Ncc { partner, .. } => Some(*partner),
+            _ => None,
+        };
+        self.nodes.push(Some(Node {
+            parent: Some(parent),
+            kind,
+            depth,
+            len,
+            memory: new_memory(),
+            all_children: Vec::new(),
+            children: BTreeSet::new(),
+            share_key: share_key.clone(),
+            refs: 1,
+            rule,
+        }));
+        let parent_nonempty = !self.node(parent).memory.tokens.is_empty();
+        let left_linked = match &self.node(id).kind {
+            Kind::Join(j) => !self.alpha(j.alpha).facts.is_empty(),
+            _ => true,
+        };
+        let pn = self.node_mut(parent);
+        pn.all_children.push(id);
+        if left_linked {
+            pn.children.insert(id);
+        }
+        if let Some(a) = alpha {
+            let mem = self.alpha_mut(a);
+            mem.successors.push(id);
+            if parent_nonempty {
+                mem.linked.insert((Reverse(depth), id));
+            }
+        }
+        if let Some(partner) = partner {
+            let pn = self.node_mut(partner);
+            pn.all_children.push(id);
+            pn.children.insert(id);
+        }
+        if let Some(key) = share_key {
+            self.share.insert(key, id);
+        }
+        b.nodes.push(id);
+        b.new_nodes.push(id);
+        id
+    }
+
+    /// Feeds new nodes the tokens of their (old) parents; new descendants get theirs by
+    /// propagation. Nodes were created parents first, NCC subnetworks before their NCC node.
+    fn prime(&mut self, new_nodes: &[NodeId], ctx: &Ctx) {
+        self.fill_indices(ctx.facts);
+        let is_new: BTreeSet<NodeId> = new_nodes.iter().copied().collect();
+        for &n in new_nodes {
+            let parent = self.node(n).parent.expect("non-root");
+            if is_new.contains(&parent) {
+                continue;
+            }
+            let toks = self.node(parent).memory.tokens.as_slice().to_vec();
+            for t in toks {
+                self.left_activate(n, t, ctx);
+            }
+        }
+    }
+
+    /// Removes a rule: its activations leave the agenda (and stop supporting logical facts),
+    /// and the nodes and alpha memories no other rule uses are deleted.
+    pub fn remove_rule(&mut self, rn: &RuleNet) {
+        for &n in rn.nodes.iter().rev() {
+            let node = self.node_mut(n);
+            node.refs -= 1;
+            if node.refs > 0 {
+                continue;
+            }
+            let node = self.nodes[n.0 as usize].take().expect("live node");
+            if let Kind::Terminal { acts, rule, .. } = &node.kind {
+                let mut acts: Vec<(&Tok, &Act)> = acts.iter().collect();
+                acts.sort_by_key(|(_, a)| a.serial);
+                for (tok, act) in acts {
+                    self.drop_activation(*rule, tok, act);
+                }
+            }
+            if let Some(key) = &node.share_key {
+                self.share.remove(key);
+            }
+            if let Some(p) = node.parent {
+                let pn = self.node_mut(p);
+                pn.all_children.retain(|&c| c != n);
+                pn.children.remove(&n);
+            }
+            match &node.kind {
+                Kind::Join(j) | Kind::Neg { join: j, .. } => {
+                    let mem = self.alpha_mut(j.alpha);
+                    mem.successors.retain(|&c| c != n);
+                    mem.linked.remove(&(Reverse(node.depth), n));
+                    self.release_alpha_index(j.alpha, j.right_index);
+                    if let Some(p) = node.parent {
+                        self.release_beta_index(p, j.left_index);
+                    }
+                }
+                Kind::Ncc { partner, partner_index, .. } => {
+                    if let Some(pn) = self.nodes[partner.0 as usize].as_mut() {
+                        pn.all_children.retain(|&c| c != n);
+                        pn.children.remove(&n);
+                    }
+                    if self.nodes[partner.0 as usize].is_some() {
+                        self.release_beta_index(*partner, *partner_index);
+                    }
+                }
+                _ => {}
+            }
+        }
+        for &a in rn.alphas.iter().rev() {
+            let mem = self.alpha_mut(a);
+            mem.refs -= 1;
+            if mem.refs > 0 {
+                continue;
+            }
+            let mem = self.alphas[a.0 as usize].take().expect("live alpha");
+            self.alpha_share.remove(&mem.share_key);
+            for f in mem.facts.as_slice() {
+                if let Some(list) = self.fact_alphas.get_mut(f) {
+                    list.retain(|&x| x != a);
+                }
+            }
+            if let Some(d) = self.dispatch.get_mut(&mem.template) {
+                match &mem.dispatch {
+                    Some((slot, value)) => {
+                        if let Some(list) = d.indexed.get_mut(slot).and_then(|m| m.get_mut(value)) {
+                            list.retain(|&x| x != a);
+                        }
+                    }
+                    None => d.unindexed.retain(|&x| x != a),
+                }
+            }
+        }
+    }
+
+    /// Empties every memory, then lets the root token flow again (rules without patterns
+    /// activate, `not`s over empty memories hold).
+    pub fn clear(&mut self, ctx: &Ctx) {
+        for mem in self.alphas.iter_mut().flatten() {
+            mem.facts.clear();
+            mem.linked.clear();
+            for idx in &mut mem.indices {
+                idx.map.clear();
+            }
+        }
+        let joins: BTreeSet<NodeId> = (0..self.nodes.len())
+            .filter(|&i| matches!(self.nodes[i].as_ref().map(|n| &n.kind), Some(Kind::Join(_))))
+            .map(|i| NodeId(i as u32))
+            .collect();
+        for (i, node) in self.nodes.iter_mut().enumerate() {
+            let Some(node) = node else { continue };
+            if i != ROOT.0 as usize {
+                node.memory.tokens.clear();
+                for idx in &mut node.memory.indices {
+                    idx.map.clear();
+                }
+            }
+            match &mut node.kind {
+                Kind::Neg { counts, .. } | Kind::Ncc { counts, .. } => counts.clear(),
+                Kind::Terminal { acts, .. } => acts.clear(),
+                _ => {}
+            }
+            // Every alpha memory is empty: every join is left-unlinked.
+            node.children.retain(|c| !joins.contains(c));
+        }
+        self.agenda.clear();
+        self.supports.clear();
+        self.lost_support.clear();
+        self.fact_alphas.clear();
+        // The root token is the only one left: refill the root's indices, relink its children.
+        self.fill_indices(ctx.facts);
+        self.relink_right(ROOT, true);
+        let root_tok = self.node(ROOT).memory.tokens.as_slice()[0].clone();
+        for c in self.node(ROOT).children.iter().copied().collect::<Vec<_>>() {
+            self.left_activate(c, root_tok.clone(), ctx);
+        }
+    }
+
+    // ---------------------------------------------------------------- alpha side
+
+    fn alpha_tests_pass(&self, mem: &AlphaMem, fact: &Fact, ctx: &Ctx) -> bool {
+        for t in &mem.tests {
+            let Some(lhs) = fact.slots.get(t.slot.index()) else { return false };
+            let result = match &t.rhs {
+                AlphaRhs::Const(v) => eval::compare(t.op, lhs, v),
+                AlphaRhs::Intra(e) => {
+                    eval::eval(e, &FactEnv { ctx, fact }).and_then(|rhs| eval::compare(t.op, lhs, &rhs))
+                }
+            };
+            match result {
+                Ok(true) => {}
+                Ok(false) => return false,
+                Err(_) => return false,
+            }
+        }
+        true
+    }
+
+    fn alpha_errors(&mut self, a: AlphaId, fact: &Fact, ctx: &Ctx) {
+        // Re-run the tests to report the first error (only on the slow path where one failed).
+        let mem = self.alpha(a);
+        for t in &mem.tests {
+            let Some(lhs) = fact.slots.get(t.slot.index()) else { continue };
+            let result = match &t.rhs {
+                AlphaRhs::Const(v) => eval::compare(t.op, lhs, v),
+                AlphaRhs::Intra(e) => {
+                    eval::eval(e, &FactEnv { ctx, fact }).and_then(|rhs| eval::compare(t.op, lhs, &rhs))
+                }
+            };
+            match result {
+                Ok(true) => {}
+                Ok(false) => return,
+                Err(e) => {
+                    let rule = mem.rule;
+                    self.errors.push((rule, e));
+                    return;
+                }
+            }
+        }
+    }
+
+    pub fn add_fact(&mut self, id: FactId, ctx: &Ctx) {
+        let Some(fact) = ctx.facts.fact(id) else { return };
+        let mut candidates = Vec::new();
+        if let Some(d) = self.dispatch.get(&fact.template) {
+            candidates.extend_from_slice(&d.unindexed);
+            for (slot, by_value) in &d.indexed {
+                if let Some(list) = fact.slots.get(slot.index()).and_then(|v| by_value.get(v)) {
+                    candidates.extend_from_slice(list);
+                }
+            }
+        }
+        let mut mems = Vec::with_capacity(candidates.len());
+        for a in candidates {
+            if self.alpha_tests_pass(self.alpha(a), fact, ctx) {
+                mems.push(a);
+            } else {
+                self.alpha_errors(a, fact, ctx);
+            }
+        }
+        // One alpha memory at a time, each one's successors deepest first: a node is right-
+        // activated before the fact can reach it from the left, so no match is made twice.
+        for &a in &mems {
+            self.alpha_insert(a, id, fact, ctx);
+        }
+        self.fact_alphas.insert(id, mems);
+    }
+
+    fn alpha_insert(&mut self, a: AlphaId, id: FactId, fact: &Fact, ctx: &Ctx) {
+        let mem = self.alpha_mut(a);
+        let was_empty = mem.facts.is_empty();
+        mem.facts.insert(id);
+        for idx in &mut mem.indices {
+            if idx.refs > 0 {
+                idx.map.entry(fact_key(&idx.spec, fact)).or_default().push(id);
+            }
+        }
+        if was_empty {
+            self.relink_left(a, true);
+        }
+        let succ: Nodes = self.alpha(a).linked.iter().map(|&(_, n)| n).collect();
+        for n in succ {
+            self.right_activate(n, id, fact, ctx);
+        }
+    }
+
+    /// Left unlinking: a join whose alpha memory is empty is not told about new tokens.
+    fn relink_left(&mut self, a: AlphaId, link: bool) {
+        for s in self.alpha(a).successors.clone() {
+            if let Kind::Join(_) = self.node(s).kind {
+                let p = self.node(s).parent.expect("join has a parent");
+                let pn = self.node_mut(p);
+                if link {
+                    pn.children.insert(s);
+                } else {
+                    pn.children.remove(&s);
+                }
+            }
+        }
+    }
+
+    /// Right unlinking: a node whose left memory is empty is not told about new facts.
+    fn relink_right(&mut self, n: NodeId, link: bool) {
+        for c in self.node(n).all_children.clone() {
+            let child = self.node(c);
+            if child.parent != Some(n) {
+                continue;
+            }
+            if let Kind::Join(j) | Kind::Neg { join: j, .. } = &child.kind {
+                let (a, depth) = (j.alpha, child.depth);
+                let mem = self.alpha_mut(a);
+                if link {
+                    mem.linked.insert((Reverse(depth), c));
+                } else {
+                    mem.linked.remove(&(Reverse(depth), c));
+                }
+            }
+        }
+    }
+
+    pub fn remove_fact(&mut self, id: FactId, ctx: &Ctx) {
+        let Some(fact) = ctx.facts.fact(id) else { return };
+        let mems = self.fact_alphas.remove(&id).unwrap_or_default();
+        for a in mems {
+            // Ancestors first, the fact still in the memory: a join below one that loses a token
+            // recomputes the token's extensions, this fact included. The set is walked with a
+            // cursor, not snapshotted: a `not` that starts to hold during this removal links
+            // deeper successors, whose tokens made meanwhile with this fact must go too.
+            let mut cursor: Option<(Reverse<u32>, NodeId)> = None;
+            loop {
+                let linked = &self.alpha(a).linked;
+                let next = match cursor {
+                    None => linked.iter().next_back(),
+                    Some(c) => linked.range(..c).next_back(),
+                };
+                let Some(&next) = next else { break };
+                cursor = Some(next);
+                self.right_remove(next.1, id, fact, ctx);
+            }
+            let mem = self.alpha_mut(a);
+            mem.facts.remove(&id);
+            for idx in &mut mem.indices {
+                if idx.refs > 0 {
+                    let key = fact_key(&idx.spec, fact);
+                    if let Some(bag) = idx.map.get_mut(&key) {
+                        bag.remove(&id);
+                        if bag.is_empty() {
+                            idx.map.remove(&key);
+                        }
+                    }
+                }
+            }
+            if mem.facts.is_empty() {
+                self.relink_left(a, false);
+            }
+        }
+    }
+
+    // ---------------------------------------------------------------- beta side
+
+    fn join_data(&self, n: NodeId) -> Option<&JoinData> {
+        match &self.node(n).kind {
+            Kind::Join(j) | Kind::Neg { join: j, .. } => Some(j),
+            _ => None,
+        }
+    }
+
+    fn tests_pass(&mut self, n: NodeId, tok: &[FactId], fact: FactId, ctx: &Ctx) -> bool {
+        let outcome = match self.join_data(n) {
+            Some(j) => run_beta_tests(j, tok, fact, ctx),
+            None => Ok(true),
+        };
+        match outcome {
+            Ok(pass) => pass,
+            Err(e) => {
+                let rule = self.node(n).rule;
+                self.errors.push((rule, e));
+                false
+            }
+        }
+    }
+
+    /// The tokens of `n`'s parent that share `fact`'s join key.
+    fn left_bucket(&self, n: NodeId, fact: &Fact) -> Toks {
+        let node = self.node(n);
+        let Some(j) = self.join_data(n) else { return Toks::new() };
+        let parent = self.node(node.parent.expect("join has a parent"));
+        let right_spec = &self.alpha(j.alpha).indices[j.right_index].spec;
+        let key = fact_key(right_spec, fact);
+        parent.memory.indices[j.left_index]
+            .map
+            .get(&key)
+            .map(|b| Toks::from(b.as_slice()))
+            .unwrap_or_default()
+    }
+
+    /// The facts of `n`'s alpha memory that share `tok`'s join key.
+    fn right_bucket(&self, n: NodeId, tok: &[FactId], ctx: &Ctx) -> Facts {
+        let node = self.node(n);
+        let Some(j) = self.join_data(n) else { return Facts::new() };
+        let parent = self.node(node.parent.expect("join has a parent"));
+        let key = token_key(&parent.memory.indices[j.left_index].spec, tok, ctx.facts);
+        self.alpha(j.alpha).indices[j.right_index]
+            .map
+            .get(&key)
+            .map(|b| Facts::from(b.as_slice()))
+            .unwrap_or_default()
+    }
+
+    fn right_activate(&mut self, n: NodeId, id: FactId, fact: &Fact, ctx: &Ctx) {
+        self.visits += 1;
+        let toks = self.left_bucket(n, fact);
+        let is_join = matches!(self.node(n).kind, Kind::Join(_));
+        for t in toks {
+            if !self.tests_pass(n, &t, id, ctx) {
+                continue;
+            }
+            if is_join {
+                self.emit(n, extend(&t, id), ctx);
+                continue;
+            }
+            let Kind::Neg { counts, exists, .. } = &mut self.node_mut(n).kind else { continue };
+            let exists = *exists;
+            let Some(c) = counts.get_mut(&t) else { continue };
+            *c += 1;
+            if *c == 1 {
+                if exists {
+                    self.emit(n, t, ctx);
+                } else {
+                    self.retract_token(n, &t, ctx);
+                }
+            }
+        }
+    }
+
+    fn right_remove(&mut self, n: NodeId, id: FactId, fact: &Fact, ctx: &Ctx) {
+        let toks = self.left_bucket(n, fact);
+        let is_join = matches!(self.node(n).kind, Kind::Join(_));
+        for t in toks {
+            if is_join {
+                self.retract_token(n, &extend(&t, id), ctx);
+                continue;
+            }
+            if !self.tests_pass(n, &t, id, ctx) {
+                continue;
+            }
+            let Kind::Neg { counts, exists, .. } = &mut self.node_mut(n).kind else { continue };
+            let exists = *exists;
+            let Some(c) = counts.get_mut(&t) else { continue };
+            *c = c.saturating_sub(1);
+            if *c == 0 {
+                if exists {
+                    self.retract_token(n, &t, ctx);
+                } else {
+                    self.emit(n, t, ctx);
+                }
+            }
+        }
+    }
+
+    fn left_activate(&mut self, n: NodeId, tok: Tok, ctx: &Ctx) {
+        self.visits += 1;
+        enum Step {
+            Nothing,
+            Join,
+            Neg(bool),
+            Ncc(bool, u32),
+            Test(Result<bool, EvalError>),
+            Terminal,
+        }
+        let step = match &self.node(n).kind {
+            Kind::Root | Kind::Never => Step::Nothing,
+            Kind::Join(_) => Step::Join,
+            Kind::Neg { exists, .. } => Step::Neg(*exists),
+            Kind::Ncc { partner, partner_index, exists, .. } => {
+                let pm = &self.node(*partner).memory.indices[*partner_index];
+                let key = token_key(&pm.spec, &tok, ctx.facts);
+                Step::Ncc(*exists, pm.map.get(&key).map_or(0, |b| b.len()) as u32)
+            }
+            Kind::Test { expr, locs } => {
+                Step::Test(eval::eval_bool(expr, &MatchEnv { ctx, tok: &tok, extra: None, locs }))
+            }
+            Kind::Terminal { .. } => Step::Terminal,
+        };
+        match step {
+            Step::Nothing => {}
+            Step::Join => {
+                for f in self.right_bucket(n, &tok, ctx) {
+                    if self.tests_pass(n, &tok, f, ctx) {
+                        self.emit(n, extend(&tok, f), ctx);
+                    }
+                }
+            }
+            Step::Neg(exists) => {
+                let mut count = 0;
+                for f in self.right_bucket(n, &tok, ctx) {
+                    if self.tests_pass(n, &tok, f, ctx) {
+                        count += 1;
+                    }
+                }
+                if let Kind::Neg { counts, .. } = &mut self.node_mut(n).kind {
+                    counts.insert(tok.clone(), count);
+                }
+                if (count > 0) == exists {
+                    self.emit(n, tok, ctx);
+                }
+            }
+            Step::Ncc(exists, count) => {
+                if let Kind::Ncc { counts, .. } = &mut self.node_mut(n).kind {
+                    counts.insert(tok.clone(), count);
+                }
+                if (count > 0) == exists {
+                    self.emit(n, tok, ctx);
+                }
+            }
+            Step::Test(Ok(true)) => self.emit(n, tok, ctx),
+            Step::Test(Ok(false)) => {}
+            Step::Test(Err(e)) => {
+                let rule = self.node(n).rule;
+                self.errors.push((rule, e));
+            }
+            Step::Terminal => self.activate(n, tok, ctx),
+        }
+    }
+
+    fn left_remove(&mut self, n: NodeId, tok: &Tok, ctx: &Ctx) {
+        let node = self.node_mut(n);
+        match &mut node.kind {
+            Kind::Root | Kind::Never => {}
+            Kind::Join(_) => {
+                for f in self.right_bucket(n, tok, ctx) {
+                    self.retract_token(n, &extend(tok, f), ctx);
+                }
+            }
+            Kind::Neg { counts, exists, .. } | Kind::Ncc { counts, exists, .. } => {
+                let exists = *exists;
+                if let Some(c) = counts.remove(tok)
+                    && (c > 0) == exists
+                {
+                    self.retract_token(n, tok, ctx);
+                }
+            }
+            Kind::Test { .. } => self.retract_token(n, tok, ctx),
+            Kind::Terminal { acts, rule, .. } => {
+                let rule = *rule;
+                if let Some(act) = acts.remove(tok) {
+                    self.drop_activation(rule, tok, &act);
+                }
+            }
+        }
+    }
+
+    fn ncc_partner_added(&mut self, n: NodeId, sub: &Tok, ctx: &Ctx) {
+        let len = self.node(n).len as usize;
+        let Kind::Ncc { counts, exists, .. } = &mut self.node_mut(n).kind else { return };
+        let exists = *exists;
+        let Some((owner, c)) = counts.get_key_value(&sub[..len]) else { return };
+        let (owner, c) = (owner.clone(), *c + 1);
+        counts.insert(owner.clone(), c);
+        if c == 1 {
+            if exists {
+                self.emit(n, owner, ctx);
+            } else {
+                self.retract_token(n, &owner, ctx);
+            }
+        }
+    }
+
+    fn ncc_partner_removed(&mut self, n: NodeId, sub: &Tok, ctx: &Ctx) {
+        let len = self.node(n).len as usize;
+        let Kind::Ncc { counts, exists, .. } = &mut self.node_mut(n).kind else { return };
+        let exists = *exists;
+        let Some((owner, c)) = counts.get_key_value(&sub[..len]) else { return };
+        let (owner, c) = (owner.clone(), c.saturating_sub(1));
+        counts.insert(owner.clone(), c);
+        if c == 0 {
+            if exists {
+                self.retract_token(n, &owner, ctx);
+            } else {
+                self.emit(n, owner, ctx);
+            }
+        }
+    }
+
+    fn is_partner_of(&self, child: NodeId, n: NodeId) -> bool {
+        matches!(self.node(child).kind, Kind::Ncc { partner, .. } if partner == n)
+    }
+
+    fn emit(&mut self, n: NodeId, tok: Tok, ctx: &Ctx) {
+        let node = self.node_mut(n);
+        if !node.memory.tokens.insert(tok.clone()) {
+            return;
+        }
+        for idx in &mut node.memory.indices {
+            if idx.refs > 0 {
+                idx.map.entry(token_key(&idx.spec, &tok, ctx.facts)).or_default().push(tok.clone());
+            }
+        }
+        let became_nonempty = node.memory.tokens.len() == 1;
+        let children: Nodes = node.children.iter().copied().collect();
+        if became_nonempty {
+            self.relink_right(n, true);
+        }
+        // Children in creation order: an NCC's subnetwork sees the token before the NCC does.
+        for c in children {
+            if self.is_partner_of(c, n) {
+                self.ncc_partner_added(c, &tok, ctx);
+            } else {
+                self.left_activate(c, tok.clone(), ctx);
+            }
+        }
+    }
+
+    fn retract_token(&mut self, n: NodeId, tok: &Tok, ctx: &Ctx) {
+        let node = self.node_mut(n);
+        if !node.memory.tokens.remove(tok) {
+            return;
+        }
+        for idx in &mut node.memory.indices {
+            if idx.refs > 0 {
+                let key = token_key(&idx.spec, tok, ctx.facts);
+                if let Some(bag) = idx.map.get_mut(&key) {
+                    bag.remove(tok);
+                    if bag.is_empty() {
+                        idx.map.remove(&key);
+                    }
+                }
+            }
+        }
+        let now_empty = node.memory.tokens.is_empty();
+        // Reverse creation order: an NCC drops its owner token before its subnetwork's results
+        // go, so it never briefly believes the group has no match.
+        let children: Nodes = node.children.iter().rev().copied().collect();
+        for c in children {
+            if self.is_partner_of(c, n) {
+                self.ncc_partner_removed(c, tok, ctx);
+            } else {
+                self.left_remove(c, tok, ctx);
+            }
+        }
+        if now_empty {
+            self.relink_right(n, false);
+        }
+    }
+
+    // ---------------------------------------------------------------- agenda
+
+    fn activate(&mut self, n: NodeId, tok: Tok, ctx: &Ctx) {
+        let Kind::Terminal { rule, salience, .. } = &self.node(n).kind else { return };
+        let (rule, salience) = (*rule, *salience);
+        let tags: Vec<u64> = tok.iter().map(|&f| ctx.facts.tag(f)).collect();
+        let key = agenda_key(self.strategy, salience, rule, self.stamp, &tags);
+        self.next_serial += 1;
+        let act =
+            Act { serial: self.next_serial, stamp: self.stamp, tags: tags.clone(), key: Some(key.clone()) };
+        let Kind::Terminal { acts, .. } = &mut self.node_mut(n).kind else { return };
+        if acts.contains_key(&tok) {
+            return;
+        }
+        acts.insert(tok.clone(), act);
+        if self.watch_activations {
+            self.activation_log.push(ActivationChange { added: true, rule, facts: tok.to_vec(), tags });
+        }
+        self.agenda.insert(key, (n, tok));
+    }
+
+    fn drop_activation(&mut self, rule: RuleId, tok: &Tok, act: &Act) {
+        if let Some(key) = &act.key {
+            self.agenda.remove(key);
+            if self.watch_activations {
+                self.activation_log.push(ActivationChange {
+                    added: false,
+                    rule,
+                    facts: tok.to_vec(),
+                    tags: act.tags.clone(),
+                });
+            }
+        }
+        if let Some(facts) = self.supports.remove(&act.serial) {
+            self.lost_support.extend(facts);
+        }
+    }
+
+    /// Takes the next activation off the agenda, leaving it in its terminal (refraction).
+    /// Returns the rule, the token and the activation's serial (its TMS identity).
+    pub fn pop(&mut self) -> Option<(RuleId, Tok, u64)> {
+        let (_, (n, tok)) = self.agenda.pop_first()?;
+        let Kind::Terminal { acts, rule, .. } = &mut self.node_mut(n).kind else { return None };
+        let act = acts.get_mut(&tok)?;
+        act.key = None;
+        Some((*rule, tok, act.serial))
+    }
+
+    /// Whether the activation `serial` of `terminal` for `tok` still exists.
+    pub fn activation_alive(&self, terminal: NodeId, tok: &Tok, serial: u64) -> bool {
+        match self.nodes.get(terminal.0 as usize).and_then(Option::as_ref).map(|n| &n.kind) {
+            Some(Kind::Terminal { acts, .. }) => acts.get(tok).is_some_and(|a| a.serial == serial),
+            _ => false,
+        }
+    }
+
+    /// The agenda in firing order: rule, salience, token.
+    pub fn agenda_entries(&self) -> Vec<(RuleId, i32, Tok)> {
+        self.agenda
+            .values()
+            .filter_map(|(n, tok)| match &self.node(*n).kind {
+                Kind::Terminal { rule, salience, .. } => Some((*rule, *salience, tok.clone())),
+                _ => None,
+            })
+            .collect()
+    }
+
+    pub fn set_strategy(&mut self, strategy: Strategy) {
+        self.strategy = strategy;
+        let entries = std::mem::take(&mut self.agenda);
+        for (_, (n, tok)) in entries {
+            let Kind::Terminal { acts, rule, salience } = &mut self.node_mut(n).kind else { continue };
+            let (rule, salience) = (*rule, *salience);
+            let Some(act) = acts.get_mut(&tok) else { continue };
+            let key = agenda_key(strategy, salience, rule, act.stamp, &act.tags);
+            act.key = Some(key.clone());
+            self.agenda.insert(key, (n, tok));
+        }
+    }
+
+    // ---------------------------------------------------------------- inspection
+
+    pub fn alpha_facts(&self, a: AlphaId) -> Vec<FactId> {
+        self.alphas
+            .get(a.0 as usize)
+            .and_then(Option::as_ref)
+            .map(|m| m.facts.as_slice().to_vec())
+            .unwrap_or_default()
+    }
+
+    pub fn node_tokens(&self, n: NodeId) -> Vec<Tok> {
+        self.nodes
+            .get(n.0 as usize)
+            .and_then(Option::as_ref)
+            .map(|m| m.memory.tokens.as_slice().to_vec())
+            .unwrap_or_default()
+    }
+
+    /// The tokens of a terminal that are on the agenda.
+    pub fn pending(&self, terminal: NodeId) -> Vec<Tok> {
+        match self.nodes.get(terminal.0 as usize).and_then(Option::as_ref).map(|n| &n.kind) {
+            Some(Kind::Terminal { acts, .. }) => {
+                acts.iter().filter(|(_, a)| a.key.is_some()).map(|(t, _)| t.clone()).collect()
+            }
+            _ => Vec::new(),
+        }
+    }
+
+    /// Every token a terminal holds (fired or not): the conflict set with refraction ignored.
+    pub fn terminal_tokens(&self, terminal: NodeId) -> Vec<Tok> {
+        match self.nodes.get(terminal.0 as usize).and_then(Option::as_ref).map(|n| &n.kind) {
+            Some(Kind::Terminal { acts, .. }) => acts.keys().cloned().collect(),
+            _ => Vec::new(),
+        }
+    }
+
+    pub fn node_count(&self) -> usize {
+        self.nodes.iter().flatten().count()
+    }
+
+    pub fn alpha_count(&self) -> usize {
+        self.alphas.iter().flatten().count()
+    }
+}

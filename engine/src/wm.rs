@@ -1,0 +1,206 @@
+//! Working memory: the fact store (Set + Handle, generational ids), time tags, the duplicate
+//! index and the bookkeeping of truth maintenance.
+
+use std::collections::BTreeMap;
+use std::hash::{Hash, Hasher};
+
+use prodc_ir::{TemplateId, Value};
+
+use crate::hash::{FxHasher, FxMap};
+
+/// A stable handle to a fact. A retracted fact's slot is reused with a new generation, so a
+/// stale `FactId` never names a different fact.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, PartialOrd, Ord, Hash)]
+pub struct FactId {
+    index: u32,
+    generation: u32,
+}
+
+impl FactId {
+    /// The slot index (stable while the fact lives; reused after it is retracted).
+    pub fn index(self) -> u32 {
+        self.index
+    }
+    pub fn generation(self) -> u32 {
+        self.generation
+    }
+}
+
+/// A fact of the working memory.
+#[derive(Clone, Debug, PartialEq)]
+pub struct Fact {
+    pub template: TemplateId,
+    pub slots: Vec<Value>,
+    /// When the fact was last asserted or modified: the `f-N` of traces. Unique among live facts
+    /// and increasing with time.
+    pub time_tag: u64,
+}
+
+#[derive(Debug)]
+pub(crate) struct Entry {
+    pub fact: Fact,
+    /// Asserted by a plain `insert` (or from outside the engine): never retracted by truth
+    /// maintenance.
+    pub unconditional: bool,
+    /// How many live activations support the fact through `insert logical`.
+    pub support: u32,
+}
+
+#[derive(Debug, Default)]
+struct Slot {
+    generation: u32,
+    entry: Option<Entry>,
+}
+
+#[derive(Debug, Default)]
+pub(crate) struct FactStore {
+    slots: Vec<Slot>,
+    free: Vec<u32>,
+    by_tag: BTreeMap<u64, FactId>,
+    /// Per template, its facts by time tag: `rewrite` needs "the fact of this template".
+    by_template: BTreeMap<TemplateId, BTreeMap<u64, FactId>>,
+    /// Content hash -> facts with that hash: the duplicate check.
+    by_content: FxMap<u64, Vec<FactId>>,
+    last_tag: u64,
+}
+
+fn content_hash(template: TemplateId, slots: &[Value]) -> u64 {
+    let mut h = FxHasher::default();
+    template.hash(&mut h);
+    slots.hash(&mut h);
+    h.finish()
+}
+
+impl FactStore {
+    pub fn get(&self, id: FactId) -> Option<&Entry> {
+        let slot = self.slots.get(id.index as usize)?;
+        if slot.generation != id.generation {
+            return None;
+        }
+        slot.entry.as_ref()
+    }
+
+    pub fn get_mut(&mut self, id: FactId) -> Option<&mut Entry> {
+        let slot = self.slots.get_mut(id.index as usize)?;
+        if slot.generation != id.generation {
+            return None;
+        }
+        slot.entry.as_mut()
+    }
+
+    /// The fact's values; the network only asks for live facts.
+    pub fn fact(&self, id: FactId) -> Option<&Fact> {
+        self.get(id).map(|e| &e.fact)
+    }
+
+    pub fn tag(&self, id: FactId) -> u64 {
+        self.fact(id).map_or(0, |f| f.time_tag)
+    }
+
+    pub fn find_duplicate(&self, template: TemplateId, slots: &[Value]) -> Option<FactId> {
+        let ids = self.by_content.get(&content_hash(template, slots))?;
+        ids.iter()
+            .copied()
+            .find(|&id| self.fact(id).is_some_and(|f| f.template == template && f.slots == slots))
+    }
+
+    pub fn next_tag(&mut self) -> u64 {
+        self.last_tag += 1;
+        self.last_tag
+    }
+
+    pub fn add(&mut self, template: TemplateId, slots: Vec<Value>, unconditional: bool) -> FactId {
+        let time_tag = self.next_tag();
+        let index = match self.free.pop() {
+            Some(i) => i,
+            None => {
+                self.slots.push(Slot::default());
+                (self.slots.len() - 1) as u32
+            }
+        };
+        let slot = &mut self.slots[index as usize];
+        let id = FactId { index, generation: slot.generation };
+        self.by_content.entry(content_hash(template, &slots)).or_default().push(id);
+        self.by_tag.insert(time_tag, id);
+        self.by_template.entry(template).or_default().insert(time_tag, id);
+        slot.entry = Some(Entry { fact: Fact { template, slots, time_tag }, unconditional, support: 0 });
+        id
+    }
+
+    fn unindex(&mut self, id: FactId) {
+        let Some(entry) = self.get(id) else { return };
+        let (template, tag) = (entry.fact.template, entry.fact.time_tag);
+        let hash = content_hash(template, &entry.fact.slots);
+        if let Some(ids) = self.by_content.get_mut(&hash) {
+            ids.retain(|&x| x != id);
+            if ids.is_empty() {
+                self.by_content.remove(&hash);
+            }
+        }
+        self.by_tag.remove(&tag);
+        if let Some(m) = self.by_template.get_mut(&template) {
+            m.remove(&tag);
+        }
+    }
+
+    fn reindex(&mut self, id: FactId) {
+        let Some(entry) = self.get(id) else { return };
+        let (template, tag) = (entry.fact.template, entry.fact.time_tag);
+        let hash = content_hash(template, &entry.fact.slots);
+        self.by_content.entry(hash).or_default().push(id);
+        self.by_tag.insert(tag, id);
+        self.by_template.entry(template).or_default().insert(tag, id);
+    }
+
+    /// Replaces the slots of a live fact and gives it a new time tag.
+    pub fn update(&mut self, id: FactId, slots: Vec<Value>) {
+        self.unindex(id);
+        let tag = self.next_tag();
+        if let Some(e) = self.get_mut(id) {
+            e.fact.slots = slots;
+            e.fact.time_tag = tag;
+        }
+        self.reindex(id);
+    }
+
+    pub fn remove(&mut self, id: FactId) -> Option<Entry> {
+        self.get(id)?;
+        self.unindex(id);
+        let slot = &mut self.slots[id.index as usize];
+        let entry = slot.entry.take();
+        slot.generation = slot.generation.wrapping_add(1);
+        self.free.push(id.index);
+        entry
+    }
+
+    pub fn oldest_of(&self, template: TemplateId) -> Option<FactId> {
+        self.by_template.get(&template)?.values().next().copied()
+    }
+
+    pub fn of_template(&self, template: TemplateId) -> impl Iterator<Item = FactId> + '_ {
+        self.by_template.get(&template).into_iter().flat_map(|m| m.values().copied())
+    }
+
+    pub fn iter(&self) -> impl Iterator<Item = (FactId, &Fact)> {
+        self.by_tag.values().filter_map(move |&id| self.fact(id).map(|f| (id, f)))
+    }
+
+    pub fn len(&self) -> usize {
+        self.by_tag.len()
+    }
+
+    /// Empties the store; ids handed out before stay invalid (generations keep counting), and
+    /// time tags start again from 1, as after a CLIPS `(reset)`.
+    pub fn clear(&mut self) {
+        for (i, slot) in self.slots.iter_mut().enumerate() {
+            if slot.entry.take().is_some() {
+                slot.generation = slot.generation.wrapping_add(1);
+                self.free.push(i as u32);
+            }
+        }
+        self.by_tag.clear();
+        self.by_template.clear();
+        self.by_content.clear();
+        self.last_tag = 0;
+    }
+}

@@ -1,0 +1,304 @@
+//! Randomized differential test: random small rule programs (constant tests, joins, intra-
+//! pattern tests, `not`, `exists`, multi-pattern groups, tests) and random insert / modify /
+//! retract sequences, run through the Rete engine and a naive matcher; the conflict sets must
+//! agree after every change. Rules are added and removed on the running session too.
+
+mod support;
+
+use std::sync::Arc;
+
+use prodc_engine::{Fact, FactId, Session};
+use prodc_ir::{
+    BinOp, CmpOp, Condition, Constraint, Expr, Pattern, Program, Rule, SlotId, Span, TemplateId, Type, Value,
+    VarDef, VarId,
+};
+use proptest::prelude::*;
+
+/// xorshift64*: the program and the operations are a function of one proptest-chosen seed.
+struct Rng(u64);
+
+impl Rng {
+    fn next(&mut self) -> u64 {
+        self.0 ^= self.0 >> 12;
+        self.0 ^= self.0 << 25;
+        self.0 ^= self.0 >> 27;
+        self.0.wrapping_mul(0x2545_f491_4f6c_dd1d)
+    }
+    fn below(&mut self, n: u64) -> u64 {
+        self.next() % n
+    }
+    fn chance(&mut self, percent: u64) -> bool {
+        self.below(100) < percent
+    }
+}
+
+const TEMPLATES: u32 = 2;
+const SLOTS: u32 = 2;
+const VALUES: i64 = 3;
+const OPS: [CmpOp; 6] = [CmpOp::Eq, CmpOp::Ne, CmpOp::Lt, CmpOp::Le, CmpOp::Gt, CmpOp::Ge];
+
+struct RuleGen<'a> {
+    rng: &'a mut Rng,
+    vars: Vec<VarDef>,
+}
+
+impl RuleGen<'_> {
+    fn new_var(&mut self) -> VarId {
+        self.vars.push(VarDef {
+            name: format!("v{}", self.vars.len()),
+            ty: Some(Type::Int),
+            span: Span::default(),
+        });
+        VarId(self.vars.len() as u32 - 1)
+    }
+
+    fn operand(&mut self, bound: &[VarId]) -> Expr {
+        if !bound.is_empty() && self.rng.chance(70) {
+            let v = bound[self.rng.below(bound.len() as u64) as usize];
+            if self.rng.chance(20) {
+                return Expr::Binary(
+                    BinOp::Add,
+                    Box::new(Expr::Var(v)),
+                    Box::new(Expr::Const(Value::Int(1))),
+                );
+            }
+            Expr::Var(v)
+        } else {
+            Expr::Const(Value::Int(self.rng.below(VALUES as u64) as i64))
+        }
+    }
+
+    /// A pattern; `bound` holds the variables visible here and gets the ones it binds.
+    fn pattern(&mut self, bound: &mut Vec<VarId>) -> Pattern {
+        let template = TemplateId(self.rng.below(TEMPLATES as u64) as u32);
+        let mut constraints = Vec::new();
+        let outer = bound.clone();
+        for slot in 0..SLOTS {
+            let slot = SlotId(slot);
+            match self.rng.below(6) {
+                0 => {}
+                1 | 2 => {
+                    let var = self.new_var();
+                    constraints.push(Constraint::Bind { slot, var, span: Span::default() });
+                    bound.push(var);
+                }
+                3 => {
+                    // A constant test.
+                    let op = OPS[self.rng.below(6) as usize];
+                    let rhs = Expr::Const(Value::Int(self.rng.below(VALUES as u64) as i64));
+                    constraints.push(Constraint::Compare { slot, op, rhs, span: Span::default() });
+                }
+                _ => {
+                    // A join (or an intra-pattern test when the variable is from this pattern).
+                    let op = if self.rng.chance(60) { CmpOp::Eq } else { OPS[self.rng.below(6) as usize] };
+                    let from_outer = self.rng.chance(80);
+                    let rhs = self.operand(if from_outer { &outer } else { bound });
+                    constraints.push(Constraint::Compare { slot, op, rhs, span: Span::default() });
+                }
+            }
+        }
+        Pattern { template, fact_var: None, constraints, span: Span::default() }
+    }
+
+    fn conditions(&mut self, bound: &mut Vec<VarId>, depth: u32, max: u64) -> Vec<Condition> {
+        let n = 1 + self.rng.below(max);
+        let mut conds = Vec::new();
+        for _ in 0..n {
+            let roll = self.rng.below(10);
+            if roll < 5 || depth > 1 {
+                conds.push(Condition::Pattern(self.pattern(bound)));
+            } else if roll < 8 {
+                let mut inner = bound.clone();
+                let group = self.conditions(&mut inner, depth + 1, 2);
+                conds.push(if roll < 7 {
+                    Condition::Not(group, Span::default())
+                } else {
+                    Condition::Exists(group, Span::default())
+                });
+            } else if !bound.is_empty() {
+                let a = self.operand(bound);
+                let b = self.operand(bound);
+                let op = OPS[self.rng.below(6) as usize];
+                conds.push(Condition::Test(
+                    Expr::Binary(BinOp::Cmp(op), Box::new(a), Box::new(b)),
+                    Span::default(),
+                ));
+            }
+        }
+        conds
+    }
+}
+
+fn random_rule(rng: &mut Rng, name: String) -> Rule {
+    let mut g = RuleGen { rng, vars: Vec::new() };
+    let mut bound = Vec::new();
+    let conditions = g.conditions(&mut bound, 0, 3);
+    Rule {
+        name,
+        doc: None,
+        salience: 0,
+        task: None,
+        table: None,
+        vars: g.vars,
+        conditions,
+        actions: Vec::new(),
+        span: Span::default(),
+    }
+}
+
+fn base_program() -> support::ProgramBuilder {
+    let mut pb = support::ProgramBuilder::new();
+    pb.template("a", &[("x", Type::Int), ("y", Type::Int)]);
+    pb.template("b", &[("x", Type::Int), ("y", Type::Int)]);
+    pb
+}
+
+fn snapshot(s: &Session) -> Vec<(FactId, Fact)> {
+    s.facts().map(|(id, f)| (id, f.clone())).collect()
+}
+
+/// The rules the session has now, as a program the naive matcher can read (ids kept).
+fn live_program(base: &Program, rules: &[Option<Rule>]) -> Program {
+    let mut p = base.clone();
+    p.rules = rules.iter().map(|r| r.clone().unwrap_or_else(empty_rule)).collect();
+    p
+}
+
+/// Stands in for a removed rule: `not` of an empty group never holds, so it never matches.
+fn empty_rule() -> Rule {
+    Rule {
+        name: "removed".into(),
+        doc: None,
+        salience: 0,
+        task: None,
+        table: None,
+        vars: Vec::new(),
+        conditions: vec![Condition::Not(Vec::new(), Span::default())],
+        actions: Vec::new(),
+        span: Span::default(),
+    }
+}
+
+fn show_expr(e: &Expr) -> String {
+    match e {
+        Expr::Const(v) => format!("{v:?}"),
+        Expr::Var(v) => format!("?v{}", v.0),
+        Expr::Binary(op, a, b) => format!("({} {op:?} {})", show_expr(a), show_expr(b)),
+        other => format!("{other:?}"),
+    }
+}
+
+fn show_conditions(conds: &[Condition]) -> String {
+    let parts: Vec<String> = conds
+        .iter()
+        .map(|c| match c {
+            Condition::Pattern(p) => {
+                let cs: Vec<String> = p
+                    .constraints
+                    .iter()
+                    .map(|c| match c {
+                        Constraint::Bind { slot, var, .. } => format!("s{}: ?v{}", slot.0, var.0),
+                        Constraint::Compare { slot, op, rhs, .. } => {
+                            format!("s{} {} {}", slot.0, op.symbol(), show_expr(rhs))
+                        }
+                    })
+                    .collect();
+                format!("t{} {{{}}}", p.template.0, cs.join(", "))
+            }
+            Condition::Not(g, _) => format!("not {{{}}}", show_conditions(g)),
+            Condition::Exists(g, _) => format!("exists {{{}}}", show_conditions(g)),
+            Condition::Test(e, _) => format!("test {}", show_expr(e)),
+        })
+        .collect();
+    parts.join("; ")
+}
+
+fn show_rules(rules: &[Option<Rule>]) -> String {
+    let lines: Vec<String> = rules
+        .iter()
+        .enumerate()
+        .map(|(i, r)| match r {
+            Some(r) => format!("  {i}: {}", show_conditions(&r.conditions)),
+            None => format!("  {i}: removed"),
+        })
+        .collect();
+    lines.join("\n")
+}
+
+fn check(seed: u64) -> Result<(), TestCaseError> {
+    let mut rng = Rng(seed | 1);
+    let mut pb = base_program();
+    let n_rules = 1 + rng.below(4);
+    for i in 0..n_rules {
+        let rule = random_rule(&mut rng, format!("r{i}"));
+        pb.program.rules.push(rule);
+    }
+    let base: Arc<Program> = pb.build();
+    let mut rules: Vec<Option<Rule>> = base.rules.iter().cloned().map(Some).collect();
+    let mut session = Session::new(base.clone()).expect("random rules build");
+    for step in 0..30 {
+        let live: Vec<FactId> = session.facts().map(|(id, _)| id).collect();
+        let roll = rng.below(20);
+        let t = TemplateId(rng.below(TEMPLATES as u64) as u32);
+        let x = Value::Int(rng.below(VALUES as u64) as i64);
+        let y = Value::Int(rng.below(VALUES as u64) as i64);
+        let what = if roll < 10 || live.is_empty() {
+            session.insert(t, vec![x.clone(), y.clone()]).expect("insert");
+            format!("insert {t:?} {x:?} {y:?}")
+        } else if roll < 14 {
+            let f = live[rng.below(live.len() as u64) as usize];
+            session.retract(f).expect("retract");
+            format!("retract {f:?}")
+        } else if roll < 18 {
+            let f = live[rng.below(live.len() as u64) as usize];
+            let slot = SlotId(rng.below(SLOTS as u64) as u32);
+            session.modify(f, &[(slot, x.clone())]).expect("modify");
+            format!("modify {f:?} {slot:?} {x:?}")
+        } else if roll < 19 {
+            let rule = random_rule(&mut rng, format!("added{step}"));
+            let id = session.add_rule(rule.clone()).expect("add rule");
+            assert_eq!(id.index(), rules.len());
+            rules.push(Some(rule));
+            format!("add rule {id:?}")
+        } else {
+            let live_rules: Vec<usize> = (0..rules.len()).filter(|&i| rules[i].is_some()).collect();
+            if live_rules.is_empty() {
+                continue;
+            }
+            let i = live_rules[rng.below(live_rules.len() as u64) as usize];
+            session.remove_rule(prodc_ir::RuleId(i as u32)).expect("remove rule");
+            rules[i] = None;
+            format!("remove rule {i}")
+        };
+        let expected = support::naive::conflict_set(&live_program(&base, &rules), &snapshot(&session));
+        let actual = session.conflict_set();
+        prop_assert_eq!(
+            &actual,
+            &expected,
+            "seed {} step {} after {}\nrules:\n{}\nfacts: {:?}",
+            seed,
+            step,
+            what,
+            show_rules(&rules),
+            snapshot(&session)
+        );
+        // The agenda never holds more than the conflict set.
+        prop_assert!(session.agenda().len() <= actual.len());
+    }
+    Ok(())
+}
+
+proptest! {
+    #![proptest_config(ProptestConfig {
+        // DIFF_CASES=n runs a longer campaign.
+        cases: std::env::var("DIFF_CASES").ok().and_then(|n| n.parse().ok())
+            .unwrap_or(if cfg!(debug_assertions) { 1000 } else { 5000 }),
+        failure_persistence: None,
+        ..ProptestConfig::default()
+    })]
+
+    #[test]
+    fn rete_agrees_with_naive_matching(seed in any::<u64>()) {
+        check(seed)?;
+    }
+}
