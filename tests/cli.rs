@@ -78,3 +78,38 @@ fn every_registered_code_has_a_title_and_an_example() {
     codes.dedup();
     assert_eq!(codes.len(), n, "a code is registered twice");
 }
+
+#[test]
+fn a_compiled_program_runs_like_its_source_and_damage_is_refused() {
+    let dir = std::env::temp_dir().join(format!("prodc-compile-{}", std::process::id()));
+    std::fs::create_dir_all(&dir).expect("temp dir");
+    let compiled = dir.join("joins.prodc");
+    let compiled_s = compiled.to_str().expect("utf-8 path");
+    let out = prodc(&["compile", "tests/corpus/run/joins.rules", "-o", compiled_s]);
+    assert_eq!(out.status.code(), Some(0), "{}", String::from_utf8_lossy(&out.stderr));
+    let facts = ["--facts", "tests/corpus/run/joins.facts"];
+    let from_source = prodc(&[&["run", "tests/corpus/run/joins.rules"][..], &facts].concat());
+    let from_compiled = prodc(&[&["run", compiled_s][..], &facts].concat());
+    assert_eq!(from_source.status.code(), Some(0));
+    assert_eq!(from_source.stdout, from_compiled.stdout);
+
+    let json = dir.join("grasp.json");
+    let out = prodc(&["compile", "rules/grasp.rules", "--emit", "json", "-o", json.to_str().expect("path")]);
+    assert_eq!(out.status.code(), Some(0));
+    let value: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(&json).expect("written")).expect("JSON");
+    assert_eq!(value["program"]["tasks"].as_array().map(Vec::len), Some(7));
+
+    let mut bytes = std::fs::read(&compiled).expect("compiled");
+    let last = bytes.len() - 1;
+    bytes[last] ^= 0xff;
+    std::fs::write(&compiled, &bytes).expect("write");
+    let out = prodc(&["run", compiled_s]);
+    assert_eq!(out.status.code(), Some(1));
+    assert!(String::from_utf8_lossy(&out.stderr).contains("damaged"));
+    bytes[8] = bytes[8].wrapping_add(1);
+    std::fs::write(&compiled, &bytes).expect("write");
+    let out = prodc(&["run", compiled_s]);
+    assert!(String::from_utf8_lossy(&out.stderr).contains("format version"));
+    std::fs::remove_dir_all(&dir).ok();
+}
