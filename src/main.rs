@@ -59,9 +59,13 @@ enum Command {
     Run {
         /// A `.rules` source or a file written by `prodc compile`.
         file: PathBuf,
-        /// A file of facts in the language's syntax (`template { slot: value }` ...).
+        /// A file of facts in the language's syntax (`template { slot: value }` ...), or, for a
+        /// `.fct` file, in CLIPS's (`(template (slot value) ...)`).
         #[arg(long)]
         facts: Option<PathBuf>,
+        /// Print only what the rules print and the number fired (no trace).
+        #[arg(long)]
+        quiet: bool,
         /// Also trace these, as CLIPS's `watch` does: facts, rules, activations.
         #[arg(long, value_enum, value_delimiter = ',')]
         watch: Vec<rules_run::WatchItem>,
@@ -112,8 +116,9 @@ fn main() -> ExitCode {
         Command::Check { files, format } => check(&files, format),
         Command::Explain { code } => explain(&code),
         Command::Compile { file, output, emit } => compile(&file, &output, emit),
-        Command::Run { file, facts, watch, matches, strategy, limit } => {
-            run_rules(&file, facts.as_deref(), &watch, matches.as_deref(), strategy, limit)
+        Command::Run { file, facts, quiet, watch, matches, strategy, limit } => {
+            let options = RunOptions { quiet, watch, matches, strategy, limit };
+            run_rules(&file, facts.as_deref(), &options)
         }
         Command::Trace { file, task } => {
             read(&file).map(|text| print!("{}", prodc_runtime::render_trace(&text, task.as_deref())))
@@ -211,24 +216,32 @@ fn compile(path: &PathBuf, output: &PathBuf, emit: Emit) -> Result<(), Failure> 
         .map_err(|e| Failure::Usage(format!("cannot write {}: {e}", output.display())))
 }
 
-fn run_rules(
-    path: &PathBuf,
-    facts: Option<&std::path::Path>,
-    watch: &[rules_run::WatchItem],
-    matches: Option<&str>,
+struct RunOptions {
+    quiet: bool,
+    watch: Vec<rules_run::WatchItem>,
+    matches: Option<String>,
     strategy: rules_run::StrategyName,
     limit: Option<u64>,
-) -> Result<(), Failure> {
+}
+
+fn run_rules(path: &PathBuf, facts: Option<&std::path::Path>, options: &RunOptions) -> Result<(), Failure> {
     let mut sources = Sources::default();
     let mut program = load_into(path, &mut sources)?;
     let mut extra = Vec::new();
     if let Some(facts_path) = facts {
         let text = read(&facts_path.to_path_buf())?;
+        if facts_path.extension().is_some_and(|e| e == "fct") {
+            extra = prodc_engine::clips_facts::read_facts(&text, &mut program).map_err(|e| {
+                eprintln!("error: {}: {e}", facts_path.display());
+                Failure::Input
+            })?;
+        }
         let file = sources.add(facts_path.display().to_string(), text);
         match prodc_compiler::parse_facts(&program, file, sources.text(file)) {
+            _ if !extra.is_empty() => {}
             Ok((facts, symbols)) => {
                 program.symbols = symbols;
-                extra = facts;
+                extra = facts.into_iter().map(|f| (f.template, f.slots)).collect();
             }
             Err(diags) => {
                 for d in &diags {
@@ -238,7 +251,15 @@ fn run_rules(
             }
         }
     }
-    let job = rules_run::RulesRun { program, facts: extra, watch, strategy, limit, matches };
+    let job = rules_run::RulesRun {
+        program,
+        facts: extra,
+        watch: &options.watch,
+        quiet: options.quiet,
+        strategy: options.strategy,
+        limit: options.limit,
+        matches: options.matches.as_deref(),
+    };
     match rules_run::run(job) {
         Ok(text) => {
             print!("{text}");

@@ -25,8 +25,10 @@ pub enum StrategyName {
 pub struct RulesRun<'a> {
     pub program: Program,
     /// Facts to assert after the program's own, in order.
-    pub facts: Vec<prodc_ir::Fact>,
+    pub facts: Vec<(prodc_ir::TemplateId, Vec<prodc_ir::Value>)>,
     pub watch: &'a [WatchItem],
+    /// Print only what the rules print, and the count: for benchmarks.
+    pub quiet: bool,
     pub strategy: StrategyName,
     pub limit: Option<u64>,
     pub matches: Option<&'a str>,
@@ -42,19 +44,27 @@ pub fn run(job: RulesRun<'_>) -> Result<String, String> {
         StrategyName::Lex => Strategy::Lex,
         StrategyName::Mea => Strategy::Mea,
     });
-    // Firings are always traced: they are what this command is for.
+    // Firings are traced unless asked not to: they are what this command is for.
     session.set_watch(Watch {
         facts: job.watch.contains(&WatchItem::Facts),
-        rules: true,
+        rules: !job.quiet,
         activations: job.watch.contains(&WatchItem::Activations),
     });
     session.reset().map_err(|e| e.to_string())?;
-    for f in &job.facts {
-        session.insert(f.template, f.slots.clone()).map_err(|e| e.to_string())?;
+    for (template, slots) in job.facts {
+        session.insert(template, slots).map_err(|e| e.to_string())?;
     }
     let mut effects = Recorder::default();
     let outcome = session.run(job.limit, &mut effects).map_err(|e| e.to_string())?;
     let mut out = session.take_trace_text();
+    if job.quiet {
+        for e in &effects.0 {
+            if let prodc_ir::eval::Effect::Print(line) = e {
+                out.push_str(line);
+                out.push('\n');
+            }
+        }
+    }
     out.push_str(&format!("{} rules fired ({:?})\n", outcome.fired, outcome.reason));
     if let Some(name) = job.matches {
         let id = program.rule_by_name(name).ok_or_else(|| {
