@@ -7,7 +7,7 @@ use prodc_engine::{Host, Session, StopReason};
 use prodc_ir::eval::Effect;
 use prodc_ir::{Program, SlotId, TaskId, TemplateId, Value};
 
-use crate::production::{EffectSink, ProductionSystem};
+use crate::production::{EffectSink, Firing, ProductionSystem};
 
 /// A conscious task's working memory, rules and agenda.
 pub struct EngineProduction {
@@ -41,7 +41,7 @@ struct Sink<'a, 'b>(&'a mut EffectSink<'b>);
 
 impl Host for Sink<'_, '_> {
     fn effect(&mut self, effect: Effect) -> Result<(), String> {
-        (self.0)(effect)
+        (self.0)(Firing::Effect(effect))
     }
 }
 
@@ -69,11 +69,15 @@ impl ProductionSystem for EngineProduction {
     }
 
     fn run(&mut self, host: &mut EffectSink<'_>) -> Result<u64, String> {
-        if self.halted {
-            return Ok(0);
+        // One firing at a time, so that each is reported, by name, before its effects.
+        let mut fired = 0;
+        while !self.halted {
+            let Some(next) = self.session.agenda().into_iter().next() else { break };
+            host(Firing::Rule(next.name))?;
+            let outcome = self.session.run(Some(1), &mut Sink(host)).map_err(|e| e.to_string())?;
+            fired += outcome.fired;
+            self.halted = outcome.reason == StopReason::Halt;
         }
-        let outcome = self.session.run(None, &mut Sink(host)).map_err(|e| e.to_string())?;
-        self.halted = outcome.reason == StopReason::Halt;
-        Ok(outcome.fired)
+        Ok(fired)
     }
 }

@@ -25,7 +25,7 @@ pub mod transport;
 
 pub use engine::EngineProduction;
 pub use hardware::{Hardware, HardwareCtx, HardwareOutput, Request, ScriptedHardware};
-pub use production::{EffectSink, ProductionSystem};
+pub use production::{EffectSink, Firing, ProductionSystem};
 pub use routes::{RouteCount, declared_routes};
 pub use runtime::{Config, HostFunction, LOCAL_NODE, Runtime, RuntimeError, SupervisorAck};
 pub use tmdb::{Status, TaskRecord, Tmdb};

@@ -8,9 +8,17 @@
 use prodc_ir::eval::Effect;
 use prodc_ir::{SlotId, TemplateId, Value};
 
-/// Where a running production system hands the effects of the rules it fires. An `Err` (a
-/// refused send, say) should stop the run and be returned from [`ProductionSystem::run`].
-pub type EffectSink<'a> = dyn FnMut(Effect) -> Result<(), String> + 'a;
+/// What a running production system reports, in order: each firing, then that firing's effects.
+#[derive(Clone, Debug, PartialEq)]
+pub enum Firing {
+    /// The rule named fires now; its effects follow.
+    Rule(String),
+    Effect(Effect),
+}
+
+/// Where a running production system hands its firings and their effects. An `Err` (a refused
+/// send, say) should stop the run and be returned from [`ProductionSystem::run`].
+pub type EffectSink<'a> = dyn FnMut(Firing) -> Result<(), String> + 'a;
 
 pub trait ProductionSystem {
     /// Called when the task starts (and restarts): back to the initial working memory.
@@ -21,7 +29,7 @@ pub trait ProductionSystem {
     fn insert(&mut self, template: TemplateId, slots: &[(SlotId, Value)]) -> Result<(), String>;
     /// `halt` from a task action: the production system stops firing rules until it is reset.
     fn halt(&mut self);
-    /// Fires rules until the agenda is empty (or a halt), handing every effect to `host`.
-    /// Returns the number of rules fired.
+    /// Fires rules until the agenda is empty (or a halt), handing every firing and effect to
+    /// `host`. Returns the number of rules fired.
     fn run(&mut self, host: &mut EffectSink<'_>) -> Result<u64, String>;
 }

@@ -17,7 +17,7 @@ use prodc_ir::{
 };
 
 use crate::hardware::{Hardware, HardwareCtx, HardwareOutput, Request};
-use crate::production::ProductionSystem;
+use crate::production::{Firing, ProductionSystem};
 use crate::tmdb::{Status, TaskRecord, Tmdb};
 use crate::trace::{TraceEntry, TraceKind, to_jsonl};
 use crate::transport::{Endpoint, Envelope, InProcess, Transport, TransportError};
@@ -1322,13 +1322,15 @@ impl Runtime {
     fn run_production(&mut self, t: TaskId) -> Result<(), String> {
         let Some(mut ps) = self.production.remove(&t) else { return Ok(()) };
         // Effects of fired rules are routed like task actions, from this task.
-        let result = ps.run(&mut |effect| self.apply_effect(t, effect, Origin::Task));
+        let result = ps.run(&mut |firing| match firing {
+            Firing::Rule(rule) => {
+                self.log(t, TraceKind::Fired { rule });
+                Ok(())
+            }
+            Firing::Effect(effect) => self.apply_effect(t, effect, Origin::Task),
+        });
         self.production.insert(t, ps);
-        let fired = result?;
-        if fired > 0 {
-            self.log(t, TraceKind::Rules { fired });
-        }
-        Ok(())
+        result.map(drop)
     }
 
     // ----- control tasks -------------------------------------------------------------------

@@ -99,9 +99,9 @@ pub enum TraceKind {
     Print {
         text: String,
     },
-    /// The production system ran after a signal and fired this many rules.
-    Rules {
-        fired: u64,
+    /// A rule of the task's production system fires; its effects follow.
+    Fired {
+        rule: String,
     },
     Failed {
         reason: String,
@@ -207,7 +207,7 @@ pub fn render_entry(e: &TraceEntry) -> String {
         TraceKind::Refused { action, reason } => format!("REFUSED {action}: {reason}"),
         TraceKind::SetVar { var, value } => format!("set {var} = {value}"),
         TraceKind::Print { text } => format!("print {text:?}"),
-        TraceKind::Rules { fired } => format!("rules fired {fired}"),
+        TraceKind::Fired { rule } => format!("fire {rule}"),
         TraceKind::Failed { reason } => format!("FAILED: {reason}"),
         TraceKind::ChildFailed { child, reason } => format!("child {child} failed: {reason}"),
         TraceKind::Restart { attempt, limit } => format!("restart {attempt}/{limit}"),

@@ -99,20 +99,21 @@ fn sensor_messages_rewrite_working_memory_and_rules_command_the_unconscious_task
         .iter()
         .filter(|e| e.task == "TOP")
         .filter_map(|e| match &e.what {
-            TraceKind::Rules { fired } => Some(format!("{} rules {fired}", e.t_us)),
+            TraceKind::Fired { rule } => Some(format!("{} fire {rule}", e.t_us)),
             TraceKind::Event { signal, to, .. } => Some(format!("{} event {signal} -> {to}", e.t_us)),
             TraceKind::Print { text } => Some(format!("{} print {text}", e.t_us)),
             _ => None,
         })
         .collect();
     // Seen (posted at 8.3 ms) reaches TOP at its 50 ms tick; LockAck at 100 ms; ULockAck at 150 ms.
+    // Each firing is traced by name before its effects.
     assert_eq!(
         top,
         [
+            "50000 fire lock_on_seen",
             "50000 event Lock -> LOOK",
-            "50000 rules 1",
+            "100000 fire release_when_locked",
             "100000 event ULock -> LOOK",
-            "100000 rules 1",
             "150000 print released"
         ]
     );

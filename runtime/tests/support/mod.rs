@@ -12,7 +12,7 @@ use prodc_ir::{
     SignalKind, SlotDef, SlotId, Span, State, StateId, Task, TaskId, TaskVar, TaskVarId, Template,
     TemplateId, Transition, Trigger, Type, Value,
 };
-use prodc_runtime::{EffectSink, ProductionSystem};
+use prodc_runtime::{EffectSink, Firing, ProductionSystem};
 
 #[derive(Default)]
 pub struct Builder {
@@ -409,8 +409,9 @@ impl ProductionSystem for FakeProductionSystem {
             if holds && !rule.fired_for_current_truth {
                 rule.fired_for_current_truth = true;
                 fired += 1;
+                host(Firing::Rule(rule.name.to_string()))?;
                 for e in &rule.then {
-                    host(e.clone()).map_err(|err| format!("rule {}: {err}", rule.name))?;
+                    host(Firing::Effect(e.clone())).map_err(|err| format!("rule {}: {err}", rule.name))?;
                 }
             } else if !holds {
                 rule.fired_for_current_truth = false;
