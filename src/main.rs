@@ -5,6 +5,7 @@
 
 mod diagnostics;
 mod graph;
+mod mission_run;
 mod rules_run;
 
 use std::io::Write as _;
@@ -55,10 +56,34 @@ enum Command {
         #[arg(long, value_enum, default_value_t = Emit::Binary)]
         emit: Emit,
     },
-    /// Run a program's rules on facts and print the firing trace.
+    /// Run a program: with tasks, the whole system against the simulated robot, ending with a
+    /// report; with `--facts` (or without tasks), its rules alone, printing the firing trace.
     Run {
         /// A `.rules` source or a file written by `prodc compile`.
         file: PathBuf,
+        /// The scene's seed: 0 is the standard scene; others randomize the block's start
+        /// (±5 cm), mass (0.05-0.2 kg) and friction (0.6-1.2).
+        #[arg(long, default_value_t = 0, conflicts_with = "seeds")]
+        seed: u64,
+        /// A batch of seeds, `A..B` (B excluded): reports each run and the success rate.
+        #[arg(long, value_parser = mission_run::parse_seeds)]
+        seeds: Option<std::ops::Range<u64>>,
+        /// A disturbance: `drop` knocks the block out of the gripper while it is carried.
+        #[arg(long, value_enum)]
+        disturb: Option<mission_run::DisturbName>,
+        /// Slide the block across the table at this steady velocity, `X,Y,Z` in m/s.
+        #[arg(long, value_parser = mission_run::parse_velocity, allow_hyphen_values = true)]
+        block_velocity: Option<[f64; 3]>,
+        /// Simulated seconds before the run is given up.
+        #[arg(long, default_value_t = 20.0)]
+        time_limit: f64,
+        /// Write the run's JSON-lines trace here.
+        #[arg(long)]
+        trace: Option<PathBuf>,
+        /// Write pictures of the run into this folder: trajectories, and a timeline of task
+        /// states and rule firings.
+        #[arg(long)]
+        plot: Option<PathBuf>,
         /// A file of facts in the language's syntax (`template { slot: value }` ...), or, for a
         /// `.fct` file, in CLIPS's (`(template (slot value) ...)`).
         #[arg(long)]
@@ -116,9 +141,32 @@ fn main() -> ExitCode {
         Command::Check { files, format } => check(&files, format),
         Command::Explain { code } => explain(&code),
         Command::Compile { file, output, emit } => compile(&file, &output, emit),
-        Command::Run { file, facts, quiet, watch, matches, strategy, limit } => {
+        Command::Run {
+            file,
+            seed,
+            seeds,
+            disturb,
+            block_velocity,
+            time_limit,
+            trace,
+            plot,
+            facts,
+            quiet,
+            watch,
+            matches,
+            strategy,
+            limit,
+        } => {
             let options = RunOptions { quiet, watch, matches, strategy, limit };
-            run_rules(&file, facts.as_deref(), &options)
+            let mission = mission_run::MissionRun {
+                seeds: seeds.unwrap_or(seed..seed + 1),
+                disturb,
+                block_velocity,
+                time_limit_s: time_limit,
+                trace: trace.as_deref(),
+                plot_dir: plot.as_deref(),
+            };
+            run(&file, facts.as_deref(), &options, &mission)
         }
         Command::Trace { file, task } => {
             read(&file).map(|text| print!("{}", prodc_runtime::render_trace(&text, task.as_deref())))
@@ -224,9 +272,36 @@ struct RunOptions {
     limit: Option<u64>,
 }
 
-fn run_rules(path: &PathBuf, facts: Option<&std::path::Path>, options: &RunOptions) -> Result<(), Failure> {
+/// `prodc run`: the mission for a program with tasks, its rules alone otherwise or on `--facts`.
+fn run(
+    path: &PathBuf,
+    facts: Option<&std::path::Path>,
+    options: &RunOptions,
+    mission: &mission_run::MissionRun<'_>,
+) -> Result<(), Failure> {
     let mut sources = Sources::default();
-    let mut program = load_into(path, &mut sources)?;
+    let program = load_into(path, &mut sources)?;
+    if facts.is_some() || program.tasks.is_empty() {
+        return run_rules(program, sources, facts, options);
+    }
+    match mission_run::run(program, mission) {
+        Ok((text, all_succeeded)) => {
+            print!("{text}");
+            if all_succeeded { Ok(()) } else { Err(Failure::Input) }
+        }
+        Err(message) => {
+            eprintln!("error: {message}");
+            Err(Failure::Input)
+        }
+    }
+}
+
+fn run_rules(
+    mut program: prodc_ir::Program,
+    mut sources: Sources,
+    facts: Option<&std::path::Path>,
+    options: &RunOptions,
+) -> Result<(), Failure> {
     let mut extra = Vec::new();
     if let Some(facts_path) = facts {
         let text = read(&facts_path.to_path_buf())?;
