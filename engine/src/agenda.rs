@@ -21,12 +21,12 @@
 //! - `Lex`: recency, then newest stamp first (CLIPS's `lex` order).
 //! - `Mea`: the time tag of the first pattern's fact first (newest first), then as `Lex`.
 
-use std::cmp::Reverse;
+use std::rc::Rc;
 
 use prodc_ir::RuleId;
 use smallvec::SmallVec;
 
-/// Inline up to 8 tags: an activation's key costs no allocation for rules of up to 6 patterns.
+/// The tags sorted for recency, inline (no allocation for rules of up to 8 patterns).
 type Tags = SmallVec<[u64; 8]>;
 
 /// Conflict-resolution strategy (CLIPS names).
@@ -39,16 +39,18 @@ pub enum Strategy {
     Mea,
 }
 
+/// The four components above packed into one sequence of words, compared lexicographically:
+/// salience (reversed), the strategy's order, the rule id, the tags. The packing keeps the
+/// field-by-field order because the strategy part is prefix-free (every variant ends with a
+/// terminator that cannot occur earlier in it, or has a fixed length after one), so one
+/// component never runs into the next. Shared (`Rc`): the agenda's B-tree moves and compares
+/// a pointer and a word slice instead of a 170-byte struct, and the terminal keeps a copy of the
+/// key for removal without another allocation.
 #[derive(Clone, Debug, PartialEq, Eq, PartialOrd, Ord)]
-pub(crate) struct AgendaKey {
-    salience: Reverse<i32>,
-    order: Tags,
-    rule: RuleId,
-    tags: Tags,
-}
+pub(crate) struct AgendaKey(Rc<[u64]>);
 
 /// Encodes "newest first, longer wins" as an ascending sequence.
-fn recency(sorted_desc: &[u64], out: &mut Tags) {
+fn recency(sorted_desc: &[u64], out: &mut SmallVec<[u64; 24]>) {
     out.extend(sorted_desc.iter().map(|t| u64::MAX - 1 - t));
     out.push(u64::MAX);
 }
@@ -62,7 +64,9 @@ pub(crate) fn agenda_key(
 ) -> AgendaKey {
     let mut desc = Tags::from_slice(tags);
     desc.sort_unstable_by(|a, b| b.cmp(a));
-    let mut order = Tags::new();
+    let mut order: SmallVec<[u64; 24]> = SmallVec::new();
+    // Highest salience first: i32::MAX - salience is non-negative and reverses the order.
+    order.push((i32::MAX as i64 - salience as i64) as u64);
     match strategy {
         Strategy::Depth => {
             order.push(u64::MAX - stamp);
@@ -83,7 +87,9 @@ pub(crate) fn agenda_key(
             order.push(u64::MAX - stamp);
         }
     }
-    AgendaKey { salience: Reverse(salience), order, rule, tags: Tags::from_slice(tags) }
+    order.push(rule.0 as u64);
+    order.extend_from_slice(tags);
+    AgendaKey(Rc::from(&order[..]))
 }
 
 #[cfg(test)]
@@ -110,5 +116,27 @@ mod tests {
         assert!(key(Strategy::Mea, 1, &[9, 1]) < key(Strategy::Mea, 1, &[8, 10]));
         let high = agenda_key(Strategy::Depth, 10, RuleId(3), 0, &[]);
         assert!(high < key(Strategy::Depth, 99, &[99]));
+    }
+
+    /// The packed key orders field by field: the rule id decides only between equal strategy
+    /// orders, whatever the lengths, and negative salience sorts below zero.
+    #[test]
+    fn packed_keys_compare_field_by_field() {
+        for s in [Strategy::Depth, Strategy::Breadth, Strategy::Lex, Strategy::Mea] {
+            let a = agenda_key(s, 0, RuleId(1), 5, &[7, 3]);
+            let b = agenda_key(s, 0, RuleId(0), 5, &[7, 3]);
+            assert!(b < a, "{s:?}: rule id breaks the tie");
+            // A longer token with a later rule: the order decides before the rule id is reached.
+            let long = agenda_key(s, 0, RuleId(9), 5, &[7, 3]);
+            let short = agenda_key(s, 0, RuleId(0), 5, &[7]);
+            if s == Strategy::Breadth {
+                assert!(short < long, "{s:?}");
+            } else {
+                assert!(long < short, "{s:?}");
+            }
+            assert!(agenda_key(s, 0, RuleId(0), 5, &[1]) < agenda_key(s, -1, RuleId(0), 5, &[1]));
+        }
+        assert!(key(Strategy::Depth, 5, &[7, 3]) < key(Strategy::Depth, 5, &[7]));
+        assert!(key(Strategy::Lex, 5, &[7, 3]) < key(Strategy::Lex, 5, &[7]));
     }
 }

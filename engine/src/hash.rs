@@ -4,8 +4,11 @@
 //! iteration order reach its outputs, but a fixed hasher also keeps runs reproducible when
 //! profiling, and is several times faster on the short integer keys the network hashes.
 
+use std::borrow::Borrow;
 use std::collections::HashMap;
 use std::hash::{BuildHasherDefault, Hash, Hasher};
+
+use smallvec::SmallVec;
 
 /// The Fx hash (as in rustc): one multiply-rotate per word.
 #[derive(Default, Clone, Copy)]
@@ -83,7 +86,12 @@ impl<T: Hash + Eq + Clone> IndexedSet<T> {
         self.items.push(item);
         true
     }
-    pub fn remove(&mut self, item: &T) -> bool {
+    /// Looks the item up by a borrowed form (a token by its fact slice): removal needs no
+    /// owned copy of the item.
+    pub fn remove<Q: ?Sized + Hash + Eq>(&mut self, item: &Q) -> bool
+    where
+        T: Borrow<Q>,
+    {
         let Some(i) = self.pos.remove(item) else { return false };
         self.items.swap_remove(i);
         if i < self.items.len() {
@@ -114,13 +122,15 @@ const BAG_MAP_THRESHOLD: usize = 16;
 /// without equality keys puts every item in one bucket) get a position map so removal stays O(1).
 #[derive(Clone, Debug)]
 pub struct Bag<T: Hash + Eq + Clone> {
-    items: Vec<T>,
+    /// Inline up to two items: most join buckets hold one or two, and a bucket is dropped when
+    /// it empties, so a heap buffer here would be an allocation per token and index.
+    items: SmallVec<[T; 2]>,
     pos: Option<FxMap<T, usize>>,
 }
 
 impl<T: Hash + Eq + Clone> Default for Bag<T> {
     fn default() -> Self {
-        Bag { items: Vec::new(), pos: None }
+        Bag { items: SmallVec::new(), pos: None }
     }
 }
 
@@ -135,13 +145,16 @@ impl<T: Hash + Eq + Clone> Bag<T> {
         }
         self.items.push(item);
     }
-    pub fn remove(&mut self, item: &T) -> bool {
+    pub fn remove<Q: ?Sized + Hash + Eq>(&mut self, item: &Q) -> bool
+    where
+        T: Borrow<Q>,
+    {
         let i = match &mut self.pos {
             Some(pos) => match pos.remove(item) {
                 Some(i) => i,
                 None => return false,
             },
-            None => match self.items.iter().position(|x| x == item) {
+            None => match self.items.iter().position(|x| x.borrow() == item) {
                 Some(i) => i,
                 None => return false,
             },

@@ -92,6 +92,16 @@ struct Index<T: std::hash::Hash + Eq + Clone, S> {
     map: FxMap<Key, Bag<T>>,
     /// Nodes reading it; an index nobody reads is not maintained.
     refs: u32,
+    /// False for an empty spec: every item has the same (empty) key, so the bucket would be the
+    /// whole memory. Such an index is never filled; readers use the memory's own item list,
+    /// which holds the same items in the same order (both append and swap-remove).
+    keyed: bool,
+}
+
+impl<T: std::hash::Hash + Eq + Clone, S> Index<T, S> {
+    fn maintained(&self) -> bool {
+        self.refs > 0 && self.keyed
+    }
 }
 
 #[derive(Clone, Debug, PartialEq)]
@@ -146,10 +156,14 @@ struct JoinData {
     locs: Vec<Loc>,
 }
 
+/// An activation's time tags, inline: no allocation per activation for rules of up to 8
+/// positive patterns.
+pub(crate) type ActTags = SmallVec<[u64; 8]>;
+
 pub(crate) struct Act {
     pub serial: u64,
     pub stamp: u64,
-    pub tags: Vec<u64>,
+    pub tags: ActTags,
     /// `Some` while on the agenda; `None` once fired (refraction).
     pub key: Option<AgendaKey>,
 }
@@ -196,10 +210,28 @@ struct Node {
     all_children: Vec<NodeId>,
     /// Children that receive left activations: all but joins whose alpha memory is empty (left
     /// unlinking).
-    children: BTreeSet<NodeId>,
+    children: NodeSet,
     share_key: Option<String>,
     refs: u32,
     rule: RuleId,
+}
+
+/// A node's linked children in creation (id) order: a sorted vector, because the hot path copies
+/// it out on every token (a slice copy) and links change only on memory transitions.
+#[derive(Default)]
+struct NodeSet(Vec<NodeId>);
+
+impl NodeSet {
+    fn insert(&mut self, n: NodeId) {
+        if let Err(i) = self.0.binary_search(&n) {
+            self.0.insert(i, n);
+        }
+    }
+    fn remove(&mut self, n: &NodeId) {
+        if let Ok(i) = self.0.binary_search(n) {
+            self.0.remove(i);
+        }
+    }
 }
 
 /// Something that happened to the conflict set, for `watch activations`.
@@ -303,11 +335,19 @@ fn run_beta_tests(j: &JoinData, tok: &[FactId], fact: FactId, ctx: &Ctx) -> Resu
     Ok(true)
 }
 
-fn extend(tok: &[FactId], fact: FactId) -> Tok {
-    let mut v = Vec::with_capacity(tok.len() + 1);
+/// A token extended by one fact, on the stack: what removal looks tokens up by (no allocation).
+type TokBuf = SmallVec<[FactId; 8]>;
+
+fn extended(tok: &[FactId], fact: FactId) -> TokBuf {
+    let mut v = TokBuf::with_capacity(tok.len() + 1);
     v.extend_from_slice(tok);
     v.push(fact);
-    v.into()
+    v
+}
+
+fn extend(tok: &[FactId], fact: FactId) -> Tok {
+    // An exact-size iterator: `Rc<[_]>` is built in one allocation (a `Vec` first would be two).
+    tok.iter().copied().chain(std::iter::once(fact)).collect()
 }
 
 fn new_memory() -> Memory {
@@ -415,7 +455,7 @@ impl Network {
             len: 0,
             memory: new_memory(),
             all_children: Vec::new(),
-            children: BTreeSet::new(),
+            children: NodeSet::default(),
             share_key: None,
             refs: 1,
             rule: RuleId(0),
@@ -731,7 +771,7 @@ impl Network {
             mem.indices[i].refs += 1;
             return i;
         }
-        mem.indices.push(Index { spec, map: FxMap::default(), refs: 1 });
+        mem.indices.push(Index { keyed: !spec.is_empty(), spec, map: FxMap::default(), refs: 1 });
         mem.indices.len() - 1
     }
 
@@ -741,7 +781,7 @@ impl Network {
             mem.indices[i].refs += 1;
             return i;
         }
-        mem.indices.push(Index { spec, map: FxMap::default(), refs: 1 });
+        mem.indices.push(Index { keyed: !spec.is_empty(), spec, map: FxMap::default(), refs: 1 });
         mem.indices.len() - 1
     }
 
@@ -766,7 +806,7 @@ impl Network {
         for a in 0..self.alphas.len() {
             let Some(mem) = self.alphas[a].as_mut() else { continue };
             for idx in &mut mem.indices {
-                if idx.refs > 0 && idx.map.is_empty() {
+                if idx.maintained() && idx.map.is_empty() {
                     for &f in mem.facts.as_slice() {
                         if let Some(fact) = facts.fact(f) {
                             idx.map.entry(fact_key(&idx.spec, fact)).or_default().push(f);
@@ -778,7 +818,7 @@ impl Network {
         for n in 0..self.nodes.len() {
             let Some(node) = self.nodes[n].as_mut() else { continue };
             for idx in &mut node.memory.indices {
-                if idx.refs > 0 && idx.map.is_empty() {
+                if idx.maintained() && idx.map.is_empty() {
                     for t in node.memory.tokens.as_slice() {
                         idx.map.entry(token_key(&idx.spec, t, facts)).or_default().push(t.clone());
                     }
@@ -827,7 +867,7 @@ impl Network {
             len,
             memory: new_memory(),
             all_children: Vec::new(),
-            children: BTreeSet::new(),
+            children: NodeSet::default(),
             share_key: share_key.clone(),
             refs: 1,
             rule,
@@ -980,7 +1020,7 @@ impl Network {
                 _ => {}
             }
             // Every alpha memory is empty: every join is left-unlinked.
-            node.children.retain(|c| !joins.contains(c));
+            node.children.0.retain(|c| !joins.contains(c));
         }
         self.agenda.clear();
         self.supports.clear();
@@ -990,7 +1030,7 @@ impl Network {
         self.fill_indices(ctx.facts);
         self.relink_right(ROOT, true);
         let root_tok = self.node(ROOT).memory.tokens.as_slice()[0].clone();
-        for c in self.node(ROOT).children.iter().copied().collect::<Vec<_>>() {
+        for c in self.node(ROOT).children.0.clone() {
             self.left_activate(c, root_tok.clone(), ctx);
         }
     }
@@ -1070,7 +1110,7 @@ impl Network {
         let was_empty = mem.facts.is_empty();
         mem.facts.insert(id);
         for idx in &mut mem.indices {
-            if idx.refs > 0 {
+            if idx.maintained() {
                 idx.map.entry(fact_key(&idx.spec, fact)).or_default().push(id);
             }
         }
@@ -1139,7 +1179,7 @@ impl Network {
             let mem = self.alpha_mut(a);
             mem.facts.remove(&id);
             for idx in &mut mem.indices {
-                if idx.refs > 0 {
+                if idx.maintained() {
                     let key = fact_key(&idx.spec, fact);
                     if let Some(bag) = idx.map.get_mut(&key) {
                         bag.remove(&id);
@@ -1184,13 +1224,13 @@ impl Network {
         let node = self.node(n);
         let Some(j) = self.join_data(n) else { return Toks::new() };
         let parent = self.node(node.parent.expect("join has a parent"));
+        let left = &parent.memory.indices[j.left_index];
+        if !left.keyed {
+            return Toks::from(parent.memory.tokens.as_slice());
+        }
         let right_spec = &self.alpha(j.alpha).indices[j.right_index].spec;
         let key = fact_key(right_spec, fact);
-        parent.memory.indices[j.left_index]
-            .map
-            .get(&key)
-            .map(|b| Toks::from(b.as_slice()))
-            .unwrap_or_default()
+        left.map.get(&key).map(|b| Toks::from(b.as_slice())).unwrap_or_default()
     }
 
     /// The facts of `n`'s alpha memory that share `tok`'s join key.
@@ -1198,12 +1238,12 @@ impl Network {
         let node = self.node(n);
         let Some(j) = self.join_data(n) else { return Facts::new() };
         let parent = self.node(node.parent.expect("join has a parent"));
+        let right = &self.alpha(j.alpha).indices[j.right_index];
+        if !right.keyed {
+            return Facts::from(self.alpha(j.alpha).facts.as_slice());
+        }
         let key = token_key(&parent.memory.indices[j.left_index].spec, tok, ctx.facts);
-        self.alpha(j.alpha).indices[j.right_index]
-            .map
-            .get(&key)
-            .map(|b| Facts::from(b.as_slice()))
-            .unwrap_or_default()
+        right.map.get(&key).map(|b| Facts::from(b.as_slice())).unwrap_or_default()
     }
 
     fn right_activate(&mut self, n: NodeId, id: FactId, fact: &Fact, ctx: &Ctx) {
@@ -1237,7 +1277,7 @@ impl Network {
         let is_join = matches!(self.node(n).kind, Kind::Join(_));
         for t in toks {
             if is_join {
-                self.retract_token(n, &extend(&t, id), ctx);
+                self.retract_token(n, &extended(&t, id), ctx);
                 continue;
             }
             if !self.tests_pass(n, &t, id, ctx) {
@@ -1272,9 +1312,14 @@ impl Network {
             Kind::Join(_) => Step::Join,
             Kind::Neg { exists, .. } => Step::Neg(*exists),
             Kind::Ncc { partner, partner_index, exists, .. } => {
-                let pm = &self.node(*partner).memory.indices[*partner_index];
-                let key = token_key(&pm.spec, &tok, ctx.facts);
-                Step::Ncc(*exists, pm.map.get(&key).map_or(0, |b| b.len()) as u32)
+                let partner_mem = &self.node(*partner).memory;
+                let pm = &partner_mem.indices[*partner_index];
+                let count = if pm.keyed {
+                    pm.map.get(&token_key(&pm.spec, &tok, ctx.facts)).map_or(0, |b| b.len())
+                } else {
+                    partner_mem.tokens.len()
+                };
+                Step::Ncc(*exists, count as u32)
             }
             Kind::Test { expr, locs } => {
                 Step::Test(eval::eval_bool(expr, &MatchEnv { ctx, tok: &tok, extra: None, locs }))
@@ -1322,13 +1367,13 @@ impl Network {
         }
     }
 
-    fn left_remove(&mut self, n: NodeId, tok: &Tok, ctx: &Ctx) {
+    fn left_remove(&mut self, n: NodeId, tok: &[FactId], ctx: &Ctx) {
         let node = self.node_mut(n);
         match &mut node.kind {
             Kind::Root | Kind::Never => {}
             Kind::Join(_) => {
                 for f in self.right_bucket(n, tok, ctx) {
-                    self.retract_token(n, &extend(tok, f), ctx);
+                    self.retract_token(n, &extended(tok, f), ctx);
                 }
             }
             Kind::Neg { counts, exists, .. } | Kind::Ncc { counts, exists, .. } => {
@@ -1365,7 +1410,7 @@ impl Network {
         }
     }
 
-    fn ncc_partner_removed(&mut self, n: NodeId, sub: &Tok, ctx: &Ctx) {
+    fn ncc_partner_removed(&mut self, n: NodeId, sub: &[FactId], ctx: &Ctx) {
         let len = self.node(n).len as usize;
         let Kind::Ncc { counts, exists, .. } = &mut self.node_mut(n).kind else { return };
         let exists = *exists;
@@ -1391,12 +1436,12 @@ impl Network {
             return;
         }
         for idx in &mut node.memory.indices {
-            if idx.refs > 0 {
+            if idx.maintained() {
                 idx.map.entry(token_key(&idx.spec, &tok, ctx.facts)).or_default().push(tok.clone());
             }
         }
         let became_nonempty = node.memory.tokens.len() == 1;
-        let children: Nodes = node.children.iter().copied().collect();
+        let children = Nodes::from_slice(&node.children.0);
         if became_nonempty {
             self.relink_right(n, true);
         }
@@ -1410,13 +1455,13 @@ impl Network {
         }
     }
 
-    fn retract_token(&mut self, n: NodeId, tok: &Tok, ctx: &Ctx) {
+    fn retract_token(&mut self, n: NodeId, tok: &[FactId], ctx: &Ctx) {
         let node = self.node_mut(n);
         if !node.memory.tokens.remove(tok) {
             return;
         }
         for idx in &mut node.memory.indices {
-            if idx.refs > 0 {
+            if idx.maintained() {
                 let key = token_key(&idx.spec, tok, ctx.facts);
                 if let Some(bag) = idx.map.get_mut(&key) {
                     bag.remove(tok);
@@ -1429,7 +1474,7 @@ impl Network {
         let now_empty = node.memory.tokens.is_empty();
         // Reverse creation order: an NCC drops its owner token before its subnetwork's results
         // go, so it never briefly believes the group has no match.
-        let children: Nodes = node.children.iter().rev().copied().collect();
+        let children: Nodes = node.children.0.iter().rev().copied().collect();
         for c in children {
             if self.is_partner_of(c, n) {
                 self.ncc_partner_removed(c, tok, ctx);
@@ -1445,25 +1490,29 @@ impl Network {
     // ---------------------------------------------------------------- agenda
 
     fn activate(&mut self, n: NodeId, tok: Tok, ctx: &Ctx) {
-        let Kind::Terminal { rule, salience, .. } = &self.node(n).kind else { return };
-        let (rule, salience) = (*rule, *salience);
-        let tags: Vec<u64> = tok.iter().map(|&f| ctx.facts.tag(f)).collect();
-        let key = agenda_key(self.strategy, salience, rule, self.stamp, &tags);
-        self.next_serial += 1;
-        let act =
-            Act { serial: self.next_serial, stamp: self.stamp, tags: tags.clone(), key: Some(key.clone()) };
-        let Kind::Terminal { acts, .. } = &mut self.node_mut(n).kind else { return };
+        let Kind::Terminal { rule, salience, acts } = &self.node(n).kind else { return };
         if acts.contains_key(&tok) {
             return;
         }
-        acts.insert(tok.clone(), act);
+        let (rule, salience) = (*rule, *salience);
+        let tags: ActTags = tok.iter().map(|&f| ctx.facts.tag(f)).collect();
+        let key = agenda_key(self.strategy, salience, rule, self.stamp, &tags);
+        self.next_serial += 1;
         if self.watch_activations {
-            self.activation_log.push(ActivationChange { added: true, rule, facts: tok.to_vec(), tags });
+            self.activation_log.push(ActivationChange {
+                added: true,
+                rule,
+                facts: tok.to_vec(),
+                tags: tags.to_vec(),
+            });
         }
+        let act = Act { serial: self.next_serial, stamp: self.stamp, tags, key: Some(key.clone()) };
+        let Kind::Terminal { acts, .. } = &mut self.node_mut(n).kind else { return };
+        acts.insert(tok.clone(), act);
         self.agenda.insert(key, (n, tok));
     }
 
-    fn drop_activation(&mut self, rule: RuleId, tok: &Tok, act: &Act) {
+    fn drop_activation(&mut self, rule: RuleId, tok: &[FactId], act: &Act) {
         if let Some(key) = &act.key {
             self.agenda.remove(key);
             if self.watch_activations {
@@ -1471,7 +1520,7 @@ impl Network {
                     added: false,
                     rule,
                     facts: tok.to_vec(),
-                    tags: act.tags.clone(),
+                    tags: act.tags.to_vec(),
                 });
             }
         }

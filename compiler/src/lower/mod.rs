@@ -541,29 +541,30 @@ impl<'d> Lowerer<'d> {
     }
 
     fn task_ref(&mut self, node: &Node<'_>) -> Option<TaskId> {
-        let name = node.as_str();
-        match self.tasks.get(name) {
-            Some(d) => Some(d.id),
-            None => {
-                let span = self.span(node);
-                let known: Vec<String> = self.tasks.keys().cloned().collect();
-                self.unknown("P0205", "task", name, span, known.iter().map(String::as_str));
-                None
-            }
-        }
+        let found = self.tasks.get(node.as_str()).map(|d| d.id);
+        self.or_unknown(found, node, "P0205", "task", |cx| cx.tasks.keys().cloned().collect())
     }
 
     fn template_ref(&mut self, node: &Node<'_>) -> Option<TemplateId> {
-        let name = node.as_str();
-        match self.templates.get(name) {
-            Some(d) => Some(d.id),
-            None => {
-                let span = self.span(node);
-                let known: Vec<String> = self.templates.keys().cloned().collect();
-                self.unknown("P0202", "template", name, span, known.iter().map(String::as_str));
-                None
-            }
+        let found = self.templates.get(node.as_str()).map(|d| d.id);
+        self.or_unknown(found, node, "P0202", "template", |cx| cx.templates.keys().cloned().collect())
+    }
+
+    /// `found`, or a report that `node` names no `what` (with the closest of `known`).
+    fn or_unknown<T>(
+        &mut self,
+        found: Option<T>,
+        node: &Node<'_>,
+        code: &'static str,
+        what: &str,
+        known: impl FnOnce(&Self) -> Vec<String>,
+    ) -> Option<T> {
+        if found.is_none() {
+            let span = self.span(node);
+            let known = known(self);
+            self.unknown(code, what, node.as_str(), span, known.iter().map(String::as_str));
         }
+        found
     }
 
     /// `250ms`, `2s`, `1.5s`, `1min` in milliseconds.
