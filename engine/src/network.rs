@@ -118,6 +118,17 @@ struct AlphaTest {
     rhs: AlphaRhs,
 }
 
+/// One alpha test on a fact: `None` if the fact lacks the slot, else the comparison's outcome.
+fn alpha_test(t: &AlphaTest, fact: &Fact, ctx: &Ctx) -> Option<Result<bool, EvalError>> {
+    let lhs = fact.slots.get(t.slot.index())?;
+    Some(match &t.rhs {
+        AlphaRhs::Const(v) => eval::compare(t.op, lhs, v),
+        AlphaRhs::Intra(e) => {
+            eval::eval(e, &FactEnv { ctx, fact }).and_then(|rhs| eval::compare(t.op, lhs, &rhs))
+        }
+    })
+}
+
 struct AlphaMem {
     template: TemplateId,
     tests: Vec<AlphaTest>,
@@ -1038,34 +1049,14 @@ impl Network {
     // ---------------------------------------------------------------- alpha side
 
     fn alpha_tests_pass(&self, mem: &AlphaMem, fact: &Fact, ctx: &Ctx) -> bool {
-        for t in &mem.tests {
-            let Some(lhs) = fact.slots.get(t.slot.index()) else { return false };
-            let result = match &t.rhs {
-                AlphaRhs::Const(v) => eval::compare(t.op, lhs, v),
-                AlphaRhs::Intra(e) => {
-                    eval::eval(e, &FactEnv { ctx, fact }).and_then(|rhs| eval::compare(t.op, lhs, &rhs))
-                }
-            };
-            match result {
-                Ok(true) => {}
-                Ok(false) => return false,
-                Err(_) => return false,
-            }
-        }
-        true
+        mem.tests.iter().all(|t| matches!(alpha_test(t, fact, ctx), Some(Ok(true))))
     }
 
     fn alpha_errors(&mut self, a: AlphaId, fact: &Fact, ctx: &Ctx) {
         // Re-run the tests to report the first error (only on the slow path where one failed).
         let mem = self.alpha(a);
         for t in &mem.tests {
-            let Some(lhs) = fact.slots.get(t.slot.index()) else { continue };
-            let result = match &t.rhs {
-                AlphaRhs::Const(v) => eval::compare(t.op, lhs, v),
-                AlphaRhs::Intra(e) => {
-                    eval::eval(e, &FactEnv { ctx, fact }).and_then(|rhs| eval::compare(t.op, lhs, &rhs))
-                }
-            };
+            let Some(result) = alpha_test(t, fact, ctx) else { continue };
             match result {
                 Ok(true) => {}
                 Ok(false) => return,

@@ -479,6 +479,29 @@ pub struct Task {
 }
 
 impl Task {
+    /// A task with a name and a level and nothing else yet: no parent, children, signals,
+    /// variables, states, handlers or rules; restart policy `Never`; no binding.
+    pub fn new(name: impl Into<String>, level: Level, span: Span) -> Task {
+        Task {
+            name: name.into(),
+            doc: None,
+            level,
+            parent: None,
+            children: Vec::new(),
+            accepts: Vec::new(),
+            posts: Vec::new(),
+            registers: Vec::new(),
+            vars: Vec::new(),
+            states: Vec::new(),
+            initial: None,
+            handlers: Vec::new(),
+            rules: Vec::new(),
+            restart: RestartPolicy::Never,
+            binding: None,
+            span,
+        }
+    }
+
     pub fn state_by_name(&self, name: &str) -> Option<StateId> {
         position(&self.states, |s| s.name == name).map(StateId)
     }

@@ -19,24 +19,8 @@ impl Lowerer<'_> {
         if !Self::check_unique(&mut self.tasks, self.diags, "task", name.as_str(), span, id) {
             return;
         }
-        self.program.tasks.push(Task {
-            name: name.as_str().to_string(),
-            doc,
-            level: Level::Conscious,
-            parent: None,
-            children: Vec::new(),
-            accepts: Vec::new(),
-            posts: Vec::new(),
-            registers: Vec::new(),
-            vars: Vec::new(),
-            states: Vec::new(),
-            initial: None,
-            handlers: Vec::new(),
-            rules: Vec::new(),
-            restart: RestartPolicy::Never,
-            binding: None,
-            span,
-        });
+        // The level is read with the task's members, in pass 3 (P0216 if it is missing).
+        self.program.tasks.push(Task { doc, ..Task::new(name.as_str(), Level::Conscious, span) });
         for member in node.into_inner().filter(|p| p.as_rule() == Rule::task_member) {
             let (docs, m) = split_docs(member);
             match m.as_rule() {

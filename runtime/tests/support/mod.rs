@@ -111,24 +111,7 @@ impl Builder {
         if let Some(parent) = parent {
             self.p.tasks[parent.index()].children.push(id);
         }
-        self.p.tasks.push(Task {
-            name: name.into(),
-            doc: None,
-            level,
-            parent,
-            children: Vec::new(),
-            accepts: Vec::new(),
-            posts: Vec::new(),
-            registers: Vec::new(),
-            vars: Vec::new(),
-            states: Vec::new(),
-            initial: None,
-            handlers: Vec::new(),
-            rules: Vec::new(),
-            restart: RestartPolicy::Never,
-            binding: None,
-            span: Span::default(),
-        });
+        self.p.tasks.push(Task { parent, ..Task::new(name, level, Span::default()) });
         self
     }
 
