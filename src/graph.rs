@@ -39,6 +39,7 @@ pub fn trigger_words(program: &Program, trigger: Trigger) -> String {
         Trigger::Timeout(s) => format!("on timeout {}", name(s)),
         Trigger::After(ms) => format!("after {ms}ms"),
         Trigger::Done => "done".to_string(),
+        Trigger::ChildFailed(t) => format!("on failed {}", program.task(t).name),
     }
 }
 

@@ -7,6 +7,7 @@ mod diagnostics;
 mod graph;
 mod mission_run;
 mod rules_run;
+mod supervise;
 
 use std::io::Write as _;
 use std::path::PathBuf;
@@ -104,6 +105,22 @@ enum Command {
         #[arg(long)]
         limit: Option<u64>,
     },
+    /// The Supervisor's console: start the system (against the simulated robot) and query,
+    /// send data to, terminate and start tasks, advancing simulated time by command.
+    /// Commands come from `--script` or standard input; `help` lists them.
+    Supervise {
+        /// A `.rules` source or a file written by `prodc compile`.
+        file: PathBuf,
+        /// The scene's seed, as for `prodc run`.
+        #[arg(long, default_value_t = 0)]
+        seed: u64,
+        /// Read the commands from this file instead of standard input.
+        #[arg(long)]
+        script: Option<PathBuf>,
+        /// Write the session's JSON-lines trace here at the end.
+        #[arg(long)]
+        trace: Option<PathBuf>,
+    },
     /// Print a JSON-lines trace (from `prodc run --trace`) readably.
     Trace {
         file: PathBuf,
@@ -167,6 +184,9 @@ fn main() -> ExitCode {
                 plot_dir: plot.as_deref(),
             };
             run(&file, facts.as_deref(), &options, &mission)
+        }
+        Command::Supervise { file, seed, script, trace } => {
+            supervise(&file, seed, script.as_ref(), trace.as_ref())
         }
         Command::Trace { file, task } => {
             read(&file).map(|text| print!("{}", prodc_runtime::render_trace(&text, task.as_deref())))
@@ -345,6 +365,45 @@ fn run_rules(
             Err(Failure::Input)
         }
     }
+}
+
+/// `prodc supervise`: exit 0 if every command succeeded, 1 if one failed (each error is shown
+/// where it happened in the transcript).
+fn supervise(
+    path: &PathBuf,
+    seed: u64,
+    script: Option<&PathBuf>,
+    trace: Option<&PathBuf>,
+) -> Result<(), Failure> {
+    use std::io::IsTerminal as _;
+    let program = load(path)?;
+    let mut console = supervise::Console::start(program, seed).map_err(|message| {
+        eprintln!("error: {message}");
+        Failure::Input
+    })?;
+    let stdout = std::io::stdout();
+    let mut out = stdout.lock();
+    let io = |e: std::io::Error| Failure::Usage(format!("cannot read or write the session: {e}"));
+    let all_ok = match script {
+        Some(p) => {
+            let file = std::fs::File::open(p)
+                .map_err(|e| Failure::Usage(format!("cannot read {}: {e}", p.display())))?;
+            supervise::session(&mut console, std::io::BufReader::new(file), true, &mut out).map_err(io)?
+        }
+        None => {
+            let stdin = std::io::stdin();
+            let echo = !stdin.is_terminal();
+            if !echo {
+                print!("{}", supervise::HELP);
+            }
+            supervise::session(&mut console, stdin.lock(), echo, &mut out).map_err(io)?
+        }
+    };
+    if let Some(p) = trace {
+        std::fs::write(p, console.runtime().trace_jsonl())
+            .map_err(|e| Failure::Usage(format!("cannot write {}: {e}", p.display())))?;
+    }
+    if all_ok { Ok(()) } else { Err(Failure::Input) }
 }
 
 fn graph(

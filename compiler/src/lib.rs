@@ -12,7 +12,7 @@ mod parse;
 pub mod validate;
 
 pub use diag::{Diagnostic, Label, Severity};
-use prodc_ir::{Fact, FileId, Program, Symbols};
+use prodc_ir::{Fact, FileId, Program, SignalId, SignalKind, Symbols, Value};
 
 /// The result of checking one file.
 #[derive(Debug)]
@@ -66,6 +66,45 @@ pub fn parse_facts(
     } else {
         Ok((facts, symbols))
     }
+}
+
+/// A signal written by hand (`Lock { target: vec(0.3, 0.0, 0.1) }`, or `Home` with no fields):
+/// what a tool such as `prodc supervise` sends to a task.
+#[derive(Clone, Debug, PartialEq)]
+pub struct SignalLiteral {
+    pub signal: SignalId,
+    /// Every field's value, in declaration order; fields not written take their defaults.
+    pub args: Vec<Value>,
+    /// The program's symbol table, extended with the symbols the literal introduces (a symbol
+    /// the program does not have can match nothing in it).
+    pub symbols: Symbols,
+}
+
+/// Reads one signal literal of `program`'s signals of `kind`; the text must hold nothing else.
+pub fn parse_signal(
+    program: &Program,
+    file: FileId,
+    source: &str,
+    kind: SignalKind,
+) -> Result<SignalLiteral, Vec<Diagnostic>> {
+    let mut diagnostics = Vec::new();
+    let lowered = parse::parse_signal(file, source, &mut diagnostics)
+        .and_then(|node| lower::lower_signal(program, file, node, kind, &mut diagnostics));
+    match lowered {
+        Some((signal, args, symbols)) if !diagnostics.iter().any(Diagnostic::is_error) => {
+            Ok(SignalLiteral { signal, args, symbols })
+        }
+        _ => {
+            sort(&mut diagnostics);
+            Err(diagnostics)
+        }
+    }
+}
+
+/// The milliseconds a duration written as the language writes it (`250ms`, `1.5s`, `2min`)
+/// stands for; `None` if the text is not one duration or is out of range.
+pub fn parse_duration(text: &str) -> Option<u64> {
+    if parse::is_duration(text) { lower::duration_ms(text) } else { None }
 }
 
 fn sort(diagnostics: &mut [Diagnostic]) {

@@ -65,16 +65,8 @@ fn parse_sequence<'i>(file: FileId, source: &'i str, rule: Rule, diags: &mut Vec
                 pos = skip_trivia(source, end.max(next_char(source, pos)));
             }
             Err(err) => {
-                let (at, expected) = match expected_from_attempts(&err) {
-                    Some((at, expected)) => (pos + at, expected),
-                    None => {
-                        let at = match err.location {
-                            InputLocation::Pos(p) => p,
-                            InputLocation::Span((s, _)) => s,
-                        };
-                        (pos + at, expected_from_variant(&err.variant))
-                    }
-                };
+                let (at, expected) = error_position(&err);
+                let at = pos + at;
                 diags.push(syntax_error(file, source, at, &expected));
                 broken_names.extend(item_name(rest));
                 pos = skip_trivia(source, resync(source, at.max(next_char(source, pos))));
@@ -82,6 +74,45 @@ fn parse_sequence<'i>(file: FileId, source: &'i str, rule: Rule, diags: &mut Vec
         }
     }
     Parsed { items, broken_names }
+}
+
+/// Parses one signal literal, `Name` or `Name { field: value, ... }`, which must be the whole
+/// text.
+pub(crate) fn parse_signal<'i>(
+    file: FileId,
+    source: &'i str,
+    diags: &mut Vec<Diagnostic>,
+) -> Option<Node<'i>> {
+    pest::set_error_detail(true);
+    match RulesParser::parse(Rule::lone_signal, source) {
+        Ok(mut pairs) => {
+            pairs.next().and_then(|top| top.into_inner().find(|p| p.as_rule() == Rule::signal_literal))
+        }
+        Err(err) => {
+            let (at, expected) = error_position(&err);
+            diags.push(syntax_error(file, source, at, &expected));
+            None
+        }
+    }
+}
+
+/// Whether `text` is exactly one duration literal (`250ms`, `1.5s`, `2min`).
+pub(crate) fn is_duration(text: &str) -> bool {
+    RulesParser::parse(Rule::duration, text).is_ok_and(|mut p| p.next().is_some_and(|d| d.as_str() == text))
+}
+
+/// Where a parse failed (relative to the parsed text) and what was expected there.
+fn error_position(err: &PestError<Rule>) -> (usize, String) {
+    match expected_from_attempts(err) {
+        Some(found) => found,
+        None => {
+            let at = match err.location {
+                InputLocation::Pos(p) => p,
+                InputLocation::Span((s, _)) => s,
+            };
+            (at, expected_from_variant(&err.variant))
+        }
+    }
 }
 
 /// The byte offset of the character after the one at `pos`.
@@ -294,7 +325,7 @@ fn rule_words(rule: Rule) -> &'static str {
         }
         state_member => "`entry` or a transition (`on`, `after`, `done`)",
         transition => "a transition",
-        trigger | event_t => "an event name, `ack`, `message` or `timeout`",
+        trigger | event_t => "an event name, `ack`, `message`, `timeout` or `failed`",
         constraint => "a slot constraint (like `slot: value`)",
         constraint_op => "`:` or a comparison",
         slot_def => "a slot (`name: type`)",
@@ -373,6 +404,7 @@ fn rule_words(rule: Rule) -> &'static str {
         kw_if => "`if`",
         kw_after => "`after`",
         kw_done => "`done`",
+        kw_failed => "`failed`",
         _ => "something else",
     }
 }

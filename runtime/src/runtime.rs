@@ -76,6 +76,10 @@ pub enum RuntimeError {
     Refused(String),
     #[error("task `{0}` is not running (status {1:?})")]
     NotRunning(String, Status),
+    #[error("task `{0}` is already running (status {1:?})")]
+    AlreadyRunning(String, Status),
+    #[error("task `{0}` cannot start while its parent `{1}` is not running")]
+    ParentNotRunning(String, String),
     #[error("the runtime has not been started")]
     NotStarted,
     #[error("the runtime was already started")]
@@ -123,6 +127,9 @@ struct TaskRt {
     /// For control tasks: events received and not yet acknowledged, by request id.
     open_requests: BTreeMap<u64, Incoming>,
     restart_due: bool,
+    /// Children whose failure the Supervisor reported and this task has not yet handled
+    /// (`on failed CHILD`), in order of failure.
+    failed_children: VecDeque<TaskId>,
 }
 
 /// What a signal did to a task.
@@ -307,7 +314,7 @@ impl Runtime {
             .filter(|t| self.program.task(*t).parent.is_none())
             .collect();
         for root in roots {
-            self.start_task(root);
+            self.launch(root);
         }
         Ok(())
     }
@@ -387,6 +394,27 @@ impl Runtime {
         Ok(cancelled.into_iter().map(|t| self.program.task(t).name.clone()).collect())
     }
 
+    /// Starts the task named `name` again after it stopped (cancelled, terminated or failed),
+    /// with its subtree, from its initial variables and state, as at start-up. The task's
+    /// parent must be running; a root task can always start. Its restart count is kept.
+    pub fn start_task(&mut self, name: &str) -> Result<(), RuntimeError> {
+        if !self.started {
+            return Err(RuntimeError::NotStarted);
+        }
+        let id = self.task_id(name)?;
+        let status = self.tmdb.records[id.index()].status;
+        if status.is_live() {
+            return Err(RuntimeError::AlreadyRunning(name.into(), status));
+        }
+        if let Some(parent) = self.program.task(id).parent
+            && !self.tmdb.records[parent.index()].status.is_live()
+        {
+            return Err(RuntimeError::ParentNotRunning(name.into(), self.program.task(parent).name.clone()));
+        }
+        self.launch(id);
+        Ok(())
+    }
+
     /// Ends the run: every live task is Terminated (children first).
     pub fn shutdown(&mut self) {
         let roots: Vec<TaskId> = (0..self.tasks.len() as u32)
@@ -444,7 +472,7 @@ impl Runtime {
 
     // ----- start, stop, fail ---------------------------------------------------------------
 
-    fn start_task(&mut self, t: TaskId) {
+    fn launch(&mut self, t: TaskId) {
         let program = Arc::clone(&self.program);
         let task = program.task(t);
         let attempt = self.tmdb.records[t.index()].restarts;
@@ -458,8 +486,9 @@ impl Runtime {
         rt.pending.clear();
         rt.open_requests.clear();
         rt.restart_due = false;
+        rt.failed_children.clear();
         for &child in &task.children {
-            self.start_task(child);
+            self.launch(child);
         }
         let result =
             if task.level == Level::Control { self.start_hardware(t) } else { self.start_machine(t) };
@@ -545,6 +574,7 @@ impl Runtime {
         let rt = &mut self.tasks[t.index()];
         let dropped = rt.inbox.len();
         rt.inbox.clear();
+        rt.failed_children.clear();
         rt.pending.clear();
         rt.open_requests.clear();
         if dropped > 0 {
@@ -589,6 +619,9 @@ impl Runtime {
         self.release(t, "failed");
         if let Some(parent) = task.parent {
             self.log(parent, TraceKind::ChildFailed { child: task.name.clone(), reason });
+            if self.tmdb.records[parent.index()].status.is_live() {
+                self.tasks[parent.index()].failed_children.push_back(t);
+            }
         }
         if let RestartPolicy::Limit(limit) = task.restart
             && self.tmdb.records[t.index()].restarts < limit
@@ -606,7 +639,7 @@ impl Runtime {
         record.restarts += 1;
         let attempt = record.restarts;
         self.log(t, TraceKind::Restart { attempt, limit });
-        self.start_task(t);
+        self.launch(t);
     }
 
     fn set_status(&mut self, t: TaskId, status: Status) {
@@ -647,6 +680,15 @@ impl Runtime {
             let Some(envelope) = self.tasks[t.index()].inbox.pop_front() else { break };
             self.touch(t);
             self.receive(t, envelope)?;
+            self.run_production(t)?;
+        }
+        // Failures of children the Supervisor reported, before the timeouts those failures
+        // cause, so that `on failed CHILD` sees the failure first. Not handling one is not an
+        // error: the `child_failed` entry already records that the parent was told.
+        while let Some(child) = self.tasks[t.index()].failed_children.pop_front() {
+            self.touch(t);
+            let label = format!("failed {}", self.program.task(child).name);
+            self.dispatch(t, Trigger::ChildFailed(child), None, label)?;
             self.run_production(t)?;
         }
         // Expired requests, in request order.
@@ -1524,10 +1566,11 @@ fn validate_program(p: &Program) -> Result<(), String> {
 
 fn check_trigger(p: &Program, trigger: Trigger) -> Result<(), String> {
     match trigger {
-        Trigger::Event(s) | Trigger::Ack(s) | Trigger::Message(s) | Trigger::Timeout(s)
-            if s.index() >= p.signals.len() =>
-        {
+        _ if trigger.signal().is_some_and(|s| s.index() >= p.signals.len()) => {
             Err("a trigger names an unknown signal".into())
+        }
+        Trigger::ChildFailed(t) if t.index() >= p.tasks.len() => {
+            Err("a trigger names an unknown task".into())
         }
         _ => Ok(()),
     }

@@ -166,7 +166,9 @@ pub fn render_entries(entries: &[TraceEntry]) -> String {
     entries.iter().map(|e| render_entry(e) + "\n").collect()
 }
 
-fn concerns(e: &TraceEntry, task: &str) -> bool {
+/// Whether an entry concerns `task`: as its subject, the receiver of its event or ack, a
+/// recipient of its message, the failed child, or the parent in a TMDB row.
+pub fn concerns(e: &TraceEntry, task: &str) -> bool {
     e.task == task
         || match &e.what {
             TraceKind::Event { to, .. } | TraceKind::Ack { to, .. } => to == task,

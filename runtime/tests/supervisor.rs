@@ -392,3 +392,67 @@ fn host_functions_are_called_and_their_failures_fail_the_task() {
         Some("host function failed: host function `twice` is not provided")
     );
 }
+
+#[test]
+fn a_parent_handles_its_childs_failure_before_the_timeouts_it_causes() {
+    let mut p = (*crashing_program(RestartPolicy::Never)).clone();
+    let top = p.task_by_name("TOP").unwrap();
+    let w = p.task_by_name("W").unwrap();
+    // TOP: `on failed W -> Mourn;` in Start, before its `on timeout Poke -> Recover;`.
+    let mourn = prodc_ir::State {
+        name: "Mourn".into(),
+        doc: None,
+        primitive: false,
+        entry: vec![],
+        transitions: vec![],
+        span: prodc_ir::Span::default(),
+    };
+    p.tasks[top.index()].states.push(mourn);
+    let to_mourn = prodc_ir::Transition {
+        trigger: Trigger::ChildFailed(w),
+        guard: None,
+        actions: vec![],
+        target: p.tasks[top.index()].state_by_name("Mourn").unwrap(),
+        span: prodc_ir::Span::default(),
+    };
+    p.tasks[top.index()].states[0].transitions.insert(0, to_mourn);
+    let mut rt = Runtime::new(Arc::new(p), Config::default()).unwrap();
+    rt.start().unwrap();
+    rt.run_until(100_000).unwrap();
+    assert_eq!(rt.query("TOP").unwrap().state.as_deref(), Some("Mourn"));
+    assert_eq!(rt.task_var("TOP", "recovered"), Some(&Value::Int(0)), "the failure came first");
+    let top_kinds = kinds_of(&rt, "TOP");
+    let at = |k: &str| top_kinds.iter().position(|x| x == k).unwrap();
+    assert!(at("child_failed") < at("timeout"), "{top_kinds:?}");
+    let entered = rt
+        .trace()
+        .iter()
+        .find_map(|e| match &e.what {
+            TraceKind::State { to, trigger, .. } if e.task == "TOP" && to == "Mourn" => Some(trigger.clone()),
+            _ => None,
+        })
+        .unwrap();
+    assert_eq!(entered, "failed W");
+    // The timeout that follows finds no transition in Mourn and is reported, not lost.
+    assert!(rt.trace().iter().any(|e| e.task == "TOP"
+        && matches!(&e.what, TraceKind::Ignored { signal, state } if signal == "timeout Poke" && state.as_deref() == Some("Mourn"))));
+}
+
+#[test]
+fn the_supervisor_starts_a_stopped_task_again_with_its_subtree() {
+    let mut rt = started(fig6(), eye_script());
+    rt.run_until(40_000).unwrap();
+    assert_eq!(rt.start_task("LOOK"), Err(RuntimeError::AlreadyRunning("LOOK".into(), Status::Running)));
+    rt.terminate("LOOK").unwrap();
+    assert_eq!(rt.start_task("EYECNT"), Err(RuntimeError::ParentNotRunning("EYECNT".into(), "LOOK".into())));
+    rt.start_task("LOOK").unwrap();
+    for task in ["LOOK", "EYECNT"] {
+        assert_eq!(rt.query(task).unwrap().status, Status::Running, "{task}");
+    }
+    assert_eq!(rt.query("LOOK").unwrap().state.as_deref(), Some("Idle"));
+    // It works again: the Supervisor's Lock goes through LOOK to EYECNT and is acknowledged.
+    let id = rt.send("LOOK", "Lock", vec![support::vec3(0.3, 0.0, 0.1)]).unwrap();
+    rt.run_until(200_000).unwrap();
+    assert!(rt.supervisor_acks().iter().any(|a| a.request == id), "{:?}", rt.supervisor_acks());
+    assert_eq!(rt.start_task("NOBODY"), Err(RuntimeError::UnknownTask("NOBODY".into())));
+}

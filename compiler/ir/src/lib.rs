@@ -22,7 +22,7 @@ mod value;
 pub use value::{Symbol, Symbols, Type, Value};
 
 /// Version of the IR's serialized form; bumped on every incompatible change.
-pub const IR_VERSION: u32 = 1;
+pub const IR_VERSION: u32 = 2;
 
 macro_rules! handle {
     ($($(#[$doc:meta])* $name:ident),* $(,)?) => {$(
@@ -559,6 +559,20 @@ pub enum Trigger {
     After(u64),
     /// `done`: taken as soon as the entry actions have run.
     Done,
+    /// `on failed CHILD`: the child task failed (the Supervisor tells its parent). Carries no
+    /// data; the reason is in the trace and the TMDB.
+    ChildFailed(TaskId),
+}
+
+impl Trigger {
+    /// The signal whose fields `data.f` reads where this trigger leads; `after`, `done` and
+    /// `failed` carry none.
+    pub fn signal(self) -> Option<SignalId> {
+        match self {
+            Trigger::Event(s) | Trigger::Ack(s) | Trigger::Message(s) | Trigger::Timeout(s) => Some(s),
+            Trigger::After(_) | Trigger::Done | Trigger::ChildFailed(_) => None,
+        }
+    }
 }
 
 /// A fact given in the program or a facts file: every slot's value, defaults filled in.

@@ -55,6 +55,47 @@ pub(crate) fn lower_facts(
     (facts, cx.program.symbols)
 }
 
+/// Lowers a hand-written signal literal against an already lowered program: the signal of
+/// `kind` it names and every field's value (constants only; fields not given take their
+/// defaults), with the program's symbol table extended by any symbol the literal introduces.
+pub(crate) fn lower_signal(
+    program: &Program,
+    file: FileId,
+    node: Node<'_>,
+    kind: SignalKind,
+    diags: &mut Vec<Diagnostic>,
+) -> Option<(SignalId, Vec<Value>, prodc_ir::Symbols)> {
+    let mut cx = Lowerer::new(file, diags);
+    cx.program = program.clone();
+    cx.index_program();
+    let mut inner = node.into_inner();
+    let name = inner.next().expect("grammar: signal name");
+    let signal = cx.signal_ref(&name, kind)?;
+    let mut args: Vec<Value> = cx.program.signal(signal).fields.iter().map(|f| f.default.clone()).collect();
+    if let Some(inits) = inner.next() {
+        for (field, e) in cx.slot_inits(inits, Target::Signal(signal), &mut Scope::constant())? {
+            match e {
+                prodc_ir::Expr::Const(v) => args[field] = v,
+                _ => unreachable!("constant scope yields constants"),
+            }
+        }
+    }
+    Some((signal, args, cx.program.symbols))
+}
+
+/// The milliseconds a duration literal (`250ms`, `1.5s`, `2min`, as the grammar's `duration`
+/// reads it) stands for; `None` if out of range.
+pub(crate) fn duration_ms(text: &str) -> Option<u64> {
+    let (number, unit_ms) = if let Some(n) = text.strip_suffix("ms") {
+        (n, 1.0)
+    } else if let Some(n) = text.strip_suffix("min") {
+        (n, 60_000.0)
+    } else {
+        (text.strip_suffix('s').unwrap_or(text), 1000.0)
+    };
+    number.parse::<f64>().ok().map(|n| n * unit_ms).filter(|ms| *ms < 1e15).map(|ms| ms.round() as u64)
+}
+
 /// A name, its span, and what it was declared as.
 struct Declared<T> {
     id: T,
@@ -570,14 +611,7 @@ impl<'d> Lowerer<'d> {
     /// `250ms`, `2s`, `1.5s`, `1min` in milliseconds.
     fn duration(&mut self, node: &Node<'_>) -> Option<u64> {
         let text = node.as_str();
-        let (number, unit_ms) = if let Some(n) = text.strip_suffix("ms") {
-            (n, 1.0)
-        } else if let Some(n) = text.strip_suffix("min") {
-            (n, 60_000.0)
-        } else {
-            (text.strip_suffix('s').unwrap_or(text), 1000.0)
-        };
-        let ms = number.parse::<f64>().ok().map(|n| n * unit_ms).filter(|ms| *ms < 1e15);
+        let ms = duration_ms(text);
         if ms.is_none() {
             let span = self.span(node);
             self.error(
@@ -585,7 +619,7 @@ impl<'d> Lowerer<'d> {
                     .primary(span, "too long"),
             );
         }
-        ms.map(|ms| ms.round() as u64)
+        ms
     }
 
     // ---- pass 4: facts ------------------------------------------------------------------------

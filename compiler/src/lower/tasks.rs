@@ -316,7 +316,8 @@ impl Lowerer<'_> {
                     let mut inner = m.into_inner();
                     let trig = inner.nth(1).expect("grammar: trigger");
                     let Some(trigger) = self.trigger(trig) else { continue };
-                    let mut scope = Scope::task(id, Ok(trigger_signal(trigger).into_iter().collect()));
+                    let data = trigger.signal().map(|s| vec![s]).ok_or("here: `failed` carries no signal");
+                    let mut scope = Scope::task(id, data);
                     let block = inner.next().expect("grammar: handler block");
                     let actions = block.into_inner().filter_map(|a| self.action(a, &mut scope)).collect();
                     self.program.tasks[id.index()].handlers.push(Handler { trigger, actions, span });
@@ -383,6 +384,7 @@ impl Lowerer<'_> {
             Rule::timeout_t => {
                 self.signal_ref(&name.expect("event name"), SignalKind::Event).map(Trigger::Timeout)
             }
+            Rule::failed_t => self.task_ref(&name.expect("task name")).map(Trigger::ChildFailed),
             Rule::after_t => {
                 let d = t.into_inner().find(|p| p.as_rule() == Rule::duration).expect("grammar: duration");
                 self.duration(&d).map(Trigger::After)
@@ -416,9 +418,13 @@ impl Lowerer<'_> {
             }
         }
         let trigger = trigger?;
-        let data = match trigger_signal(trigger) {
+        let data = match trigger.signal() {
             Some(s) => Ok(vec![s]),
-            None => Err("here: `after` and `done` carry no signal"),
+            None => Err(match trigger {
+                Trigger::After(_) => "here: `after` carries no signal",
+                Trigger::ChildFailed(_) => "here: `failed` carries no signal",
+                _ => "here: `done` carries no signal",
+            }),
         };
         let mut scope = Scope::task(task, data);
         let guard = match guard_node {
@@ -448,16 +454,22 @@ impl Lowerer<'_> {
         }
         let mut signals = Vec::new();
         for tr in t.states.iter().flat_map(|s| &s.transitions).filter(|tr| tr.target == state) {
-            match trigger_signal(tr.trigger) {
+            match tr.trigger.signal() {
                 Some(s) => {
                     if !signals.contains(&s) {
                         signals.push(s);
                     }
                 }
                 None => {
-                    return Err(
-                        "in this entry: the state can be entered by `after` or `done`, with no signal",
-                    );
+                    return Err(match tr.trigger {
+                        Trigger::After(_) => {
+                            "in this entry: the state can be entered by `after`, with no signal"
+                        }
+                        Trigger::ChildFailed(_) => {
+                            "in this entry: the state can be entered by `failed`, with no signal"
+                        }
+                        _ => "in this entry: the state can be entered by `done`, with no signal",
+                    });
                 }
             }
         }
@@ -487,13 +499,6 @@ impl Lowerer<'_> {
             }
         }
         let _: TableId = tid;
-    }
-}
-
-fn trigger_signal(trigger: Trigger) -> Option<SignalId> {
-    match trigger {
-        Trigger::Event(s) | Trigger::Ack(s) | Trigger::Message(s) | Trigger::Timeout(s) => Some(s),
-        Trigger::After(_) | Trigger::Done => None,
     }
 }
 

@@ -147,6 +147,20 @@ Fix: give `done` a guard (`done if self.ready -> Idle;`), or move the other tran
 state that waits.",
     },
     CodeInfo {
+        code: "P0410",
+        title: "`on failed T` for a task that is not a child",
+        explanation: "\
+The Supervisor tells a task's parent when the task fails, and only its parent: `on failed T`
+in any other task can never fire.
+
+    task TOP { level conscious; children LOOK;
+        on failed EYECNT { print \"eye down\"; }   // EYECNT is LOOK's child, not TOP's
+    }
+
+Fix: handle the failure in the parent (here LOOK, which may then tell TOP through an ack it
+withholds or a message), or name one of the task's own children.",
+    },
+    CodeInfo {
         code: "P0501",
         title: "event sent outside the communication rule",
         explanation: "\

@@ -243,7 +243,7 @@ fn awaited_acks(program: &Program, sites: &[Site<'_>], task_id: TaskId, out: &mu
     }
 }
 
-/// P0406, P0407, P0408: `on timeout E` that cannot fire, and `after 0ms`.
+/// P0406, P0407, P0408, P0410: `on timeout E` and `on failed T` that cannot fire, and `after 0ms`.
 fn timers(program: &Program, sites: &[Site<'_>], task_id: TaskId, out: &mut Vec<Diagnostic>) {
     let task = program.task(task_id);
     let sent_by_task: BTreeSet<SignalId> =
@@ -285,6 +285,27 @@ fn timers(program: &Program, sites: &[Site<'_>], task_id: TaskId, out: &mut Vec<
                         )),
                     );
                 }
+            }
+            Trigger::ChildFailed(child) if !task.children.contains(&child) => {
+                let child = program.task(child);
+                let mut d = Diagnostic::error(
+                    "P0410",
+                    format!(
+                        "`on failed {}` never fires: {} is not a child of {}",
+                        child.name, child.name, task.name
+                    ),
+                )
+                .primary(span, "only a task's parent is told that it failed")
+                .secondary(child.span, format!("{} is declared here", child.name));
+                d = d.help(match child.parent {
+                    Some(p) => format!(
+                        "handle the failure in {}, the parent of {}",
+                        program.task(p).name,
+                        child.name
+                    ),
+                    None => format!("{} is a root task: nobody above it is told", child.name),
+                });
+                out.push(d);
             }
             Trigger::After(0) => out.push(
                 Diagnostic::warning("P0408", "`after 0ms` fires as soon as the state is entered")

@@ -66,10 +66,18 @@ fn first_dangling(p: &Program) -> Option<(prodc_ir::Span, String)> {
             }
         }
         for (trigger, span) in super::task_triggers(task) {
-            if trigger_signal(trigger).is_some_and(|s| !signal_ok(s)) {
+            if trigger.signal().is_some_and(|s| !signal_ok(s)) {
                 return Some((
                     span,
                     format!("a trigger of task {} names a signal that does not exist", task.name),
+                ));
+            }
+            if let prodc_ir::Trigger::ChildFailed(child) = trigger
+                && child.index() >= p.tasks.len()
+            {
+                return Some((
+                    span,
+                    format!("a trigger of task {} names a task that does not exist", task.name),
                 ));
             }
         }
@@ -102,14 +110,6 @@ fn first_dangling(p: &Program) -> Option<(prodc_ir::Span, String)> {
         }
     }
     None
-}
-
-pub(super) fn trigger_signal(trigger: prodc_ir::Trigger) -> Option<prodc_ir::SignalId> {
-    use prodc_ir::Trigger::*;
-    match trigger {
-        Event(s) | Ack(s) | Message(s) | Timeout(s) => Some(s),
-        After(_) | Done => None,
-    }
 }
 
 fn type_ok(p: &Program, ty: Type) -> bool {

@@ -98,12 +98,14 @@ fn program(g: &mut Gen) -> Program {
     let n_tables = g.rng.below(2);
     let trigger = |g: &mut Gen| {
         let s = SignalId(g.id(n_signals).unwrap_or(0));
-        match g.rng.below(6) {
+        match g.rng.below(7) {
             0 => Trigger::Event(s),
             1 => Trigger::Ack(s),
             2 => Trigger::Message(s),
             3 => Trigger::Timeout(s),
             4 => Trigger::After(g.rng.below(2) as u64),
+            // Triggers live in tasks, so there is at least one task to name.
+            5 => Trigger::ChildFailed(TaskId(g.id(n_tasks).unwrap_or(0))),
             _ => Trigger::Done,
         }
     };
