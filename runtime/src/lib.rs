@@ -27,7 +27,9 @@ pub use engine::EngineProduction;
 pub use hardware::{Hardware, HardwareCtx, HardwareOutput, Request, ScriptedHardware};
 pub use production::{EffectSink, Firing, ProductionSystem};
 pub use routes::{RouteCount, declared_routes};
-pub use runtime::{Config, HostFunction, LOCAL_NODE, Runtime, RuntimeError, SupervisorAck};
+pub use runtime::{
+    Config, HostFunction, LOCAL_NODE, Runtime, RuntimeError, SupervisorAck, SupervisorTimeout,
+};
 pub use tmdb::{Status, TaskRecord, Tmdb};
 pub use trace::{TraceEntry, TraceKind, concerns, render_entries, render_entry, render_trace, to_jsonl};
 pub use transport::{Endpoint, Envelope, InProcess, Transport, TransportError};

@@ -179,6 +179,17 @@ pub struct SupervisorAck {
     pub at_us: u64,
 }
 
+/// An event sent through [`Runtime::send`] whose ack did not come in time, or whose receiver
+/// stopped before answering.
+#[derive(Clone, Debug, PartialEq)]
+pub struct SupervisorTimeout {
+    pub request: u64,
+    pub signal: SignalId,
+    pub to: TaskId,
+    pub reason: String,
+    pub at_us: u64,
+}
+
 /// The Supervisor: holds the TMDB and the Post-office, runs every task on the simulated clock.
 pub struct Runtime {
     program: Arc<Program>,
@@ -197,6 +208,9 @@ pub struct Runtime {
     next_id: u64,
     trace: Vec<TraceEntry>,
     supervisor_acks: Vec<SupervisorAck>,
+    /// Events the Supervisor sent and whose acks it awaits, by request id.
+    supervisor_pending: BTreeMap<u64, Pending>,
+    supervisor_timeouts: Vec<SupervisorTimeout>,
     used_routes: BTreeSet<(String, String, &'static str)>,
 }
 
@@ -239,6 +253,8 @@ impl Runtime {
             next_id: 1,
             trace: Vec::new(),
             supervisor_acks: Vec::new(),
+            supervisor_pending: BTreeMap::new(),
+            supervisor_timeouts: Vec::new(),
             used_routes: BTreeSet::new(),
         };
         rt.log_supervisor(TraceKind::SupervisorStart { tasks: rt.program.tasks.len() });
@@ -342,6 +358,10 @@ impl Runtime {
     pub fn supervisor_acks(&self) -> &[SupervisorAck] {
         &self.supervisor_acks
     }
+    /// Events sent through [`Runtime::send`] that timed out, as tasks' requests do.
+    pub fn supervisor_timeouts(&self) -> &[SupervisorTimeout] {
+        &self.supervisor_timeouts
+    }
     /// Every (sender, receiver, kind) that carried at least one signal so far.
     pub fn used_routes(&self) -> &BTreeSet<(String, String, &'static str)> {
         &self.used_routes
@@ -430,6 +450,31 @@ impl Runtime {
         }
     }
 
+    /// The Supervisor's requests time out as tasks' do: at their deadline, or at once when the
+    /// receiver stopped. Each is traced (`timeout`, subject `supervisor`) and kept.
+    fn expire_supervisor_requests(&mut self) {
+        let now = self.now_us;
+        let expired: Vec<u64> = self
+            .supervisor_pending
+            .iter()
+            .filter(|(_, p)| p.abandoned.is_some() || p.deadline_us.is_some_and(|d| d <= now))
+            .map(|(id, _)| *id)
+            .collect();
+        for id in expired {
+            let Some(p) = self.supervisor_pending.remove(&id) else { continue };
+            let reason = p.abandoned.unwrap_or_else(|| "not acknowledged in time".into());
+            let signal = self.program.signal(p.signal).name.clone();
+            self.log_supervisor(TraceKind::Timeout { id, signal, reason: reason.clone() });
+            self.supervisor_timeouts.push(SupervisorTimeout {
+                request: id,
+                signal: p.signal,
+                to: p.to,
+                reason,
+                at_us: now,
+            });
+        }
+    }
+
     /// The time of the next tick of any level.
     pub fn next_tick_us(&self) -> u64 {
         LEVELS.iter().map(|l| self.tick_time(*l)).min().unwrap_or(u64::MAX)
@@ -458,6 +503,7 @@ impl Runtime {
             }
             self.level_ticks[level_index(level)] += 1;
         }
+        self.expire_supervisor_requests();
         Ok(now)
     }
 
@@ -590,11 +636,10 @@ impl Runtime {
             }
         }
         let why = format!("receiver {} {reason}", self.program.task(t).name);
-        for other in &mut self.tasks {
-            for p in other.pending.values_mut() {
-                if p.to == t && p.abandoned.is_none() {
-                    p.abandoned = Some(why.clone());
-                }
+        let awaited = self.tasks.iter_mut().flat_map(|o| o.pending.values_mut());
+        for p in awaited.chain(self.supervisor_pending.values_mut()) {
+            if p.to == t && p.abandoned.is_none() {
+                p.abandoned = Some(why.clone());
             }
         }
     }
@@ -1148,12 +1193,13 @@ impl Runtime {
             },
         };
         self.trace.push(entry);
-        if let Endpoint::Task(f) = from
-            && (sig.ack.is_some() || sig.timeout_ms.is_some())
-        {
+        if sig.ack.is_some() || sig.timeout_ms.is_some() {
             let deadline_us = sig.timeout_ms.map(|ms| self.now_us.saturating_add(ms.saturating_mul(1000)));
             let pending = Pending { signal, to, args: args.clone(), deadline_us, abandoned: None };
-            self.tasks[f.index()].pending.insert(id, pending);
+            match from {
+                Endpoint::Task(f) => self.tasks[f.index()].pending.insert(id, pending),
+                Endpoint::Supervisor => self.supervisor_pending.insert(id, pending),
+            };
         }
         let envelope = Envelope {
             id,
@@ -1228,6 +1274,11 @@ impl Runtime {
         match request.from {
             Endpoint::Supervisor => {
                 self.note_route(Endpoint::Task(from), Endpoint::Supervisor, "ack");
+                if self.supervisor_pending.remove(&request.id).is_none() {
+                    let signal = program.signal(signal).name.clone();
+                    self.log_supervisor(TraceKind::LateAck { id: request.id, signal });
+                    return Ok(());
+                }
                 self.supervisor_acks.push(SupervisorAck {
                     request: request.id,
                     signal,

@@ -456,3 +456,27 @@ fn the_supervisor_starts_a_stopped_task_again_with_its_subtree() {
     assert!(rt.supervisor_acks().iter().any(|a| a.request == id), "{:?}", rt.supervisor_acks());
     assert_eq!(rt.start_task("NOBODY"), Err(RuntimeError::UnknownTask("NOBODY".into())));
 }
+
+#[test]
+fn the_supervisors_own_requests_time_out_like_a_tasks() {
+    // EYECNT never answers, so LOOK never acknowledges the Supervisor's Lock.
+    let mut rt = started(fig6(), ScriptedHardware::new());
+    let late = rt.send("LOOK", "Lock", vec![support::vec3(0.3, 0.0, 0.1)]).unwrap();
+    rt.run_until(3_000_000).unwrap();
+    let timeouts = rt.supervisor_timeouts();
+    assert_eq!(timeouts.len(), 1, "{timeouts:?}");
+    assert_eq!((timeouts[0].request, timeouts[0].reason.as_str()), (late, "not acknowledged in time"));
+    let lock_timeout_us = rt.program().signal(timeouts[0].signal).timeout_ms.unwrap() * 1000;
+    assert!(timeouts[0].at_us >= lock_timeout_us && timeouts[0].at_us < lock_timeout_us + 20_000);
+    assert!(rt.supervisor_acks().is_empty());
+    // A receiver that stops abandons the Supervisor's request at once.
+    let abandoned = rt.send("LOOK", "Lock", vec![support::vec3(0.3, 0.0, 0.1)]).unwrap();
+    rt.run_until(3_100_000).unwrap();
+    rt.terminate("LOOK").unwrap();
+    rt.step().unwrap();
+    let last = rt.supervisor_timeouts().last().unwrap();
+    assert_eq!((last.request, last.reason.as_str()), (abandoned, "receiver LOOK cancelled"));
+    let traced =
+        rt.trace().iter().filter(|e| e.task == "supervisor" && matches!(e.what, TraceKind::Timeout { .. }));
+    assert_eq!(traced.count(), 2);
+}
