@@ -210,44 +210,13 @@ fn manners(c: &mut Criterion) {
     g.finish();
 }
 
-/// One pick-and-place decision cycle: rewrite the sensor fact (the runtime's per-tick update),
-/// match, select and fire one rule. Three rules over a phase and a sensor: approach while far
-/// (a host call), switch to grasp when close, lift back to approach. Elements: cycles.
+/// One pick-and-place decision cycle (`support::decision`): rewrite the sensor fact, match,
+/// select and fire one rule. Elements: cycles.
 fn decision_cycle(c: &mut Criterion) {
-    let mut pb = ProgramBuilder::new();
-    let sensor = pb.template("sensor", &[("dist", Type::Int)]);
-    pb.template("phase", &[("p", Type::Symbol)]);
-    pb.function("move_to", &[Type::Int], None);
-    pb.fact("phase", &[("p", support::sym("approach"))]);
-    pb.fact("sensor", &[("dist", int(100))]);
-    pb.rule("approach")
-        .pattern("phase", &[("p", is(support::sym("approach")))])
-        .pattern("sensor", &[("dist", bind("d")), ("dist", cmp(CmpOp::Gt, int(5)))])
-        .call("move_to", &[v("d")])
-        .done();
-    pb.rule("grasp")
-        .pattern("phase", &[("p", is(support::sym("approach")))])
-        .pattern("sensor", &[("dist", cmp(CmpOp::Le, int(5)))])
-        .rewrite("phase", &[("p", support::sym("grasp"))])
-        .done();
-    pb.rule("lift")
-        .pattern("phase", &[("p", is(support::sym("grasp")))])
-        .rewrite("phase", &[("p", support::sym("approach"))])
-        .done();
-    let p = pb.build();
-    let dist = prodc_ir::SlotId(0);
-    let mut s = session(&p);
-    s.reset().expect("reset");
-    let mut tick = 0i64;
+    let mut dl = support::decision::DecisionLoop::new();
     let mut g = c.benchmark_group("decision");
     g.throughput(Throughput::Elements(1));
-    g.bench_function("rewrite_match_fire", |b| {
-        b.iter(|| {
-            tick += 1;
-            s.rewrite(sensor, &[(dist, Value::Int(tick % 20))]).expect("rewrite");
-            black_box(s.run(Some(1), &mut NullHost).expect("runs"))
-        })
-    });
+    g.bench_function("rewrite_match_fire", |b| b.iter(|| black_box(dl.cycle())));
     g.finish();
 }
 

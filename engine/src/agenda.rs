@@ -43,11 +43,19 @@ pub enum Strategy {
 /// salience (reversed), the strategy's order, the rule id, the tags. The packing keeps the
 /// field-by-field order because the strategy part is prefix-free (every variant ends with a
 /// terminator that cannot occur earlier in it, or has a fixed length after one), so one
-/// component never runs into the next. Shared (`Rc`): the agenda's B-tree moves and compares
-/// a pointer and a word slice instead of a 170-byte struct, and the terminal keeps a copy of the
-/// key for removal without another allocation.
+/// component never runs into the next. The first [`HEAD`] words are kept inline, the rest shared
+/// (`Rc`): most comparisons in the agenda's B-tree are decided by salience and the change's
+/// stamp without following the pointer, and the terminal keeps a copy of the key for removal
+/// without another allocation. Every key has more than `HEAD` words (salience, at least two
+/// of the strategy's, the rule id), so comparing (head, rest) field by field is comparing the
+/// whole sequence.
 #[derive(Clone, Debug, PartialEq, Eq, PartialOrd, Ord)]
-pub(crate) struct AgendaKey(Rc<[u64]>);
+pub(crate) struct AgendaKey {
+    head: [u64; HEAD],
+    rest: Rc<[u64]>,
+}
+
+const HEAD: usize = 3;
 
 /// Encodes "newest first, longer wins" as an ascending sequence.
 fn recency(sorted_desc: &[u64], out: &mut SmallVec<[u64; 24]>) {
@@ -62,8 +70,12 @@ pub(crate) fn agenda_key(
     stamp: u64,
     tags: &[u64],
 ) -> AgendaKey {
-    let mut desc = Tags::from_slice(tags);
-    desc.sort_unstable_by(|a, b| b.cmp(a));
+    // Lex and MEA compare the tags sorted; depth and breadth do not need the copy.
+    let sorted_desc = || {
+        let mut desc = Tags::from_slice(tags);
+        desc.sort_unstable_by(|a, b| b.cmp(a));
+        desc
+    };
     let mut order: SmallVec<[u64; 24]> = SmallVec::new();
     // Highest salience first: i32::MAX - salience is non-negative and reverses the order.
     order.push((i32::MAX as i64 - salience as i64) as u64);
@@ -78,18 +90,21 @@ pub(crate) fn agenda_key(
             order.push(0);
         }
         Strategy::Lex => {
-            recency(&desc, &mut order);
+            recency(&sorted_desc(), &mut order);
             order.push(u64::MAX - stamp);
         }
         Strategy::Mea => {
             order.push(tags.first().map_or(u64::MAX, |t| u64::MAX - 1 - t));
-            recency(&desc, &mut order);
+            recency(&sorted_desc(), &mut order);
             order.push(u64::MAX - stamp);
         }
     }
     order.push(rule.0 as u64);
     order.extend_from_slice(tags);
-    AgendaKey(Rc::from(&order[..]))
+    debug_assert!(order.len() > HEAD);
+    let mut head = [0; HEAD];
+    head.copy_from_slice(&order[..HEAD]);
+    AgendaKey { head, rest: Rc::from(&order[HEAD..]) }
 }
 
 #[cfg(test)]

@@ -6,6 +6,7 @@
 
 use std::borrow::Borrow;
 use std::collections::HashMap;
+use std::collections::hash_map::Entry;
 use std::hash::{BuildHasherDefault, Hash, Hasher};
 
 use smallvec::SmallVec;
@@ -62,28 +63,45 @@ impl Hasher for FxHasher {
 
 pub type FxMap<K, V> = HashMap<K, V, BuildHasherDefault<FxHasher>>;
 
-/// A set with O(1) insert, remove and membership whose iteration order is the insertion order
-/// modified by swap-removals: a function of the operation history only, so deterministic.
-#[derive(Clone, Debug)]
-pub struct IndexedSet<T: Hash + Eq + Clone> {
-    items: Vec<T>,
-    pos: FxMap<T, usize>,
+/// The Fx hash of one value.
+pub fn fx_hash<Q: ?Sized + Hash>(q: &Q) -> u64 {
+    let mut h = FxHasher::default();
+    q.hash(&mut h);
+    h.finish()
 }
 
-impl<T: Hash + Eq + Clone> Default for IndexedSet<T> {
+/// A set with O(1) insert, remove and membership whose iteration order is the insertion order
+/// modified by swap-removals: a function of the operation history only, so deterministic.
+///
+/// Each item is hashed once per insert or remove: positions are filed under the item's hash
+/// (kept beside the item), so the item moved by a swap-remove is re-filed without hashing it
+/// again, and the map never holds a second copy of an item (a token's reference count is not
+/// touched by the index).
+#[derive(Clone, Debug)]
+pub struct IndexedSet<T: Hash + Eq> {
+    items: Vec<T>,
+    hashes: Vec<u64>,
+    /// Item hash -> positions of the items with that hash (one, unless hashes collide).
+    pos: FxMap<u64, SmallVec<[u32; 1]>>,
+}
+
+impl<T: Hash + Eq> Default for IndexedSet<T> {
     fn default() -> Self {
-        IndexedSet { items: Vec::new(), pos: FxMap::default() }
+        IndexedSet { items: Vec::new(), hashes: Vec::new(), pos: FxMap::default() }
     }
 }
 
-impl<T: Hash + Eq + Clone> IndexedSet<T> {
+impl<T: Hash + Eq> IndexedSet<T> {
     /// Returns false (and changes nothing) when the item is already there.
     pub fn insert(&mut self, item: T) -> bool {
-        if self.pos.contains_key(&item) {
+        let h = fx_hash(&item);
+        let positions = self.pos.entry(h).or_default();
+        if positions.iter().any(|&i| self.items[i as usize] == item) {
             return false;
         }
-        self.pos.insert(item.clone(), self.items.len());
+        positions.push(self.items.len() as u32);
         self.items.push(item);
+        self.hashes.push(h);
         true
     }
     /// Looks the item up by a borrowed form (a token by its fact slice): removal needs no
@@ -92,10 +110,23 @@ impl<T: Hash + Eq + Clone> IndexedSet<T> {
     where
         T: Borrow<Q>,
     {
-        let Some(i) = self.pos.remove(item) else { return false };
+        let h = fx_hash(item);
+        let Entry::Occupied(mut entry) = self.pos.entry(h) else { return false };
+        let positions = entry.get_mut();
+        let Some(k) = positions.iter().position(|&i| self.items[i as usize].borrow() == item) else {
+            return false;
+        };
+        let i = positions.swap_remove(k) as usize;
+        if positions.is_empty() {
+            entry.remove();
+        }
         self.items.swap_remove(i);
-        if i < self.items.len() {
-            self.pos.insert(self.items[i].clone(), i);
+        self.hashes.swap_remove(i);
+        if let Some(&moved) = self.hashes.get(i) {
+            let from = self.items.len() as u32;
+            if let Some(p) = self.pos.get_mut(&moved).and_then(|ps| ps.iter_mut().find(|p| **p == from)) {
+                *p = i as u32;
+            }
         }
         true
     }
@@ -110,6 +141,7 @@ impl<T: Hash + Eq + Clone> IndexedSet<T> {
     }
     pub fn clear(&mut self) {
         self.items.clear();
+        self.hashes.clear();
         self.pos.clear();
     }
 }
@@ -171,8 +203,94 @@ impl<T: Hash + Eq + Clone> Bag<T> {
     pub fn is_empty(&self) -> bool {
         self.items.is_empty()
     }
-    pub fn len(&self) -> usize {
-        self.items.len()
+}
+
+/// A hash index whose buckets live in a vector: a lookup gives a bucket's id, and a reader that
+/// holds the id reads the bucket in place, with no second lookup and no copy. Keys are found by
+/// a hash and an equality test the caller computes in place (a join key is read from a token or
+/// a fact without being built); the key itself is built once, when its bucket is created. An
+/// emptied bucket leaves the index and its slot is reused (keeping its buffer).
+#[derive(Clone, Debug)]
+pub struct Buckets<K, T: Hash + Eq + Clone> {
+    /// Key hash -> ids of the buckets with that hash (one, unless hashes collide).
+    by_hash: FxMap<u64, SmallVec<[u32; 1]>>,
+    /// A bucket's key (`None` while the slot is free) beside its items: one memory access
+    /// reaches both.
+    slots: Vec<(Option<K>, Bag<T>)>,
+    free: Vec<u32>,
+}
+
+impl<K, T: Hash + Eq + Clone> Default for Buckets<K, T> {
+    fn default() -> Self {
+        Buckets { by_hash: FxMap::default(), slots: Vec::new(), free: Vec::new() }
+    }
+}
+
+impl<K, T: Hash + Eq + Clone> Buckets<K, T> {
+    /// The id of the bucket whose key has hash `hash` and satisfies `is_key`, if it has items.
+    pub fn find(&self, hash: u64, is_key: impl Fn(&K) -> bool) -> Option<u32> {
+        let ids = self.by_hash.get(&hash)?;
+        ids.iter().copied().find(|&id| self.slots[id as usize].0.as_ref().is_some_and(&is_key))
+    }
+    /// One map lookup: the entry for `hash` is found (or made) once and kept while the bucket
+    /// is found or created.
+    pub fn insert(&mut self, hash: u64, is_key: impl Fn(&K) -> bool, make_key: impl FnOnce() -> K, item: T) {
+        let ids = self.by_hash.entry(hash).or_default();
+        let slots = &mut self.slots;
+        let found = ids.iter().copied().find(|&id| slots[id as usize].0.as_ref().is_some_and(&is_key));
+        let id = match found {
+            Some(id) => id,
+            None => {
+                let id = match self.free.pop() {
+                    Some(id) => {
+                        slots[id as usize].0 = Some(make_key());
+                        id
+                    }
+                    None => {
+                        slots.push((Some(make_key()), Bag::default()));
+                        (slots.len() - 1) as u32
+                    }
+                };
+                ids.push(id);
+                id
+            }
+        };
+        slots[id as usize].1.push(item);
+    }
+    /// One map lookup, as `insert`; an emptied bucket leaves through the same entry.
+    pub fn remove<Q: ?Sized + Hash + Eq>(&mut self, hash: u64, is_key: impl Fn(&K) -> bool, item: &Q)
+    where
+        T: Borrow<Q>,
+    {
+        let Entry::Occupied(mut entry) = self.by_hash.entry(hash) else { return };
+        let ids = entry.get_mut();
+        let slots = &mut self.slots;
+        let Some(k) = ids.iter().position(|&id| slots[id as usize].0.as_ref().is_some_and(&is_key)) else {
+            return;
+        };
+        let id = ids[k];
+        let (key, bag) = &mut slots[id as usize];
+        bag.remove(item);
+        if !bag.is_empty() {
+            return;
+        }
+        *key = None;
+        self.free.push(id);
+        ids.swap_remove(k);
+        if ids.is_empty() {
+            entry.remove();
+        }
+    }
+    pub fn bucket(&self, id: u32) -> &[T] {
+        self.slots.get(id as usize).map_or(&[], |(_, bag)| bag.as_slice())
+    }
+    pub fn is_empty(&self) -> bool {
+        self.by_hash.is_empty()
+    }
+    pub fn clear(&mut self) {
+        self.by_hash.clear();
+        self.slots.clear();
+        self.free.clear();
     }
 }
 
@@ -193,6 +311,56 @@ mod tests {
         let mut rest: Vec<u32> = bag.as_slice().to_vec();
         rest.sort();
         assert_eq!(rest, (0..40).filter(|i| i % 3 != 0).collect::<Vec<_>>());
+    }
+
+    /// Every item hashes alike: positions under one hash must still be told apart by equality,
+    /// and re-filed correctly when a swap-remove moves an item.
+    #[derive(Clone, Debug, PartialEq, Eq)]
+    struct Colliding(u32);
+
+    impl Hash for Colliding {
+        fn hash<H: Hasher>(&self, state: &mut H) {
+            state.write_u8(0);
+        }
+    }
+
+    #[test]
+    fn indexed_set_tells_colliding_items_apart() {
+        let mut set = IndexedSet::default();
+        for i in 0..6 {
+            assert!(set.insert(Colliding(i)));
+        }
+        assert!(!set.insert(Colliding(2)));
+        assert!(set.remove(&Colliding(0)) && !set.remove(&Colliding(0)));
+        assert!(set.remove(&Colliding(3)));
+        let mut rest: Vec<u32> = set.as_slice().iter().map(|c| c.0).collect();
+        rest.sort();
+        assert_eq!(rest, [1, 2, 4, 5]);
+        for c in set.as_slice().to_vec() {
+            assert!(set.remove(&c), "{c:?} still findable after the moves");
+        }
+        assert!(set.is_empty());
+    }
+
+    #[test]
+    fn buckets_reuse_emptied_slots_and_tell_colliding_keys_apart() {
+        let mut b: Buckets<u32, u32> = Buckets::default();
+        // Keys 1 and 2 share hash 7: the equality test tells them apart.
+        b.insert(7, |k| *k == 1, || 1, 10);
+        b.insert(7, |k| *k == 2, || 2, 20);
+        b.insert(7, |k| *k == 1, || 1, 11);
+        let one = b.find(7, |k| *k == 1).expect("bucket 1");
+        assert_eq!(b.bucket(one), [10, 11]);
+        assert_eq!(b.bucket(b.find(7, |k| *k == 2).expect("bucket 2")), [20]);
+        b.remove(7, |k| *k == 2, &20);
+        assert_eq!(b.find(7, |k| *k == 2), None);
+        b.insert(9, |k| *k == 3, || 3, 30);
+        assert_eq!(b.find(7, |k| *k == 1), Some(one), "other buckets keep their ids");
+        assert_eq!(b.bucket(b.find(9, |k| *k == 3).expect("bucket 3")), [30]);
+        b.remove(7, |k| *k == 1, &10);
+        b.remove(7, |k| *k == 1, &11);
+        b.remove(9, |k| *k == 3, &30);
+        assert!(b.is_empty());
     }
 
     #[test]

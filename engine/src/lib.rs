@@ -14,6 +14,7 @@
 pub mod clips_facts;
 
 mod agenda;
+mod describe;
 mod hash;
 mod network;
 mod report;
@@ -30,6 +31,7 @@ use prodc_ir::{
 };
 
 pub use agenda::Strategy;
+pub use describe::{NetworkDescription, NodeDescription, NodeKind};
 pub use report::{MatchesReport, PatternMatches};
 pub use trace::{FactView, TraceEvent, Watch, render_effect, render_fact, render_trace};
 pub use wm::{Fact, FactId};
@@ -138,9 +140,12 @@ pub struct Session {
     in_firing: bool,
 }
 
+/// Inline for rules of up to 8 variables: firing allocates nothing for them.
+type VarValues = smallvec::SmallVec<[Option<Value>; 8]>;
+
 /// A rule's variables, captured when it fires (CLIPS binds variables at the start of the RHS).
 struct RhsEnv {
-    values: Vec<Option<Value>>,
+    values: VarValues,
     fns: Rc<Functions>,
 }
 
@@ -630,6 +635,11 @@ impl Session {
         (self.net.alpha_count(), self.net.node_count())
     }
 
+    /// The built network as plain data (nodes with labels, edges), for drawing it.
+    pub fn network_description(&self) -> NetworkDescription {
+        self.net.describe(&self.program, &|id| self.rule_name(id))
+    }
+
     /// How many times a node was activated (from the left or the right) since the session was
     /// made: with unlinking, an insert visits only nodes whose other side is non-empty.
     pub fn match_visits(&self) -> u64 {
@@ -673,8 +683,9 @@ impl Session {
         };
         let rule = entry.rule.clone();
         let terminal = entry.net.terminal;
-        let mut values = vec![None; rule.vars.len()];
-        let mut fact_vars = vec![None; rule.vars.len()];
+        let mut values: VarValues = smallvec::smallvec![None; rule.vars.len()];
+        let mut fact_vars: smallvec::SmallVec<[Option<FactId>; 8]> =
+            smallvec::smallvec![None; rule.vars.len()];
         for (v, loc) in entry.net.locs.iter().enumerate() {
             let Some(Loc { pos, slot }) = *loc else { continue };
             let Some(&fid) = tok.get(pos as usize) else { continue };

@@ -20,7 +20,10 @@ use prodc_ir::{
 };
 
 use crate::agenda::{AgendaKey, Strategy, agenda_key};
-use crate::hash::{Bag, FxMap, IndexedSet};
+use crate::describe::{NetworkDescription, NodeDescription, NodeKind};
+use std::hash::{Hash, Hasher};
+
+use crate::hash::{Buckets, FxHasher, FxMap, IndexedSet};
 use crate::wm::{Fact, FactId, FactStore};
 
 pub(crate) type Tok = Rc<[FactId]>;
@@ -74,9 +77,18 @@ enum Atom {
 
 /// Join keys are one or two values almost always: kept inline, no allocation per lookup.
 type Key = SmallVec<[Atom; 2]>;
-/// Buckets copied out of an index before the network is changed.
-type Toks = SmallVec<[Tok; 8]>;
-type Facts = SmallVec<[FactId; 8]>;
+
+/// A join's candidates on the other side, read in place by position: a whole memory (of an
+/// alpha memory or a node), or one bucket (memory, index number, bucket id). Reading in place
+/// (instead of copying the candidates out) is sound because the memory on the other side of a
+/// node never changes while something propagates through that node: alpha memories change only
+/// between propagations (one fact at a time), and a node's activations change only its own
+/// memory and those below it, never its parent's.
+enum Candidates<Owner> {
+    Whole(Owner),
+    Bucket(Owner, usize, u32),
+    None,
+}
 type Nodes = SmallVec<[NodeId; 8]>;
 
 /// How a beta memory index computes a token's key.
@@ -89,7 +101,7 @@ enum KeyPart {
 
 struct Index<T: std::hash::Hash + Eq + Clone, S> {
     spec: S,
-    map: FxMap<Key, Bag<T>>,
+    map: Buckets<Key, T>,
     /// Nodes reading it; an index nobody reads is not maintained.
     refs: u32,
     /// False for an empty spec: every item has the same (empty) key, so the bucket would be the
@@ -137,7 +149,7 @@ struct AlphaMem {
     /// Every node with this memory as right input.
     successors: Vec<NodeId>,
     /// The successors whose left memory is non-empty (right unlinking), deepest first.
-    linked: BTreeSet<(Reverse<u32>, NodeId)>,
+    linked: SortedSet<(Reverse<u32>, NodeId)>,
     dispatch: Option<(SlotId, Value)>,
     share_key: String,
     refs: u32,
@@ -221,27 +233,67 @@ struct Node {
     all_children: Vec<NodeId>,
     /// Children that receive left activations: all but joins whose alpha memory is empty (left
     /// unlinking).
-    children: NodeSet,
+    children: SortedSet<NodeId>,
     share_key: Option<String>,
     refs: u32,
     rule: RuleId,
 }
 
-/// A node's linked children in creation (id) order: a sorted vector, because the hot path copies
-/// it out on every token (a slice copy) and links change only on memory transitions.
-#[derive(Default)]
-struct NodeSet(Vec<NodeId>);
+/// A small ordered set as a sorted vector: a node's linked children (creation order) and an
+/// alpha memory's linked successors (deepest first). The hot path copies them out on every
+/// token or fact (a slice copy); links change only on memory transitions.
+struct SortedSet<T>(Vec<T>);
 
-impl NodeSet {
-    fn insert(&mut self, n: NodeId) {
-        if let Err(i) = self.0.binary_search(&n) {
-            self.0.insert(i, n);
+impl<T> Default for SortedSet<T> {
+    fn default() -> Self {
+        SortedSet(Vec::new())
+    }
+}
+
+impl<T: Ord + Copy> SortedSet<T> {
+    fn insert(&mut self, x: T) {
+        if let Err(i) = self.0.binary_search(&x) {
+            self.0.insert(i, x);
         }
     }
-    fn remove(&mut self, n: &NodeId) {
-        if let Ok(i) = self.0.binary_search(n) {
+    fn remove(&mut self, x: &T) {
+        if let Ok(i) = self.0.binary_search(x) {
             self.0.remove(i);
         }
+    }
+    /// The greatest element below `bound` (the last one when `bound` is `None`).
+    fn last_below(&self, bound: Option<T>) -> Option<T> {
+        let end = match bound {
+            None => self.0.len(),
+            Some(b) => self.0.partition_point(|x| *x < b),
+        };
+        end.checked_sub(1).map(|i| self.0[i])
+    }
+    fn clear(&mut self) {
+        self.0.clear();
+    }
+}
+
+/// The alpha memories each live fact is in, by the fact's slot index (a fact store slot holds
+/// one live fact at a time): a vector lookup instead of a hash per assert and retract.
+#[derive(Default)]
+struct FactAlphas(Vec<AlphaList>);
+
+type AlphaList = SmallVec<[AlphaId; 4]>;
+
+impl FactAlphas {
+    fn slot(&mut self, f: FactId) -> &mut AlphaList {
+        let i = f.index() as usize;
+        if self.0.len() <= i {
+            self.0.resize_with(i + 1, AlphaList::new);
+        }
+        &mut self.0[i]
+    }
+    fn take(&mut self, f: FactId) -> AlphaList {
+        self.0.get_mut(f.index() as usize).map(std::mem::take).unwrap_or_default()
+    }
+    fn clear(&mut self) {
+        self.0.iter_mut().for_each(AlphaList::clear);
     }
 }
 
@@ -273,7 +325,7 @@ pub(crate) struct Network {
     dispatch: BTreeMap<TemplateId, TemplateDispatch>,
     share: FxMap<String, NodeId>,
     alpha_share: FxMap<String, AlphaId>,
-    fact_alphas: FxMap<FactId, Vec<AlphaId>>,
+    fact_alphas: FactAlphas,
     pub agenda: BTreeMap<AgendaKey, (NodeId, Tok)>,
     pub strategy: Strategy,
     /// The stamp of the working-memory change being propagated.
@@ -365,22 +417,98 @@ fn new_memory() -> Memory {
     Memory { tokens: IndexedSet::default(), indices: Vec::new() }
 }
 
-fn token_key(spec: &[KeyPart], tok: &[FactId], facts: &FactStore) -> Key {
-    spec.iter()
-        .map(|p| match *p {
-            KeyPart::Fact(pos) => Atom::F(tok[pos as usize]),
-            KeyPart::Slot(pos, slot) => Atom::V(
-                facts
-                    .fact(tok[pos as usize])
-                    .and_then(|f| f.slots.get(slot.index()).cloned())
-                    .unwrap_or(Value::Bool(false)),
-            ),
-        })
-        .collect()
+/// What a missing slot reads as in a key (facts are validated on entry; this keeps keys total).
+static MISSING: Value = Value::Bool(false);
+
+/// One component of a key read in place.
+enum AtomRef<'a> {
+    V(&'a Value),
+    F(FactId),
 }
 
-fn fact_key(spec: &[SlotId], fact: &Fact) -> Key {
-    spec.iter().map(|s| Atom::V(fact.slots.get(s.index()).cloned().unwrap_or(Value::Bool(false)))).collect()
+/// A join key read in place from a token (by a beta index's spec) or a fact (by an alpha
+/// index's spec): hashed and compared without being built, so a lookup clones no value.
+#[derive(Clone, Copy)]
+enum Probe<'a> {
+    Tok(&'a [KeyPart], &'a [FactId], &'a FactStore),
+    Fact(&'a [SlotId], &'a Fact),
+}
+
+impl<'a> Probe<'a> {
+    fn len(&self) -> usize {
+        match self {
+            Probe::Tok(spec, ..) => spec.len(),
+            Probe::Fact(spec, _) => spec.len(),
+        }
+    }
+
+    fn atom(&self, i: usize) -> AtomRef<'a> {
+        match *self {
+            Probe::Tok(spec, tok, facts) => match spec[i] {
+                KeyPart::Fact(pos) => AtomRef::F(tok[pos as usize]),
+                KeyPart::Slot(pos, slot) => AtomRef::V(
+                    facts.fact(tok[pos as usize]).and_then(|f| f.slots.get(slot.index())).unwrap_or(&MISSING),
+                ),
+            },
+            Probe::Fact(spec, fact) => AtomRef::V(fact.slots.get(spec[i].index()).unwrap_or(&MISSING)),
+        }
+    }
+
+    /// Equal keys hash equal whichever side they are read from.
+    fn hash(&self) -> u64 {
+        let mut h = FxHasher::default();
+        for i in 0..self.len() {
+            match self.atom(i) {
+                AtomRef::V(v) => {
+                    h.write_u8(0);
+                    v.hash(&mut h);
+                }
+                AtomRef::F(f) => {
+                    h.write_u8(1);
+                    f.hash(&mut h);
+                }
+            }
+        }
+        h.finish()
+    }
+
+    fn matches(&self, key: &Key) -> bool {
+        key.len() == self.len()
+            && key.iter().enumerate().all(|(i, k)| match (self.atom(i), k) {
+                (AtomRef::V(a), Atom::V(b)) => a == b,
+                (AtomRef::F(a), Atom::F(b)) => a == *b,
+                _ => false,
+            })
+    }
+
+    fn to_key(self) -> Key {
+        let mut key = Key::new();
+        for i in 0..self.len() {
+            key.push(match self.atom(i) {
+                AtomRef::V(v) => Atom::V(v.clone()),
+                AtomRef::F(f) => Atom::F(f),
+            });
+        }
+        key
+    }
+}
+
+fn index_insert<T: Hash + Eq + Clone>(map: &mut Buckets<Key, T>, probe: Probe, item: T) {
+    map.insert(probe.hash(), |k| probe.matches(k), || probe.to_key(), item);
+}
+
+fn index_remove<T: Hash + Eq + Clone + std::borrow::Borrow<Q>, Q: ?Sized + Hash + Eq>(
+    map: &mut Buckets<Key, T>,
+    probe: Probe,
+    item: &Q,
+) {
+    map.remove(probe.hash(), |k| probe.matches(k), item);
+}
+
+impl<T: Hash + Eq + Clone, S> Index<T, S> {
+    fn find(&self, probe: Probe) -> Option<u32> {
+        self.map.find(probe.hash(), |k| probe.matches(k))
+    }
 }
 
 fn collect_vars(e: &Expr, out: &mut Vec<VarId>) {
@@ -466,7 +594,7 @@ impl Network {
             len: 0,
             memory: new_memory(),
             all_children: Vec::new(),
-            children: NodeSet::default(),
+            children: SortedSet::default(),
             share_key: None,
             refs: 1,
             rule: RuleId(0),
@@ -477,7 +605,7 @@ impl Network {
             dispatch: BTreeMap::new(),
             share: FxMap::default(),
             alpha_share: FxMap::default(),
-            fact_alphas: FxMap::default(),
+            fact_alphas: FactAlphas::default(),
             agenda: BTreeMap::new(),
             strategy: Strategy::Depth,
             stamp: 0,
@@ -749,7 +877,7 @@ impl Network {
             facts: IndexedSet::default(),
             indices: Vec::new(),
             successors: Vec::new(),
-            linked: BTreeSet::new(),
+            linked: SortedSet::default(),
             dispatch: dispatch.clone(),
             share_key: key.clone(),
             refs: 1,
@@ -762,7 +890,7 @@ impl Network {
                 && self.alpha_tests_pass(&mem, fact, ctx)
             {
                 mem.facts.insert(f);
-                self.fact_alphas.entry(f).or_default().push(id);
+                self.fact_alphas.slot(f).push(id);
             }
         }
         self.alphas.push(Some(mem));
@@ -782,7 +910,7 @@ impl Network {
             mem.indices[i].refs += 1;
             return i;
         }
-        mem.indices.push(Index { keyed: !spec.is_empty(), spec, map: FxMap::default(), refs: 1 });
+        mem.indices.push(Index { keyed: !spec.is_empty(), spec, map: Buckets::default(), refs: 1 });
         mem.indices.len() - 1
     }
 
@@ -792,7 +920,7 @@ impl Network {
             mem.indices[i].refs += 1;
             return i;
         }
-        mem.indices.push(Index { keyed: !spec.is_empty(), spec, map: FxMap::default(), refs: 1 });
+        mem.indices.push(Index { keyed: !spec.is_empty(), spec, map: Buckets::default(), refs: 1 });
         mem.indices.len() - 1
     }
 
@@ -820,7 +948,7 @@ impl Network {
                 if idx.maintained() && idx.map.is_empty() {
                     for &f in mem.facts.as_slice() {
                         if let Some(fact) = facts.fact(f) {
-                            idx.map.entry(fact_key(&idx.spec, fact)).or_default().push(f);
+                            index_insert(&mut idx.map, Probe::Fact(&idx.spec, fact), f);
                         }
                     }
                 }
@@ -831,7 +959,7 @@ impl Network {
             for idx in &mut node.memory.indices {
                 if idx.maintained() && idx.map.is_empty() {
                     for t in node.memory.tokens.as_slice() {
-                        idx.map.entry(token_key(&idx.spec, t, facts)).or_default().push(t.clone());
+                        index_insert(&mut idx.map, Probe::Tok(&idx.spec, t, facts), t.clone());
                     }
                 }
             }
@@ -878,7 +1006,7 @@ impl Network {
             len,
             memory: new_memory(),
             all_children: Vec::new(),
-            children: NodeSet::default(),
+            children: SortedSet::default(),
             share_key: share_key.clone(),
             refs: 1,
             rule,
@@ -986,9 +1114,7 @@ impl Network {
             let mem = self.alphas[a.0 as usize].take().expect("live alpha");
             self.alpha_share.remove(&mem.share_key);
             for f in mem.facts.as_slice() {
-                if let Some(list) = self.fact_alphas.get_mut(f) {
-                    list.retain(|&x| x != a);
-                }
+                self.fact_alphas.slot(*f).retain(|x| *x != a);
             }
             if let Some(d) = self.dispatch.get_mut(&mem.template) {
                 match &mem.dispatch {
@@ -1041,7 +1167,8 @@ impl Network {
         self.fill_indices(ctx.facts);
         self.relink_right(ROOT, true);
         let root_tok = self.node(ROOT).memory.tokens.as_slice()[0].clone();
-        for c in self.node(ROOT).children.0.clone() {
+        let children = Nodes::from_slice(&self.node(ROOT).children.0);
+        for c in children {
             self.left_activate(c, root_tok.clone(), ctx);
         }
     }
@@ -1071,7 +1198,7 @@ impl Network {
 
     pub fn add_fact(&mut self, id: FactId, ctx: &Ctx) {
         let Some(fact) = ctx.facts.fact(id) else { return };
-        let mut candidates = Vec::new();
+        let mut candidates = AlphaList::new();
         if let Some(d) = self.dispatch.get(&fact.template) {
             candidates.extend_from_slice(&d.unindexed);
             for (slot, by_value) in &d.indexed {
@@ -1080,7 +1207,7 @@ impl Network {
                 }
             }
         }
-        let mut mems = Vec::with_capacity(candidates.len());
+        let mut mems = AlphaList::new();
         for a in candidates {
             if self.alpha_tests_pass(self.alpha(a), fact, ctx) {
                 mems.push(a);
@@ -1093,7 +1220,7 @@ impl Network {
         for &a in &mems {
             self.alpha_insert(a, id, fact, ctx);
         }
-        self.fact_alphas.insert(id, mems);
+        *self.fact_alphas.slot(id) = mems;
     }
 
     fn alpha_insert(&mut self, a: AlphaId, id: FactId, fact: &Fact, ctx: &Ctx) {
@@ -1102,13 +1229,13 @@ impl Network {
         mem.facts.insert(id);
         for idx in &mut mem.indices {
             if idx.maintained() {
-                idx.map.entry(fact_key(&idx.spec, fact)).or_default().push(id);
+                index_insert(&mut idx.map, Probe::Fact(&idx.spec, fact), id);
             }
         }
         if was_empty {
             self.relink_left(a, true);
         }
-        let succ: Nodes = self.alpha(a).linked.iter().map(|&(_, n)| n).collect();
+        let succ: Nodes = self.alpha(a).linked.0.iter().map(|&(_, n)| n).collect();
         for n in succ {
             self.right_activate(n, id, fact, ctx);
         }
@@ -1116,7 +1243,9 @@ impl Network {
 
     /// Left unlinking: a join whose alpha memory is empty is not told about new tokens.
     fn relink_left(&mut self, a: AlphaId, link: bool) {
-        for s in self.alpha(a).successors.clone() {
+        // By index: the loop changes parents' child sets, never this list.
+        for i in 0..self.alpha(a).successors.len() {
+            let s = self.alpha(a).successors[i];
             if let Kind::Join(_) = self.node(s).kind {
                 let p = self.node(s).parent.expect("join has a parent");
                 let pn = self.node_mut(p);
@@ -1131,7 +1260,9 @@ impl Network {
 
     /// Right unlinking: a node whose left memory is empty is not told about new facts.
     fn relink_right(&mut self, n: NodeId, link: bool) {
-        for c in self.node(n).all_children.clone() {
+        // By index: the loop changes alpha memories' successor links, never this list.
+        for i in 0..self.node(n).all_children.len() {
+            let c = self.node(n).all_children[i];
             let child = self.node(c);
             if child.parent != Some(n) {
                 continue;
@@ -1150,20 +1281,14 @@ impl Network {
 
     pub fn remove_fact(&mut self, id: FactId, ctx: &Ctx) {
         let Some(fact) = ctx.facts.fact(id) else { return };
-        let mems = self.fact_alphas.remove(&id).unwrap_or_default();
+        let mems = self.fact_alphas.take(id);
         for a in mems {
             // Ancestors first, the fact still in the memory: a join below one that loses a token
             // recomputes the token's extensions, this fact included. The set is walked with a
             // cursor, not snapshotted: a `not` that starts to hold during this removal links
             // deeper successors, whose tokens made meanwhile with this fact must go too.
             let mut cursor: Option<(Reverse<u32>, NodeId)> = None;
-            loop {
-                let linked = &self.alpha(a).linked;
-                let next = match cursor {
-                    None => linked.iter().next_back(),
-                    Some(c) => linked.range(..c).next_back(),
-                };
-                let Some(&next) = next else { break };
+            while let Some(next) = self.alpha(a).linked.last_below(cursor) {
                 cursor = Some(next);
                 self.right_remove(next.1, id, fact, ctx);
             }
@@ -1171,13 +1296,7 @@ impl Network {
             mem.facts.remove(&id);
             for idx in &mut mem.indices {
                 if idx.maintained() {
-                    let key = fact_key(&idx.spec, fact);
-                    if let Some(bag) = idx.map.get_mut(&key) {
-                        bag.remove(&id);
-                        if bag.is_empty() {
-                            idx.map.remove(&key);
-                        }
-                    }
+                    index_remove(&mut idx.map, Probe::Fact(&idx.spec, fact), &id);
                 }
             }
             if mem.facts.is_empty() {
@@ -1211,37 +1330,60 @@ impl Network {
     }
 
     /// The tokens of `n`'s parent that share `fact`'s join key.
-    fn left_bucket(&self, n: NodeId, fact: &Fact) -> Toks {
+    fn left_bucket(&self, n: NodeId, fact: &Fact) -> Candidates<NodeId> {
         let node = self.node(n);
-        let Some(j) = self.join_data(n) else { return Toks::new() };
-        let parent = self.node(node.parent.expect("join has a parent"));
-        let left = &parent.memory.indices[j.left_index];
+        let Some(j) = self.join_data(n) else { return Candidates::None };
+        let parent_id = node.parent.expect("join has a parent");
+        let left = &self.node(parent_id).memory.indices[j.left_index];
         if !left.keyed {
-            return Toks::from(parent.memory.tokens.as_slice());
+            return Candidates::Whole(parent_id);
         }
         let right_spec = &self.alpha(j.alpha).indices[j.right_index].spec;
-        let key = fact_key(right_spec, fact);
-        left.map.get(&key).map(|b| Toks::from(b.as_slice())).unwrap_or_default()
+        match left.find(Probe::Fact(right_spec, fact)) {
+            Some(b) => Candidates::Bucket(parent_id, j.left_index, b),
+            None => Candidates::None,
+        }
     }
 
     /// The facts of `n`'s alpha memory that share `tok`'s join key.
-    fn right_bucket(&self, n: NodeId, tok: &[FactId], ctx: &Ctx) -> Facts {
+    fn right_bucket(&self, n: NodeId, tok: &[FactId], ctx: &Ctx) -> Candidates<AlphaId> {
         let node = self.node(n);
-        let Some(j) = self.join_data(n) else { return Facts::new() };
+        let Some(j) = self.join_data(n) else { return Candidates::None };
         let parent = self.node(node.parent.expect("join has a parent"));
         let right = &self.alpha(j.alpha).indices[j.right_index];
         if !right.keyed {
-            return Facts::from(self.alpha(j.alpha).facts.as_slice());
+            return Candidates::Whole(j.alpha);
         }
-        let key = token_key(&parent.memory.indices[j.left_index].spec, tok, ctx.facts);
-        right.map.get(&key).map(|b| Facts::from(b.as_slice())).unwrap_or_default()
+        match right.find(Probe::Tok(&parent.memory.indices[j.left_index].spec, tok, ctx.facts)) {
+            Some(b) => Candidates::Bucket(j.alpha, j.right_index, b),
+            None => Candidates::None,
+        }
+    }
+
+    fn tok_at(&self, c: &Candidates<NodeId>, i: usize) -> Option<Tok> {
+        let mem = |n: &NodeId| &self.node(*n).memory;
+        match c {
+            Candidates::Whole(n) => mem(n).tokens.as_slice().get(i).cloned(),
+            Candidates::Bucket(n, k, b) => mem(n).indices[*k].map.bucket(*b).get(i).cloned(),
+            Candidates::None => None,
+        }
+    }
+
+    fn fact_at(&self, c: &Candidates<AlphaId>, i: usize) -> Option<FactId> {
+        match c {
+            Candidates::Whole(a) => self.alpha(*a).facts.as_slice().get(i).copied(),
+            Candidates::Bucket(a, k, b) => self.alpha(*a).indices[*k].map.bucket(*b).get(i).copied(),
+            Candidates::None => None,
+        }
     }
 
     fn right_activate(&mut self, n: NodeId, id: FactId, fact: &Fact, ctx: &Ctx) {
         self.visits += 1;
         let toks = self.left_bucket(n, fact);
         let is_join = matches!(self.node(n).kind, Kind::Join(_));
-        for t in toks {
+        let mut i = 0;
+        while let Some(t) = self.tok_at(&toks, i) {
+            i += 1;
             if !self.tests_pass(n, &t, id, ctx) {
                 continue;
             }
@@ -1266,7 +1408,9 @@ impl Network {
     fn right_remove(&mut self, n: NodeId, id: FactId, fact: &Fact, ctx: &Ctx) {
         let toks = self.left_bucket(n, fact);
         let is_join = matches!(self.node(n).kind, Kind::Join(_));
-        for t in toks {
+        let mut i = 0;
+        while let Some(t) = self.tok_at(&toks, i) {
+            i += 1;
             if is_join {
                 self.retract_token(n, &extended(&t, id), ctx);
                 continue;
@@ -1306,7 +1450,7 @@ impl Network {
                 let partner_mem = &self.node(*partner).memory;
                 let pm = &partner_mem.indices[*partner_index];
                 let count = if pm.keyed {
-                    pm.map.get(&token_key(&pm.spec, &tok, ctx.facts)).map_or(0, |b| b.len())
+                    pm.find(Probe::Tok(&pm.spec, &tok, ctx.facts)).map_or(0, |b| pm.map.bucket(b).len())
                 } else {
                     partner_mem.tokens.len()
                 };
@@ -1320,7 +1464,10 @@ impl Network {
         match step {
             Step::Nothing => {}
             Step::Join => {
-                for f in self.right_bucket(n, &tok, ctx) {
+                let facts = self.right_bucket(n, &tok, ctx);
+                let mut i = 0;
+                while let Some(f) = self.fact_at(&facts, i) {
+                    i += 1;
                     if self.tests_pass(n, &tok, f, ctx) {
                         self.emit(n, extend(&tok, f), ctx);
                     }
@@ -1328,7 +1475,10 @@ impl Network {
             }
             Step::Neg(exists) => {
                 let mut count = 0;
-                for f in self.right_bucket(n, &tok, ctx) {
+                let facts = self.right_bucket(n, &tok, ctx);
+                let mut i = 0;
+                while let Some(f) = self.fact_at(&facts, i) {
+                    i += 1;
                     if self.tests_pass(n, &tok, f, ctx) {
                         count += 1;
                     }
@@ -1363,7 +1513,10 @@ impl Network {
         match &mut node.kind {
             Kind::Root | Kind::Never => {}
             Kind::Join(_) => {
-                for f in self.right_bucket(n, tok, ctx) {
+                let facts = self.right_bucket(n, tok, ctx);
+                let mut i = 0;
+                while let Some(f) = self.fact_at(&facts, i) {
+                    i += 1;
                     self.retract_token(n, &extended(tok, f), ctx);
                 }
             }
@@ -1428,7 +1581,7 @@ impl Network {
         }
         for idx in &mut node.memory.indices {
             if idx.maintained() {
-                idx.map.entry(token_key(&idx.spec, &tok, ctx.facts)).or_default().push(tok.clone());
+                index_insert(&mut idx.map, Probe::Tok(&idx.spec, &tok, ctx.facts), tok.clone());
             }
         }
         let became_nonempty = node.memory.tokens.len() == 1;
@@ -1453,13 +1606,7 @@ impl Network {
         }
         for idx in &mut node.memory.indices {
             if idx.maintained() {
-                let key = token_key(&idx.spec, tok, ctx.facts);
-                if let Some(bag) = idx.map.get_mut(&key) {
-                    bag.remove(tok);
-                    if bag.is_empty() {
-                        idx.map.remove(&key);
-                    }
-                }
+                index_remove(&mut idx.map, Probe::Tok(&idx.spec, tok, ctx.facts), tok);
             }
         }
         let now_empty = node.memory.tokens.is_empty();
@@ -1596,6 +1743,124 @@ impl Network {
             Some(Kind::Terminal { acts, .. }) => acts.keys().cloned().collect(),
             _ => Vec::new(),
         }
+    }
+
+    /// The network as plain data: live alpha memories in id order, then live beta nodes in id
+    /// order, numbered densely in that order.
+    pub fn describe(&self, program: &Program, rule_name: &dyn Fn(RuleId) -> String) -> NetworkDescription {
+        let template_name = |t: TemplateId| program.templates.get(t.index()).map_or("?", |d| d.name.as_str());
+        let slot_name = |t: TemplateId, s: SlotId| {
+            program
+                .templates
+                .get(t.index())
+                .and_then(|d| d.slots.get(s.index()))
+                .map_or("?", |d| d.name.as_str())
+        };
+        let mut nodes = Vec::new();
+        let mut alpha_ids = FxMap::default();
+        for (i, mem) in self.alphas.iter().enumerate() {
+            let Some(mem) = mem else { continue };
+            let tests: Vec<String> = mem
+                .tests
+                .iter()
+                .map(|t| {
+                    let rhs = match &t.rhs {
+                        AlphaRhs::Const(v) => v.display(program).to_string(),
+                        AlphaRhs::Intra(_) => "(expression)".to_string(),
+                    };
+                    format!("{} {} {rhs}", slot_name(mem.template, t.slot), t.op.symbol())
+                })
+                .collect();
+            let mut label = template_name(mem.template).to_string();
+            if !tests.is_empty() {
+                label = format!("{label}: {}", tests.join(", "));
+            }
+            alpha_ids.insert(i, nodes.len() as u32);
+            nodes.push(NodeDescription { id: nodes.len() as u32, kind: NodeKind::Alpha, label });
+        }
+        let mut node_ids = FxMap::default();
+        for (i, node) in self.nodes.iter().enumerate() {
+            let Some(node) = node else { continue };
+            let join_label = |j: &JoinData| {
+                let template = self.alpha(j.alpha).template;
+                let left =
+                    &self.node(node.parent.expect("join has a parent")).memory.indices[j.left_index].spec;
+                let right = &self.alpha(j.alpha).indices[j.right_index].spec;
+                let positions = self.token_templates(node.parent.expect("join has a parent"));
+                let keys: Vec<String> = left
+                    .iter()
+                    .zip(right)
+                    .map(|(l, r)| match *l {
+                        KeyPart::Slot(pos, slot) => {
+                            let t = positions.get(pos as usize).copied();
+                            let name = t.map_or("?", template_name);
+                            let slot = t.map_or("?", |t| slot_name(t, slot));
+                            format!("{} == {name}[{pos}].{slot}", slot_name(template, *r))
+                        }
+                        KeyPart::Fact(pos) => format!("fact [{pos}]"),
+                    })
+                    .collect();
+                let mut label = template_name(template).to_string();
+                if !keys.is_empty() {
+                    label = format!("{label}: {}", keys.join(", "));
+                }
+                match j.tests.len() {
+                    0 => label,
+                    1 => format!("{label}; 1 test"),
+                    n => format!("{label}; {n} tests"),
+                }
+            };
+            let (kind, label) = match &node.kind {
+                Kind::Root => (NodeKind::Root, "root".to_string()),
+                Kind::Join(j) => (NodeKind::Join, join_label(j)),
+                Kind::Neg { join, exists: false, .. } => (NodeKind::Not, join_label(join)),
+                Kind::Neg { join, exists: true, .. } => (NodeKind::Exists, join_label(join)),
+                Kind::Ncc { exists, .. } => {
+                    (NodeKind::Ncc, if *exists { "exists (group)" } else { "not (group)" }.to_string())
+                }
+                Kind::Test { .. } => (NodeKind::Test, "test".to_string()),
+                Kind::Never => (NodeKind::Never, "never".to_string()),
+                Kind::Terminal { rule, salience, .. } => {
+                    let name = rule_name(*rule);
+                    let label = if *salience == 0 { name } else { format!("{name} (salience {salience})") };
+                    (NodeKind::Terminal, label)
+                }
+            };
+            node_ids.insert(i, nodes.len() as u32);
+            nodes.push(NodeDescription { id: nodes.len() as u32, kind, label });
+        }
+        let mut edges = Vec::new();
+        for (i, node) in self.nodes.iter().enumerate() {
+            let Some(node) = node else { continue };
+            let to = node_ids[&i];
+            if let Some(p) = node.parent {
+                edges.push((node_ids[&(p.0 as usize)], to));
+            }
+            match &node.kind {
+                Kind::Join(j) | Kind::Neg { join: j, .. } => {
+                    edges.push((alpha_ids[&(j.alpha.0 as usize)], to))
+                }
+                Kind::Ncc { partner, .. } => edges.push((node_ids[&(partner.0 as usize)], to)),
+                _ => {}
+            }
+        }
+        edges.sort_unstable();
+        NetworkDescription { nodes, edges }
+    }
+
+    /// The template of each position of the tokens `n` outputs (its join ancestors' patterns).
+    fn token_templates(&self, n: NodeId) -> Vec<TemplateId> {
+        let mut out = Vec::new();
+        let mut cur = Some(n);
+        while let Some(c) = cur {
+            let node = self.node(c);
+            if let Kind::Join(j) = &node.kind {
+                out.push(self.alpha(j.alpha).template);
+            }
+            cur = node.parent;
+        }
+        out.reverse();
+        out
     }
 
     pub fn node_count(&self) -> usize {

@@ -1,10 +1,11 @@
 //! Working memory: the fact store (Set + Handle, generational ids), time tags, the duplicate
 //! index and the bookkeeping of truth maintenance.
 
-use std::collections::BTreeMap;
 use std::hash::{Hash, Hasher};
 
 use prodc_ir::{TemplateId, Value};
+
+use smallvec::SmallVec;
 
 use crate::hash::{FxHasher, FxMap};
 
@@ -52,15 +53,72 @@ struct Slot {
     entry: Option<Entry>,
 }
 
+/// Facts in time-tag order. Tags only grow, so a new or modified fact is appended; a removed one
+/// leaves a hole, skipped by readers and compacted away once holes are half the log. Cheaper
+/// than a B-tree on the modify path (one append, one binary search), same order.
+#[derive(Debug, Default)]
+struct TagLog {
+    entries: Vec<(u64, Option<FactId>)>,
+    /// Index of the first live entry (or `entries.len()`).
+    head: usize,
+    live: usize,
+}
+
+/// Logs shorter than this are never compacted: a rescan costs nothing there.
+const TAG_LOG_MIN_COMPACT: usize = 32;
+
+impl TagLog {
+    fn push(&mut self, tag: u64, id: FactId) {
+        debug_assert!(self.entries.last().is_none_or(|&(last, _)| last < tag), "tags only grow");
+        self.entries.push((tag, Some(id)));
+        self.live += 1;
+    }
+
+    fn remove(&mut self, tag: u64) {
+        let Ok(i) = self.entries.binary_search_by_key(&tag, |e| e.0) else { return };
+        if self.entries[i].1.take().is_none() {
+            return;
+        }
+        self.live -= 1;
+        while self.entries.get(self.head).is_some_and(|e| e.1.is_none()) {
+            self.head += 1;
+        }
+        if self.entries.len() >= TAG_LOG_MIN_COMPACT && self.live * 2 < self.entries.len() {
+            self.entries.retain(|e| e.1.is_some());
+            self.head = 0;
+        }
+    }
+
+    fn first(&self) -> Option<FactId> {
+        self.entries.get(self.head).and_then(|e| e.1)
+    }
+
+    fn iter(&self) -> impl Iterator<Item = FactId> + '_ {
+        self.entries[self.head..].iter().filter_map(|e| e.1)
+    }
+
+    fn len(&self) -> usize {
+        self.live
+    }
+
+    fn clear(&mut self) {
+        self.entries.clear();
+        self.head = 0;
+        self.live = 0;
+    }
+}
+
 #[derive(Debug, Default)]
 pub(crate) struct FactStore {
     slots: Vec<Slot>,
     free: Vec<u32>,
-    by_tag: BTreeMap<u64, FactId>,
-    /// Per template, its facts by time tag: `rewrite` needs "the fact of this template".
-    by_template: BTreeMap<TemplateId, BTreeMap<u64, FactId>>,
-    /// Content hash -> facts with that hash: the duplicate check.
-    by_content: FxMap<u64, Vec<FactId>>,
+    by_tag: TagLog,
+    /// Per template (by index), its facts by time tag: `rewrite` needs "the fact of this
+    /// template".
+    by_template: Vec<TagLog>,
+    /// Content hash -> facts with that hash: the duplicate check. Collisions are rare: one id
+    /// inline, no allocation per fact.
+    by_content: FxMap<u64, SmallVec<[FactId; 1]>>,
     last_tag: u64,
 }
 
@@ -118,13 +176,21 @@ impl FactStore {
                 (self.slots.len() - 1) as u32
             }
         };
-        let slot = &mut self.slots[index as usize];
-        let id = FactId { index, generation: slot.generation };
+        let id = FactId { index, generation: self.slots[index as usize].generation };
         self.by_content.entry(content_hash(template, &slots)).or_default().push(id);
-        self.by_tag.insert(time_tag, id);
-        self.by_template.entry(template).or_default().insert(time_tag, id);
-        slot.entry = Some(Entry { fact: Fact { template, slots, time_tag }, unconditional, support: 0 });
+        self.by_tag.push(time_tag, id);
+        self.template_facts(template).push(time_tag, id);
+        self.slots[index as usize].entry =
+            Some(Entry { fact: Fact { template, slots, time_tag }, unconditional, support: 0 });
         id
+    }
+
+    fn template_facts(&mut self, template: TemplateId) -> &mut TagLog {
+        let i = template.index();
+        if self.by_template.len() <= i {
+            self.by_template.resize_with(i + 1, TagLog::default);
+        }
+        &mut self.by_template[i]
     }
 
     fn unindex(&mut self, id: FactId) {
@@ -132,14 +198,14 @@ impl FactStore {
         let (template, tag) = (entry.fact.template, entry.fact.time_tag);
         let hash = content_hash(template, &entry.fact.slots);
         if let Some(ids) = self.by_content.get_mut(&hash) {
-            ids.retain(|&x| x != id);
+            ids.retain(|x| *x != id);
             if ids.is_empty() {
                 self.by_content.remove(&hash);
             }
         }
-        self.by_tag.remove(&tag);
-        if let Some(m) = self.by_template.get_mut(&template) {
-            m.remove(&tag);
+        self.by_tag.remove(tag);
+        if let Some(m) = self.by_template.get_mut(template.index()) {
+            m.remove(tag);
         }
     }
 
@@ -148,8 +214,8 @@ impl FactStore {
         let (template, tag) = (entry.fact.template, entry.fact.time_tag);
         let hash = content_hash(template, &entry.fact.slots);
         self.by_content.entry(hash).or_default().push(id);
-        self.by_tag.insert(tag, id);
-        self.by_template.entry(template).or_default().insert(tag, id);
+        self.by_tag.push(tag, id);
+        self.template_facts(template).push(tag, id);
     }
 
     /// Replaces the slots of a live fact and gives it a new time tag.
@@ -174,15 +240,15 @@ impl FactStore {
     }
 
     pub fn oldest_of(&self, template: TemplateId) -> Option<FactId> {
-        self.by_template.get(&template)?.values().next().copied()
+        self.by_template.get(template.index())?.first()
     }
 
     pub fn of_template(&self, template: TemplateId) -> impl Iterator<Item = FactId> + '_ {
-        self.by_template.get(&template).into_iter().flat_map(|m| m.values().copied())
+        self.by_template.get(template.index()).into_iter().flat_map(TagLog::iter)
     }
 
     pub fn iter(&self) -> impl Iterator<Item = (FactId, &Fact)> {
-        self.by_tag.values().filter_map(move |&id| self.fact(id).map(|f| (id, f)))
+        self.by_tag.iter().filter_map(move |id| self.fact(id).map(|f| (id, f)))
     }
 
     pub fn len(&self) -> usize {
@@ -199,8 +265,41 @@ impl FactStore {
             }
         }
         self.by_tag.clear();
-        self.by_template.clear();
+        self.by_template.iter_mut().for_each(TagLog::clear);
         self.by_content.clear();
         self.last_tag = 0;
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn id(index: u32) -> FactId {
+        FactId { index, generation: 0 }
+    }
+
+    /// Holes are skipped, the head follows the oldest live entry, compaction keeps the order.
+    #[test]
+    fn tag_log_keeps_tag_order_through_removals_and_compaction() {
+        let mut log = TagLog::default();
+        for t in 1..=100u64 {
+            log.push(t, id(t as u32));
+        }
+        for t in (1..=100u64).filter(|t| t % 3 != 0) {
+            log.remove(t);
+        }
+        log.remove(7); // already gone: nothing changes
+        assert_eq!(log.len(), 33);
+        assert!(log.entries.len() < 100, "compacted");
+        assert_eq!(log.first(), Some(id(3)));
+        let expected: Vec<FactId> = (1..=100).filter(|t| t % 3 == 0).map(id).collect();
+        assert_eq!(log.iter().collect::<Vec<_>>(), expected);
+        log.push(101, id(101));
+        log.remove(3);
+        assert_eq!(log.first(), Some(id(6)));
+        assert_eq!(log.iter().last(), Some(id(101)));
+        log.clear();
+        assert_eq!((log.len(), log.first()), (0, None));
     }
 }

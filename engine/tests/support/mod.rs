@@ -5,6 +5,7 @@
 //! Shared by several test crates and the benchmarks, each using a part of it.
 #![allow(dead_code)]
 
+pub mod decision;
 pub mod manners;
 pub mod naive;
 
