@@ -1,4 +1,5 @@
-//! `prodc graph`: Graphviz DOT of a task's state machine and of the task hierarchy.
+//! `prodc graph`: Graphviz DOT of a program's Rete network, of a task's state machine and of
+//! the task hierarchy.
 //!
 //! The graphs are built with petgraph and printed with its DOT writer; node and edge labels say
 //! what the state does and what fires each transition, in the language's own words.
@@ -65,6 +66,46 @@ pub fn action_words(program: &Program, task: Option<&Task>, action: &Action) -> 
         Action::Print { .. } => "print".to_string(),
         Action::Halt => "halt".to_string(),
     }
+}
+
+/// The Rete network the engine builds for a program's rules: alpha memories (ellipses) feed
+/// the beta network (joins, negations, tests: boxes) from the root down to each rule's terminal.
+pub fn rete_dot(network: &prodc_engine::NetworkDescription) -> String {
+    use prodc_engine::NodeKind;
+    let mut graph: DiGraph<Item, Item> = DiGraph::new();
+    for node in &network.nodes {
+        let kind = match node.kind {
+            NodeKind::Root => "root",
+            NodeKind::Alpha => "alpha",
+            NodeKind::Join => "join",
+            NodeKind::Not => "not",
+            NodeKind::Exists => "exists",
+            NodeKind::Ncc => "not/exists of a group",
+            NodeKind::Test => "test",
+            NodeKind::Never => "never",
+            NodeKind::Terminal => "rule",
+        };
+        let attrs = match node.kind {
+            NodeKind::Root => "shape = point",
+            NodeKind::Alpha => "shape = ellipse",
+            NodeKind::Join => "shape = box",
+            NodeKind::Not | NodeKind::Exists | NodeKind::Ncc | NodeKind::Never => "shape = box, style = dashed",
+            NodeKind::Test => "shape = hexagon",
+            NodeKind::Terminal => "shape = box, style = bold",
+        };
+        let label = if node.label.is_empty() || node.label == kind {
+            kind.to_string()
+        } else {
+            format!("{kind}\n{}", node.label)
+        };
+        graph.add_node(Item { label, attrs });
+    }
+    for &(from, to) in &network.edges {
+        let alpha = network.nodes.get(from as usize).is_some_and(|n| n.kind == NodeKind::Alpha);
+        let attrs = if alpha { "style = dotted" } else { "" };
+        graph.add_edge(NodeIndex::new(from as usize), NodeIndex::new(to as usize), Item { label: String::new(), attrs });
+    }
+    dot(&graph, "rete", "    node [fontname = \"Helvetica\"]\n")
 }
 
 /// The state machine of one task.

@@ -25,7 +25,7 @@ struct Cli {
 
 #[derive(Subcommand)]
 enum Command {
-    /// Check .rules files and report diagnostics.
+    /// Check .rules files (and CLIPS .clp / .bat files) and report diagnostics.
     Check {
         /// The files to check; each is one program.
         #[arg(required = true)]
@@ -34,7 +34,8 @@ enum Command {
         #[arg(long, value_enum, default_value_t = Format::Human)]
         format: Format,
     },
-    /// Print a program as Graphviz DOT: a task's state machine, or the task hierarchy.
+    /// Print a program as Graphviz DOT: the Rete network of its rules (the default), a task's
+    /// state machine, or the task hierarchy.
     Graph {
         file: PathBuf,
         /// The task whose state machine to draw.
@@ -218,8 +219,11 @@ fn check(files: &[PathBuf], format: Format) -> Result<(), Failure> {
     for path in files {
         let text = read(path)?;
         let file = sources.add(path.display().to_string(), text);
-        let checked = prodc_compiler::check(file, sources.text(file));
-        for d in &checked.diagnostics {
+        let diagnostics = match clips_kind(path) {
+            Some(kind) => prodc_compiler::clips::parse(file, sources.text(file), kind).diagnostics,
+            None => prodc_compiler::check(file, sources.text(file)).diagnostics,
+        };
+        for d in &diagnostics {
             if d.is_error() {
                 errors += 1;
             } else {
@@ -240,6 +244,16 @@ fn check(files: &[PathBuf], format: Format) -> Result<(), Failure> {
         eprintln!("{summary}");
     }
     if errors > 0 { Err(Failure::Input) } else { Ok(()) }
+}
+
+/// Whether `path` is a CLIPS file, by its extension: a program (`.clp`) or a batch file (`.bat`).
+fn clips_kind(path: &std::path::Path) -> Option<prodc_compiler::clips::FileKind> {
+    use prodc_compiler::clips::FileKind;
+    match path.extension()?.to_str()? {
+        "clp" => Some(FileKind::Program),
+        "bat" => Some(FileKind::Batch),
+        _ => None,
+    }
 }
 
 /// Reads a program: a compiled file (recognized by its header) or a source, which is checked;
@@ -426,7 +440,13 @@ fn graph(
             graph::task_dot(&program, id)
         }
         None if hierarchy => graph::hierarchy_dot(&program),
-        None => return Err(Failure::Usage("say which graph: `--task NAME` or `--hierarchy`".into())),
+        None => {
+            let session = prodc_engine::Session::new(std::sync::Arc::new(program)).map_err(|e| {
+                eprintln!("error: {}: {e}", path.display());
+                Failure::Input
+            })?;
+            graph::rete_dot(&session.network_description())
+        }
     };
     print!("{text}");
     if let Some(out) = svg {

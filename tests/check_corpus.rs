@@ -1,11 +1,11 @@
-//! `prodc check` on the corpus in tests/corpus/check/: each file's diagnostics, as the real
+//! `prodc check` on the corpus in tests/corpus/check/ (`.rules`, and CLIPS `.clp` / `.bat`): each file's diagnostics, as the real
 //! binary prints them, are a snapshot.
 
 use std::process::Command;
 
 #[test]
 fn check_corpus() {
-    insta::glob!("corpus/check/*.rules", |path| {
+    insta::glob!("corpus/check/*.{rules,clp,bat}", |path| {
         let root = env!("CARGO_MANIFEST_DIR");
         let relative = path.strip_prefix(root).expect("corpus inside the package");
         let output = Command::new(env!("CARGO_BIN_EXE_prodc"))

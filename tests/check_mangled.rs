@@ -1,4 +1,4 @@
-//! Robustness: randomly mangled copies of every `.rules` file in rules/ and tests/corpus/ never
+//! Robustness: randomly mangled copies of every `.rules` (and CLIPS) file in rules/ and tests/corpus/ never
 //! make `prodc check` panic or exit with anything but 0 or 1, and every diagnostic it reports
 //! has a registered code and a span inside the file.
 
@@ -97,14 +97,15 @@ fn mangle(text: &str, rng: &mut Rng) -> String {
     chars.into_iter().collect()
 }
 
-fn sources() -> Vec<(PathBuf, String)> {
+/// Every file with one of `extensions` in rules/, rules/bench/ and tests/corpus/check/.
+fn sources_with(extensions: &[&str]) -> Vec<(PathBuf, String)> {
     let root = PathBuf::from(env!("CARGO_MANIFEST_DIR"));
     let mut files = Vec::new();
-    for dir in ["rules", "tests/corpus/check"] {
+    for dir in ["rules", "rules/bench", "tests/corpus/check"] {
         let mut entries: Vec<PathBuf> = std::fs::read_dir(root.join(dir))
             .expect("folder exists")
             .map(|e| e.expect("entry").path())
-            .filter(|p| p.extension().is_some_and(|x| x == "rules"))
+            .filter(|p| p.extension().and_then(|x| x.to_str()).is_some_and(|x| extensions.contains(&x)))
             .collect();
         entries.sort();
         for p in entries {
@@ -115,17 +116,26 @@ fn sources() -> Vec<(PathBuf, String)> {
     files
 }
 
-#[test]
-fn mangled_sources_get_coded_diagnostics_and_no_panic() {
-    let files = sources();
-    let mut rng = Rng(0x5eed_cafe_f00d_d00d);
+fn sources() -> Vec<(PathBuf, String)> {
+    sources_with(&["rules"])
+}
+
+/// Checks 1,000 mangled copies of `files` with `check`: no panic, every diagnostic coded and
+/// inside the copy, and most copies broken (or the test tests nothing).
+fn mangled_copies_are_diagnosed(
+    files: &[(PathBuf, String)],
+    seed: u64,
+    check: impl Fn(&str) -> Vec<prodc_compiler::Diagnostic>,
+) {
+    assert!(!files.is_empty(), "no sources to mangle");
+    let mut rng = Rng(seed);
     let mut errors_seen = 0;
     for i in 0..1000 {
         let (path, text) = &files[i % files.len()];
         let mangled = mangle(text, &mut rng);
-        let checked = catch_unwind(AssertUnwindSafe(|| prodc_compiler::check(FileId(0), &mangled)))
+        let diagnostics = catch_unwind(AssertUnwindSafe(|| check(&mangled)))
             .unwrap_or_else(|_| panic!("check panicked on copy {i} of {}:\n{mangled}", path.display()));
-        for d in &checked.diagnostics {
+        for d in &diagnostics {
             assert!(
                 prodc_compiler::diag::explain(d.code).is_some(),
                 "unregistered code {} on copy {i}",
@@ -138,10 +148,24 @@ fn mangled_sources_get_coded_diagnostics_and_no_panic() {
                 assert!(mangled.is_char_boundary(s) && mangled.is_char_boundary(e), "span not on characters");
             }
         }
-        errors_seen += checked.has_errors() as usize;
+        errors_seen += diagnostics.iter().any(|d| d.is_error()) as usize;
     }
-    // The mangling must actually break most copies, or this test tests nothing.
     assert!(errors_seen > 500, "only {errors_seen} of 1000 mangled copies had errors");
+}
+
+#[test]
+fn mangled_sources_get_coded_diagnostics_and_no_panic() {
+    mangled_copies_are_diagnosed(&sources(), 0x5eed_cafe_f00d_d00d, |text| {
+        prodc_compiler::check(FileId(0), text).diagnostics
+    });
+}
+
+#[test]
+fn mangled_clips_files_get_coded_diagnostics_and_no_panic() {
+    use prodc_compiler::clips::FileKind;
+    mangled_copies_are_diagnosed(&sources_with(&["clp", "bat"]), 0xc11b_5eed_0000_0006, |text| {
+        prodc_compiler::clips::parse(FileId(0), text, FileKind::Program).diagnostics
+    });
 }
 
 #[test]

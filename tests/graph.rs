@@ -1,4 +1,5 @@
-//! `prodc graph`: LOOK's state machine is Fig. 6 of the paper, and Graphviz accepts every graph.
+//! `prodc graph`: LOOK's state machine is Fig. 6 of the paper, Miss Manners's Rete network
+//! shares its nodes, and Graphviz accepts every graph.
 
 use std::process::{Command, Stdio};
 
@@ -19,12 +20,23 @@ fn look_state_machine_is_fig_6() {
 }
 
 #[test]
+fn manners_rete_network() {
+    let (code, dot) = prodc(&["graph", "rules/bench/manners.rules"]);
+    assert_eq!(code, Some(0));
+    insta::assert_snapshot!(dot);
+}
+
+#[test]
 fn graphviz_accepts_every_task_graph_and_the_hierarchy() {
     if Command::new("dot").arg("-V").stderr(Stdio::null()).status().is_err() {
         eprintln!("graphviz is not installed here; .ci/run installs it");
         return;
     }
-    let mut graphs = vec![prodc(&["graph", "rules/grasp.rules", "--hierarchy"]).1];
+    let mut graphs = vec![
+        prodc(&["graph", "rules/grasp.rules", "--hierarchy"]).1,
+        prodc(&["graph", "rules/grasp.rules"]).1,
+        prodc(&["graph", "rules/bench/manners.rules"]).1,
+    ];
     for task in ["TOP", "LOOK", "MOVE", "CATCH", "FINGCNT"] {
         graphs.push(prodc(&["graph", "rules/grasp.rules", "--task", task]).1);
     }

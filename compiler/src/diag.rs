@@ -98,9 +98,9 @@ pub struct CodeInfo {
 
 /// Every code, in order. Ranges: P01xx syntax, P02xx names, P03xx types and variables,
 /// P04xx task state machines, P05xx the communication rule and the hierarchy, P06xx rule
-/// analysis.
+/// analysis, P07xx the CLIPS front end.
 pub fn codes() -> impl Iterator<Item = &'static CodeInfo> {
-    crate::front_codes::CODES.iter().chain(crate::validate::CODES.iter())
+    crate::front_codes::CODES.iter().chain(crate::validate::CODES.iter()).chain(crate::clips::CODES.iter())
 }
 
 /// The registered code `code`, if any.

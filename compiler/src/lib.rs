@@ -5,10 +5,12 @@
 //! Does no I/O (callers hand it source text and print its diagnostics) and knows nothing of
 //! execution. Parsing never panics on any input: every problem is a coded [`Diagnostic`].
 
+pub mod clips;
 pub mod diag;
 mod front_codes;
 mod lower;
 mod parse;
+mod syntax;
 pub mod validate;
 
 pub use diag::{Diagnostic, Label, Severity};

@@ -5,11 +5,12 @@
 //! hide the next.
 
 use pest::Parser as _;
-use pest::error::{Error as PestError, ErrorVariant, InputLocation};
+use pest::error::Error as PestError;
 use pest::iterators::Pair;
 use prodc_ir::{FileId, Span};
 
 use crate::diag::Diagnostic;
+use crate::syntax::{self, Words};
 
 #[derive(pest_derive::Parser)]
 #[grammar = "../grammar/rules.pest"]
@@ -101,20 +102,6 @@ pub(crate) fn is_duration(text: &str) -> bool {
     RulesParser::parse(Rule::duration, text).is_ok_and(|mut p| p.next().is_some_and(|d| d.as_str() == text))
 }
 
-/// Where a parse failed (relative to the parsed text) and what was expected there.
-fn error_position(err: &PestError<Rule>) -> (usize, String) {
-    match expected_from_attempts(err) {
-        Some(found) => found,
-        None => {
-            let at = match err.location {
-                InputLocation::Pos(p) => p,
-                InputLocation::Span((s, _)) => s,
-            };
-            (at, expected_from_variant(&err.variant))
-        }
-    }
-}
-
 /// The byte offset of the character after the one at `pos`.
 fn next_char(source: &str, pos: usize) -> usize {
     pos + source[pos..].chars().next().map_or(1, char::len_utf8)
@@ -174,40 +161,12 @@ fn resync(source: &str, pos: usize) -> usize {
     source.len()
 }
 
-fn expected_from_variant(variant: &ErrorVariant<Rule>) -> String {
-    match variant {
-        ErrorVariant::ParsingError { positives, .. } => {
-            join_words(positives.iter().map(|r| rule_words(*r).to_string()).collect())
-        }
-        ErrorVariant::CustomError { message } => message.clone(),
-    }
-}
+/// How syntax errors of `.rules` files name what was expected.
+const WORDS: Words<Rule> =
+    Words { words: rule_words, lexical: is_lexical, quiet_tokens: &["//", "///", "\"", "?"] };
 
-/// What the parser expected at its furthest position, and that position: the rules it was in,
-/// in words, and the punctuation it tried.
-fn expected_from_attempts(err: &PestError<Rule>) -> Option<(usize, String)> {
-    let attempts = err.parse_attempts()?;
-    let mut words: Vec<String> = Vec::new();
-    for stack in attempts.call_stacks() {
-        let rule = stack.deepest.get_rule().copied().or(stack.parent.filter(|p| is_lexical(*p)));
-        if let Some(r) = rule {
-            words.push(rule_words(r).to_string());
-        }
-    }
-    for token in attempts.expected_tokens() {
-        // Literal tokens display as themselves; ranges and built-ins hold letters.
-        let text = token.to_string();
-        let punctuation = !text.trim().is_empty() && !text.chars().any(|c| c.is_alphanumeric() || c == '_');
-        // Comment and literal openers say less than the rule they open.
-        if punctuation && !["//", "///", "\"", "?"].contains(&text.as_str()) {
-            words.push(format!("`{text}`"));
-        }
-    }
-    words.retain(|w| w != "something else");
-    if words.iter().any(|w| w == "an expression") {
-        words.retain(|w| !["`!`", "`(`", "`-`"].contains(&w.as_str()));
-    }
-    Some((attempts.max_position, join_words(words)))
+fn error_position(err: &PestError<Rule>) -> (usize, String) {
+    syntax::error_position(err, &WORDS)
 }
 
 /// Rules that stand for one token: an attempt inside them is an attempt at them.
@@ -279,26 +238,6 @@ fn syntax_help(source: &str, at: usize, expected: &str) -> Option<String> {
     }
     None
 }
-
-/// Expected things, in the words users know, joined with commas and "or".
-fn join_words(mut words: Vec<String>) -> String {
-    words.sort_unstable();
-    words.dedup();
-    // Operators are many and say little one by one.
-    let ops = words.iter().filter(|w| OPERATORS.contains(&w.as_str())).count();
-    if ops > 2 {
-        words.retain(|w| !OPERATORS.contains(&w.as_str()));
-        words.push("an operator".to_string());
-    }
-    match words.as_slice() {
-        [] => "something else".to_string(),
-        [one] => one.to_string(),
-        [init @ .., last] => format!("{} or {last}", init.join(", ")),
-    }
-}
-
-const OPERATORS: [&str; 13] =
-    ["`||`", "`&&`", "`==`", "`!=`", "`<=`", "`>=`", "`<`", "`>`", "`+`", "`-`", "`*`", "`/`", "`%`"];
 
 fn rule_words(rule: Rule) -> &'static str {
     use Rule::*;

@@ -1,0 +1,10 @@
+; A batch file: commands and constructs may mix; only unsupported constructs are errors.
+(clear)
+(deftemplate point (slot x))
+(defrule show (point (x ?x)) => (printout t ?x crlf))
+(reset)
+(assert (point (x 1)))
+(watch statistics)
+(run)
+(definstances things)
+(exit)
