@@ -208,7 +208,8 @@ pub struct SimHardware {
     rig: SharedRig,
     role: Role,
     outstanding: BTreeMap<CommandId, Outstanding>,
-    last_post: Option<(u64, Vec<Value>)>,
+    /// When the sensor message was last posted, and its discrete values (variants, flags).
+    last_post: Option<(u64, Vec<Raw>)>,
 }
 
 impl SimHardware {
@@ -268,23 +269,25 @@ impl SimHardware {
     }
 
     /// Posts the sensor message when its facts changed or the refresh period passed. Forces
-    /// and positions are carried along but do not count as a change (they vary every step).
+    /// and positions are carried along but do not count as a change (they vary every step); the
+    /// message is only built when it is due.
     fn post_sensors(&mut self, ctx: &mut HardwareCtx<'_>) -> Result<(), String> {
-        let message = signal(ctx, self.role.message())?;
-        let args = build_args(ctx.program(), message, &self.sensor_values())?;
+        let values = self.sensor_values();
+        let discrete: Vec<Raw> = values
+            .iter()
+            .map(|(_, raw)| *raw)
+            .filter(|raw| matches!(raw, Raw::Variant(_) | Raw::Bool(_)))
+            .collect();
         let now = ctx.now_us();
-        let discrete = |args: &[Value]| -> Vec<Value> {
-            args.iter().filter(|v| matches!(v, Value::Enum(..) | Value::Bool(_))).cloned().collect()
-        };
         let due = match &self.last_post {
             None => true,
-            Some((at, previous)) => {
-                discrete(previous) != discrete(&args) || now.saturating_sub(*at) >= SENSOR_REFRESH_US
-            }
+            Some((at, previous)) => *previous != discrete || now.saturating_sub(*at) >= SENSOR_REFRESH_US,
         };
         if due {
-            ctx.post(message, args.clone());
-            self.last_post = Some((now, args));
+            let message = signal(ctx, self.role.message())?;
+            let args = build_args(ctx.program(), message, &values)?;
+            ctx.post(message, args);
+            self.last_post = Some((now, discrete));
         }
         Ok(())
     }

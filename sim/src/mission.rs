@@ -19,7 +19,7 @@ mod plot;
 use crate::bind::{Rig, SharedRig, SimHardware};
 use crate::config::{SceneConfig, Vec3};
 use crate::error::SimError;
-use crate::judge::judge;
+use crate::judge::{judge, succeeded};
 use crate::scene::Scene;
 
 /// A disturbance injected during the run.
@@ -235,7 +235,7 @@ pub fn run_mission(
             progress(now as f64 / 1e6);
             next_progress_us += 1_000_000;
         }
-        if judge(rig.borrow().scene()).success {
+        if succeeded(rig.borrow().scene()) {
             time_to_success = Some(now as f64 / 1e6);
             break;
         }

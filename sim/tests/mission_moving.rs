@@ -51,17 +51,34 @@ fn moving_program_differs_from_grasp_only_in_move() {
     }
 }
 
+/// The belt speed the moving-block runs use (m/s): a steady 2 cm/s along +Y.
+const BELT: [f64; 3] = [0.0, 0.02, 0.0];
+
 #[test]
-#[ignore = "known failing: the waiting hand closes on the sliding block but the grip tilts it (max lift 14 mm)"]
 fn moving_block_is_grasped_by_the_tracking_program() {
     let program =
         Arc::new(prodc_compiler::compile(FileId(0), &source("grasp_moving.rules")).expect("compiles"));
-    let opts = MissionOptions { block_velocity: Some([0.0, 0.02, 0.0]), ..MissionOptions::default() };
+    for seed in [0, 1, 2, 3] {
+        let opts = MissionOptions { seed, block_velocity: Some(BELT), ..MissionOptions::default() };
+        let report = run_mission(Arc::clone(&program), &opts, &mut |_| {}).expect("mission runs");
+        assert!(report.success, "seed {seed}:\n{}\n{}", report.render(), report.sequence());
+        let start = &report.samples[0].block;
+        let lifted_at = report.samples.iter().find(|s| s.block[2] > 0.03).expect("the block was lifted");
+        assert!(
+            lifted_at.block[1] - start[1] > 0.03,
+            "seed {seed}: the block had not slid before the grasp: {lifted_at:?}"
+        );
+    }
+}
+
+#[test]
+fn still_program_misses_the_moving_block() {
+    // The replaced task is what catches it: the still program's MOVE reaches for where the block
+    // was seen, and the block has slid on by the time the hand is down.
+    let program = Arc::new(prodc_compiler::compile(FileId(0), &source("grasp.rules")).expect("compiles"));
+    let opts = MissionOptions { block_velocity: Some(BELT), time_limit_s: 12.0, ..MissionOptions::default() };
     let report = run_mission(program, &opts, &mut |_| {}).expect("mission runs");
-    assert!(report.success, "{}\n{}", report.render(), report.sequence());
-    let start = &report.samples[0].block;
-    let lifted_at = report.samples.iter().find(|s| s.block[2] > 0.03).expect("the block was lifted");
-    assert!(lifted_at.block[1] - start[1] > 0.03, "the block had slid before the grasp: {lifted_at:?}");
+    assert!(!report.success, "{}", report.render());
 }
 
 #[test]

@@ -382,7 +382,7 @@ fn syntax_error(file: FileId, source: &str, at: usize, expected: &str) -> Diagno
     };
     let found = if token.is_empty() { "end of file".to_string() } else { format!("`{token}`") };
     let end = (at + token.len().max(1)).min(source.len()).max(at);
-    let diag = if at >= source.len() && (expected.is_empty() || expected == "something else") {
+    if at >= source.len() && (expected.is_empty() || expected == "something else") {
         // Pest names nothing when a string or a list runs to the end of the file.
         Diagnostic::error("P0701", "unexpected end of file: a construct is not closed")
             .primary(Span::new(file, at, end), "the file ends here")
@@ -391,8 +391,7 @@ fn syntax_error(file: FileId, source: &str, at: usize, expected: &str) -> Diagno
         let expected = if expected.is_empty() { "something else" } else { expected };
         Diagnostic::error("P0701", format!("expected {expected}, found {found}"))
             .primary(Span::new(file, at, end), format!("expected {expected}"))
-    };
-    diag
+    }
 }
 
 fn is_lexical(rule: Rule) -> bool {
