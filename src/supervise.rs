@@ -10,11 +10,10 @@ use std::fmt::Write as _;
 use std::io::BufRead;
 use std::sync::Arc;
 
-use prodc_ir::{FileId, Level, Program, SignalKind};
-use prodc_runtime::{Config, EngineProduction, Runtime, TraceKind, concerns, render_entry};
-use prodc_sim::Scene;
-use prodc_sim::bind::{Rig, SharedRig, SimHardware};
-use prodc_sim::mission::MissionOptions;
+use prodc_ir::{FileId, Program, SignalKind};
+use prodc_runtime::{Runtime, TraceKind, concerns, render_entry};
+use prodc_sim::bind::SharedRig;
+use prodc_sim::mission::{MissionOptions, start_system};
 
 pub const HELP: &str = "\
 commands (one per line; `#` starts a comment):
@@ -41,24 +40,10 @@ pub struct Console {
 }
 
 impl Console {
-    /// Starts the system: the paper's start-up, with the scene of `seed` behind the control
-    /// tasks the simulator implements and a Rete engine in every conscious task with rules.
+    /// Starts the system on the scene of `seed`, as `prodc run` does.
     pub fn start(program: Program, seed: u64) -> Result<Console, String> {
-        let program = Arc::new(program);
         let options = MissionOptions { seed, ..MissionOptions::default() };
-        let scene = Scene::new(options.scene_config()).map_err(|e| e.to_string())?;
-        let rig = Rig::shared(scene);
-        let mut rt = Runtime::new(Arc::clone(&program), Config::default()).map_err(|e| e.to_string())?;
-        for (name, hardware) in SimHardware::all(&rig) {
-            rt.bind_hardware(name, Box::new(hardware));
-        }
-        for (i, task) in program.tasks.iter().enumerate() {
-            if task.level == Level::Conscious && !task.rules.is_empty() {
-                let engine = EngineProduction::new(Arc::clone(&program), prodc_ir::TaskId(i as u32))?;
-                rt.set_production_system(&task.name, Box::new(engine)).map_err(|e| e.to_string())?;
-            }
-        }
-        rt.start().map_err(|e| e.to_string())?;
+        let (rt, rig) = start_system(Arc::new(program), &options).map_err(|e| e.to_string())?;
         Ok(Console { rt, rig, shown: 0, acks_shown: 0 })
     }
 

@@ -21,6 +21,8 @@
 //! - `Lex`: recency, then newest stamp first (CLIPS's `lex` order).
 //! - `Mea`: the time tag of the first pattern's fact first (newest first), then as `Lex`.
 
+use std::cmp::Reverse;
+use std::collections::BinaryHeap;
 use std::rc::Rc;
 
 use prodc_ir::RuleId;
@@ -107,6 +109,86 @@ pub(crate) fn agenda_key(
     AgendaKey { head, rest: Rc::from(&order[HEAD..]) }
 }
 
+/// The agenda: a binary heap of (key, activation) with lazy deletion. Removing an activation
+/// only counts it out (its id leaves the caller's live set); dead entries are skipped when they
+/// reach the top and dropped wholesale when they outnumber the live ones. Insert is one heap
+/// push, removal O(1), pop O(log n); the order is the keys' total order, so it is the same as
+/// a sorted map's.
+pub(crate) struct Agenda<T> {
+    heap: BinaryHeap<Reverse<Entry<T>>>,
+    live: usize,
+}
+
+/// A heap entry: the key decides; the id only breaks ties between a dead entry and a live one
+/// with an equal key (an activation removed and made again by the same change).
+#[derive(Clone, Debug, PartialEq, Eq, PartialOrd, Ord)]
+struct Entry<T> {
+    key: AgendaKey,
+    id: T,
+}
+
+impl<T: Ord + Copy> Default for Agenda<T> {
+    fn default() -> Self {
+        Agenda { heap: BinaryHeap::new(), live: 0 }
+    }
+}
+
+impl<T: Ord + Copy> Agenda<T> {
+    pub fn insert(&mut self, key: AgendaKey, id: T) {
+        self.heap.push(Reverse(Entry { key, id }));
+        self.live += 1;
+    }
+
+    /// Counts one live entry out: the caller no longer reports `id` as live. Compacts when
+    /// dead entries are more than half the heap.
+    pub fn remove(&mut self, is_live: impl Fn(T) -> bool) {
+        self.live = self.live.saturating_sub(1);
+        if self.heap.len() > 2 * self.live + 64 {
+            self.retain(is_live);
+        }
+    }
+
+    /// The first live entry, taken off (`is_live` tells live ids from dead ones).
+    pub fn pop(&mut self, is_live: impl Fn(T) -> bool) -> Option<T> {
+        while let Some(Reverse(e)) = self.heap.pop() {
+            if is_live(e.id) {
+                self.live = self.live.saturating_sub(1);
+                return Some(e.id);
+            }
+        }
+        None
+    }
+
+    /// The live entries in order.
+    pub fn sorted(&self, is_live: impl Fn(T) -> bool) -> Vec<T> {
+        let mut live: Vec<&Entry<T>> =
+            self.heap.iter().map(|Reverse(e)| e).filter(|e| is_live(e.id)).collect();
+        live.sort_unstable();
+        live.into_iter().map(|e| e.id).collect()
+    }
+
+    /// Rebuilds the heap from its live entries with new keys.
+    pub fn rekey(&mut self, mut key: impl FnMut(T) -> Option<AgendaKey>) {
+        let old = std::mem::take(&mut self.heap);
+        self.live = 0;
+        for Reverse(e) in old {
+            if let Some(k) = key(e.id) {
+                self.insert(k, e.id);
+            }
+        }
+    }
+
+    fn retain(&mut self, is_live: impl Fn(T) -> bool) {
+        self.heap.retain(|Reverse(e)| is_live(e.id));
+        self.live = self.heap.len();
+    }
+
+    pub fn clear(&mut self) {
+        self.heap.clear();
+        self.live = 0;
+    }
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -153,5 +235,30 @@ mod tests {
         }
         assert!(key(Strategy::Depth, 5, &[7, 3]) < key(Strategy::Depth, 5, &[7]));
         assert!(key(Strategy::Lex, 5, &[7, 3]) < key(Strategy::Lex, 5, &[7]));
+    }
+
+    /// The heap pops in key order, skips removed entries, and compacts without losing live ones.
+    #[test]
+    fn heap_agenda_pops_live_entries_in_key_order() {
+        let mut agenda: Agenda<u32> = Agenda::default();
+        let mut live = std::collections::BTreeSet::new();
+        for i in 0..200u32 {
+            agenda.insert(key(Strategy::Depth, u64::from(i % 7), &[u64::from(i)]), i);
+            live.insert(i);
+        }
+        for i in (0..200u32).filter(|i| i % 3 != 0) {
+            live.remove(&i);
+            agenda.remove(|id| live.contains(&id));
+        }
+        let order = agenda.sorted(|id| live.contains(&id));
+        let mut expected: Vec<u32> = live.iter().copied().collect();
+        expected.sort_by_key(|&i| key(Strategy::Depth, u64::from(i % 7), &[u64::from(i)]));
+        assert_eq!(order, expected);
+        let mut popped = Vec::new();
+        while let Some(id) = agenda.pop(|id| live.contains(&id)) {
+            live.remove(&id);
+            popped.push(id);
+        }
+        assert_eq!(popped, expected);
     }
 }

@@ -130,9 +130,6 @@ impl<T: Hash + Eq> IndexedSet<T> {
         }
         true
     }
-    pub fn len(&self) -> usize {
-        self.items.len()
-    }
     pub fn is_empty(&self) -> bool {
         self.items.is_empty()
     }
@@ -214,9 +211,9 @@ impl<T: Hash + Eq + Clone> Bag<T> {
 pub struct Buckets<K, T: Hash + Eq + Clone> {
     /// Key hash -> ids of the buckets with that hash (one, unless hashes collide).
     by_hash: FxMap<u64, SmallVec<[u32; 1]>>,
-    /// A bucket's key (`None` while the slot is free) beside its items: one memory access
-    /// reaches both.
-    slots: Vec<(Option<K>, Bag<T>)>,
+    /// A bucket's key (`None` while the slot is free) beside its items and its key's hash: one
+    /// memory access reaches all three; the hash lets an emptied bucket leave by its id.
+    slots: Vec<(Option<K>, Bag<T>, u64)>,
     free: Vec<u32>,
 }
 
@@ -232,9 +229,16 @@ impl<K, T: Hash + Eq + Clone> Buckets<K, T> {
         let ids = self.by_hash.get(&hash)?;
         ids.iter().copied().find(|&id| self.slots[id as usize].0.as_ref().is_some_and(&is_key))
     }
+    /// Returns the id of the bucket the item went into (it keeps that id while it has items).
     /// One map lookup: the entry for `hash` is found (or made) once and kept while the bucket
     /// is found or created.
-    pub fn insert(&mut self, hash: u64, is_key: impl Fn(&K) -> bool, make_key: impl FnOnce() -> K, item: T) {
+    pub fn insert(
+        &mut self,
+        hash: u64,
+        is_key: impl Fn(&K) -> bool,
+        make_key: impl FnOnce() -> K,
+        item: T,
+    ) -> u32 {
         let ids = self.by_hash.entry(hash).or_default();
         let slots = &mut self.slots;
         let found = ids.iter().copied().find(|&id| slots[id as usize].0.as_ref().is_some_and(&is_key));
@@ -244,10 +248,11 @@ impl<K, T: Hash + Eq + Clone> Buckets<K, T> {
                 let id = match self.free.pop() {
                     Some(id) => {
                         slots[id as usize].0 = Some(make_key());
+                        slots[id as usize].2 = hash;
                         id
                     }
                     None => {
-                        slots.push((Some(make_key()), Bag::default()));
+                        slots.push((Some(make_key()), Bag::default(), hash));
                         (slots.len() - 1) as u32
                     }
                 };
@@ -256,6 +261,7 @@ impl<K, T: Hash + Eq + Clone> Buckets<K, T> {
             }
         };
         slots[id as usize].1.push(item);
+        id
     }
     /// One map lookup, as `insert`; an emptied bucket leaves through the same entry.
     pub fn remove<Q: ?Sized + Hash + Eq>(&mut self, hash: u64, is_key: impl Fn(&K) -> bool, item: &Q)
@@ -269,7 +275,7 @@ impl<K, T: Hash + Eq + Clone> Buckets<K, T> {
             return;
         };
         let id = ids[k];
-        let (key, bag) = &mut slots[id as usize];
+        let (key, bag, _) = &mut slots[id as usize];
         bag.remove(item);
         if !bag.is_empty() {
             return;
@@ -282,7 +288,27 @@ impl<K, T: Hash + Eq + Clone> Buckets<K, T> {
         }
     }
     pub fn bucket(&self, id: u32) -> &[T] {
-        self.slots.get(id as usize).map_or(&[], |(_, bag)| bag.as_slice())
+        self.slots.get(id as usize).map_or(&[], |(_, bag, _)| bag.as_slice())
+    }
+    /// Removes an item from the bucket `insert` put it in, by that id: no key is hashed or
+    /// compared (the stored hash finds the map entry if the bucket empties).
+    pub fn remove_from<Q: ?Sized + Hash + Eq>(&mut self, id: u32, item: &Q)
+    where
+        T: Borrow<Q>,
+    {
+        let Some((key, bag, hash)) = self.slots.get_mut(id as usize) else { return };
+        if key.is_none() || !bag.remove(item) || !bag.is_empty() {
+            return;
+        }
+        *key = None;
+        self.free.push(id);
+        if let Entry::Occupied(mut entry) = self.by_hash.entry(*hash) {
+            let ids = entry.get_mut();
+            ids.retain(|x| *x != id);
+            if ids.is_empty() {
+                entry.remove();
+            }
+        }
     }
     pub fn is_empty(&self) -> bool {
         self.by_hash.is_empty()
@@ -361,6 +387,18 @@ mod tests {
         b.remove(7, |k| *k == 1, &11);
         b.remove(9, |k| *k == 3, &30);
         assert!(b.is_empty());
+        // By id: the same bucket, and an emptied one leaves the hash map.
+        let one = b.insert(7, |k| *k == 1, || 1, 10);
+        assert_eq!(b.insert(7, |k| *k == 1, || 1, 11), one);
+        let two = b.insert(7, |k| *k == 2, || 2, 20);
+        b.remove_from(one, &10);
+        assert_eq!(b.bucket(one), [11]);
+        b.remove_from(two, &20);
+        assert_eq!(b.find(7, |k| *k == 2), None);
+        assert_eq!(b.find(7, |k| *k == 1), Some(one));
+        b.remove_from(one, &11);
+        b.remove_from(one, &11);
+        assert!(b.is_empty());
     }
 
     #[test]
@@ -373,7 +411,7 @@ mod tests {
         assert!(set.remove(&0));
         assert!(set.remove(&5));
         assert!(!set.insert(9) && set.insert(5) && set.remove(&5));
-        assert_eq!(set.len(), 8);
+        assert_eq!(set.as_slice().len(), 8);
         for x in set.as_slice().to_vec() {
             assert!(set.remove(&x));
         }

@@ -36,7 +36,7 @@ pub use report::{MatchesReport, PatternMatches};
 pub use trace::{FactView, TraceEvent, Watch, render_effect, render_fact, render_trace};
 pub use wm::{Fact, FactId};
 
-use network::{Ctx, Functions, Loc, Network, RuleNet, Tok};
+use network::{Ctx, Functions, Loc, Network, RuleNet, Tok, TokenId};
 use wm::FactStore;
 
 #[derive(Debug, Clone, PartialEq, thiserror::Error)]
@@ -509,7 +509,7 @@ impl Session {
     }
 
     pub fn set_strategy(&mut self, strategy: Strategy) {
-        self.net.set_strategy(strategy);
+        self.net.set_strategy(strategy, &self.facts);
     }
 
     pub fn strategy(&self) -> Strategy {
@@ -573,7 +573,7 @@ impl Session {
     pub fn remove_rule(&mut self, id: RuleId) -> Result<(), EngineError> {
         let entry =
             self.rules.get_mut(id.index()).and_then(Option::take).ok_or(EngineError::UnknownRule(id.0))?;
-        self.net.remove_rule(&entry.net);
+        self.net.remove_rule(&entry.net, &self.facts);
         // Names are looked up while flushing: keep the rule's name reachable until then.
         self.rules[id.index()] = Some(entry);
         self.flush_activations();
@@ -658,12 +658,12 @@ impl Session {
             if limit.is_some_and(|l| fired >= l) {
                 return Ok(RunOutcome { fired, reason: StopReason::Limit });
             }
-            let Some((rule, tok, serial)) = self.net.pop() else {
+            let Some((rule, token, tok, serial)) = self.net.pop() else {
                 return Ok(RunOutcome { fired, reason: StopReason::Empty });
             };
             fired += 1;
             self.fired += 1;
-            let halted = self.fire(rule, tok, serial, host);
+            let halted = self.fire(rule, token, &tok, serial, host);
             self.in_firing = false;
             if halted? {
                 return Ok(RunOutcome { fired, reason: StopReason::Halt });
@@ -674,7 +674,8 @@ impl Session {
     fn fire(
         &mut self,
         rule_id: RuleId,
-        tok: Tok,
+        token: TokenId,
+        tok: &[FactId],
         serial: u64,
         host: &mut dyn Host,
     ) -> Result<bool, EngineError> {
@@ -682,7 +683,6 @@ impl Session {
             return Err(EngineError::UnknownRule(rule_id.0));
         };
         let rule = entry.rule.clone();
-        let terminal = entry.net.terminal;
         let mut values: VarValues = smallvec::smallvec![None; rule.vars.len()];
         let mut fact_vars: smallvec::SmallVec<[Option<FactId>; 8]> =
             smallvec::smallvec![None; rule.vars.len()];
@@ -713,7 +713,7 @@ impl Session {
                     if *logical {
                         // Support that is already gone (the RHS retracted one of its facts)
                         // supports nothing.
-                        if self.net.activation_alive(terminal, &tok, serial) {
+                        if self.net.activation_alive(token, serial) {
                             self.assert_fact(*template, values, Some(serial));
                         }
                     } else {

@@ -3,9 +3,11 @@
 //! unlinking and the agenda. `docs/engine.md` describes the design; the comments here say why
 //! the order of operations is what it is.
 //!
-//! Tokens are tuples of the facts matched by the positive patterns so far (`Rc<[FactId]>`);
-//! a variable is located by (position in the token, slot). Memories are sets of tokens, so a
-//! token is removed by recomputing it (parent token + fact) rather than by walking a token tree.
+//! Tokens live in an arena (`TokenId`, reused through a free list). A token is its node, its
+//! parent token and the tuple of facts matched by the positive patterns so far (inline, read
+//! as a slice: a variable is located by (position in the tuple, slot)). Each token links its
+//! children and each fact the join tokens it ends, so a retraction deletes exactly the
+//! subtrees of the fact's tokens, with no token recomputed and none looked up by hashing.
 
 use std::cmp::Reverse;
 use std::collections::{BTreeMap, BTreeSet};
@@ -19,14 +21,26 @@ use prodc_ir::{
     Value, VarId,
 };
 
-use crate::agenda::{AgendaKey, Strategy, agenda_key};
+use crate::agenda::{Agenda, Strategy, agenda_key};
 use crate::describe::{NetworkDescription, NodeDescription, NodeKind};
 use std::hash::{Hash, Hasher};
 
 use crate::hash::{Buckets, FxHasher, FxMap, IndexedSet};
 use crate::wm::{Fact, FactId, FactStore};
 
-pub(crate) type Tok = Rc<[FactId]>;
+/// A token's facts in pattern order, inline for rules of up to 8 positive patterns.
+pub(crate) type Tok = SmallVec<[FactId; 8]>;
+
+/// A token in the network's arena. Ids are reused once a token is deleted: an id is only
+/// meaningful while the token lives (activations are also checked by serial).
+#[derive(Clone, Copy, Debug, PartialEq, Eq, PartialOrd, Ord, Hash)]
+pub(crate) struct TokenId(u32);
+
+/// "No token" in the arena's links.
+const NIL: u32 = u32::MAX;
+
+/// The root's token (the empty tuple): never deleted.
+const ROOT_TOKEN: TokenId = TokenId(0);
 
 /// Host functions callable from expressions, by the program's function id.
 pub(crate) type HostFnBox = Rc<dyn Fn(&[Value]) -> Result<Value, String>>;
@@ -75,8 +89,9 @@ enum Atom {
     F(FactId),
 }
 
-/// Join keys are one or two values almost always: kept inline, no allocation per lookup.
-type Key = SmallVec<[Atom; 2]>;
+/// Join keys are up to four values almost always (Manners' `chosen` joins on three): kept
+/// inline, no allocation per bucket.
+type Key = SmallVec<[Atom; 4]>;
 
 /// A join's candidates on the other side, read in place by position: a whole memory (of an
 /// alpha memory or a node), or one bucket (memory, index number, bucket id). Reading in place
@@ -179,30 +194,194 @@ struct JoinData {
     locs: Vec<Loc>,
 }
 
-/// An activation's time tags, inline: no allocation per activation for rules of up to 8
-/// positive patterns.
-pub(crate) type ActTags = SmallVec<[u64; 8]>;
+/// An activation's time tags, inline: no allocation for rules of up to 8 positive patterns.
+type ActTags = SmallVec<[u64; 8]>;
 
-pub(crate) struct Act {
-    pub serial: u64,
-    pub stamp: u64,
-    pub tags: ActTags,
-    /// `Some` while on the agenda; `None` once fired (refraction).
-    pub key: Option<AgendaKey>,
+/// One token of the arena. `facts` is the whole tuple (a copy of the parent's plus, for a join
+/// token, its own fact): reading a variable is one index, no walk up the parent chain.
+struct Token {
+    node: NodeId,
+    parent: u32,
+    facts: Tok,
+    /// Position in the node's memory (`tokens`), for swap-removal; `NIL` while the token is not
+    /// in it (a `not` / `exists` / NCC record whose condition does not hold).
+    mem_pos: u32,
+    /// The children (tokens whose parent this is), newest first, doubly linked.
+    first_child: u32,
+    next_sibling: u32,
+    prev_sibling: u32,
+    /// A join token is listed under its own fact (the tuple's last), doubly linked: retracting
+    /// the fact deletes these tokens' subtrees.
+    next_of_fact: u32,
+    prev_of_fact: u32,
+    /// `not` / `exists` / NCC records: how many facts (or subnetwork results) match.
+    count: u32,
+    /// While in the memory: the bucket of each of the memory's indices it is in, by index
+    /// number (`NIL` for an index not maintained), so that leaving costs no hashing.
+    buckets: SmallVec<[u32; 2]>,
+    /// Set while the token is being deleted: an NCC whose owner is going does not react to the
+    /// owner's subnetwork results going with it.
+    dying: bool,
+    /// Terminal tokens: the activation's identity (serial, 0 for other tokens), the change that
+    /// made it, and whether it is on the agenda (false once fired: refraction).
+    serial: u64,
+    stamp: u64,
+    queued: bool,
+}
+
+/// The token arena: slots reused through a free list, so tokens cost no allocation once the
+/// arena has grown to the largest conflict set.
+struct Arena {
+    toks: Vec<Token>,
+    free: Vec<u32>,
+    /// By a fact's slot index: the first join token ending with that fact (`NIL` if none).
+    of_fact: Vec<u32>,
+}
+
+impl Arena {
+    fn new() -> Arena {
+        let mut arena = Arena { toks: Vec::new(), free: Vec::new(), of_fact: Vec::new() };
+        arena.alloc(ROOT, NIL, Tok::new(), None);
+        arena
+    }
+
+    fn get(&self, t: TokenId) -> &Token {
+        &self.toks[t.0 as usize]
+    }
+    fn get_mut(&mut self, t: TokenId) -> &mut Token {
+        &mut self.toks[t.0 as usize]
+    }
+
+    /// A new token, linked first among its parent's children and, for a join token, first
+    /// among its fact's tokens.
+    fn alloc(&mut self, node: NodeId, parent: u32, facts: Tok, fact: Option<FactId>) -> TokenId {
+        let next_sibling = match parent {
+            NIL => NIL,
+            p => self.toks[p as usize].first_child,
+        };
+        let next_of_fact = match fact {
+            Some(f) => {
+                let i = f.index() as usize;
+                if self.of_fact.len() <= i {
+                    self.of_fact.resize(i + 1, NIL);
+                }
+                self.of_fact[i]
+            }
+            None => NIL,
+        };
+        let tok = Token {
+            node,
+            parent,
+            facts,
+            mem_pos: NIL,
+            first_child: NIL,
+            next_sibling,
+            prev_sibling: NIL,
+            next_of_fact,
+            prev_of_fact: NIL,
+            count: 0,
+            buckets: SmallVec::new(),
+            dying: false,
+            serial: 0,
+            stamp: 0,
+            queued: false,
+        };
+        let id = match self.free.pop() {
+            Some(i) => {
+                self.toks[i as usize] = tok;
+                i
+            }
+            None => {
+                self.toks.push(tok);
+                (self.toks.len() - 1) as u32
+            }
+        };
+        if next_sibling != NIL {
+            self.toks[next_sibling as usize].prev_sibling = id;
+        }
+        if parent != NIL {
+            self.toks[parent as usize].first_child = id;
+        }
+        if let Some(f) = fact {
+            if next_of_fact != NIL {
+                self.toks[next_of_fact as usize].prev_of_fact = id;
+            }
+            self.of_fact[f.index() as usize] = id;
+        }
+        TokenId(id)
+    }
+
+    /// Unlinks a token from its parent and its fact and frees its slot. Its children must be
+    /// gone already.
+    fn release(&mut self, t: TokenId, is_join: bool) {
+        let tok = &self.toks[t.0 as usize];
+        let (parent, prev, next) = (tok.parent, tok.prev_sibling, tok.next_sibling);
+        let (prev_f, next_f) = (tok.prev_of_fact, tok.next_of_fact);
+        let fact = if is_join { tok.facts.last().copied() } else { None };
+        if prev != NIL {
+            self.toks[prev as usize].next_sibling = next;
+        } else if parent != NIL {
+            self.toks[parent as usize].first_child = next;
+        }
+        if next != NIL {
+            self.toks[next as usize].prev_sibling = prev;
+        }
+        if let Some(f) = fact {
+            if prev_f != NIL {
+                self.toks[prev_f as usize].next_of_fact = next_f;
+            } else if let Some(head) = self.of_fact.get_mut(f.index() as usize)
+                && *head == t.0
+            {
+                *head = next_f;
+            }
+            if next_f != NIL {
+                self.toks[next_f as usize].prev_of_fact = prev_f;
+            }
+        }
+        let tok = &mut self.toks[t.0 as usize];
+        tok.serial = 0;
+        tok.queued = false;
+        tok.mem_pos = NIL;
+        tok.first_child = NIL;
+        tok.facts.clear();
+        self.free.push(t.0);
+    }
+
+    /// Whether the activation `serial` is token `t`'s and on the agenda.
+    fn queued(&self, t: TokenId, serial: u64) -> bool {
+        self.toks.get(t.0 as usize).is_some_and(|tok| tok.serial == serial && tok.queued)
+    }
+
+    /// The first join token ending with fact `f`.
+    fn first_of_fact(&self, f: FactId) -> Option<TokenId> {
+        match self.of_fact.get(f.index() as usize) {
+            Some(&t) if t != NIL => Some(TokenId(t)),
+            _ => None,
+        }
+    }
+
+    fn first_child(&self, t: TokenId) -> Option<TokenId> {
+        match self.toks[t.0 as usize].first_child {
+            NIL => None,
+            c => Some(TokenId(c)),
+        }
+    }
 }
 
 enum Kind {
     Root,
     Join(JoinData),
+    /// `recs`: parent token -> this node's record of it (its count; in the memory while the
+    /// condition holds).
     Neg {
         join: JoinData,
-        counts: FxMap<Tok, u32>,
+        recs: FxMap<TokenId, TokenId>,
         exists: bool,
     },
     Ncc {
         partner: NodeId,
         partner_index: usize,
-        counts: FxMap<Tok, u32>,
+        recs: FxMap<TokenId, TokenId>,
         exists: bool,
     },
     Test {
@@ -211,16 +390,18 @@ enum Kind {
     },
     /// Never matches: an empty `not {}`.
     Never,
+    /// Its memory holds its activations' tokens, fired or not.
     Terminal {
         rule: RuleId,
         salience: i32,
-        acts: FxMap<Tok, Act>,
     },
 }
 
+/// A node's output tokens (ids, swap-removed by the position kept in each token) and its hash
+/// indices over them.
 struct Memory {
-    tokens: IndexedSet<Tok>,
-    indices: Vec<Index<Tok, Vec<KeyPart>>>,
+    tokens: Vec<TokenId>,
+    indices: Vec<Index<TokenId, Vec<KeyPart>>>,
 }
 
 struct Node {
@@ -326,7 +507,10 @@ pub(crate) struct Network {
     share: FxMap<String, NodeId>,
     alpha_share: FxMap<String, AlphaId>,
     fact_alphas: FactAlphas,
-    pub agenda: BTreeMap<AgendaKey, (NodeId, Tok)>,
+    toks: Arena,
+    /// The activations on the agenda: terminal token and serial (a token id alone could name a
+    /// later token in the same slot).
+    agenda: Agenda<(TokenId, u64)>,
     pub strategy: Strategy,
     /// The stamp of the working-memory change being propagated.
     pub stamp: u64,
@@ -398,23 +582,8 @@ fn run_beta_tests(j: &JoinData, tok: &[FactId], fact: FactId, ctx: &Ctx) -> Resu
     Ok(true)
 }
 
-/// A token extended by one fact, on the stack: what removal looks tokens up by (no allocation).
-type TokBuf = SmallVec<[FactId; 8]>;
-
-fn extended(tok: &[FactId], fact: FactId) -> TokBuf {
-    let mut v = TokBuf::with_capacity(tok.len() + 1);
-    v.extend_from_slice(tok);
-    v.push(fact);
-    v
-}
-
-fn extend(tok: &[FactId], fact: FactId) -> Tok {
-    // An exact-size iterator: `Rc<[_]>` is built in one allocation (a `Vec` first would be two).
-    tok.iter().copied().chain(std::iter::once(fact)).collect()
-}
-
 fn new_memory() -> Memory {
-    Memory { tokens: IndexedSet::default(), indices: Vec::new() }
+    Memory { tokens: Vec::new(), indices: Vec::new() }
 }
 
 /// What a missing slot reads as in a key (facts are validated on entry; this keeps keys total).
@@ -493,8 +662,17 @@ impl<'a> Probe<'a> {
     }
 }
 
-fn index_insert<T: Hash + Eq + Clone>(map: &mut Buckets<Key, T>, probe: Probe, item: T) {
-    map.insert(probe.hash(), |k| probe.matches(k), || probe.to_key(), item);
+/// Records in a token that it is in bucket `b` of index `i`.
+fn set_bucket(buckets: &mut SmallVec<[u32; 2]>, i: usize, b: u32) {
+    if buckets.len() <= i {
+        buckets.resize(i + 1, NIL);
+    }
+    buckets[i] = b;
+}
+
+/// Returns the bucket's id (tokens keep it, to leave the bucket without hashing).
+fn index_insert<T: Hash + Eq + Clone>(map: &mut Buckets<Key, T>, probe: Probe, item: T) -> u32 {
+    map.insert(probe.hash(), |k| probe.matches(k), || probe.to_key(), item)
 }
 
 fn index_remove<T: Hash + Eq + Clone + std::borrow::Borrow<Q>, Q: ?Sized + Hash + Eq>(
@@ -606,7 +784,8 @@ impl Network {
             share: FxMap::default(),
             alpha_share: FxMap::default(),
             fact_alphas: FactAlphas::default(),
-            agenda: BTreeMap::new(),
+            toks: Arena::new(),
+            agenda: Agenda::default(),
             strategy: Strategy::Depth,
             stamp: 0,
             next_serial: 0,
@@ -617,7 +796,8 @@ impl Network {
             errors: Vec::new(),
             visits: 0,
         };
-        net.node_mut(ROOT).memory.tokens.insert(Rc::from(Vec::new()));
+        net.toks.get_mut(ROOT_TOKEN).mem_pos = 0;
+        net.node_mut(ROOT).memory.tokens.push(ROOT_TOKEN);
         net
     }
 
@@ -654,13 +834,8 @@ impl Network {
                 self.compile_condition(&mut b, id, rule, program, ctx, parent, cond, &mut scope, false)?;
             top_nodes.push(parent);
         }
-        let terminal = self.new_node(
-            &mut b,
-            parent,
-            Kind::Terminal { rule: id, salience: rule.salience, acts: FxMap::default() },
-            None,
-            id,
-        );
+        let terminal =
+            self.new_node(&mut b, parent, Kind::Terminal { rule: id, salience: rule.salience }, None, id);
         self.prime(&b.new_nodes, ctx);
         Ok(RuleNet {
             terminal,
@@ -715,7 +890,7 @@ impl Network {
                         let partner_index = self.beta_index(bottom, spec);
                         let key = format!("{}|ncc|{}|{}", parent.0, bottom.0, exists);
                         let kind =
-                            Kind::Ncc { partner: bottom, partner_index, counts: FxMap::default(), exists };
+                            Kind::Ncc { partner: bottom, partner_index, recs: FxMap::default(), exists };
                         let n = self.new_node(b, parent, kind, Some(key), id);
                         if self.node(n).refs > 1 {
                             self.release_beta_index(bottom, partner_index);
@@ -835,8 +1010,8 @@ impl Network {
         let join = JoinData { alpha, left_index, right_index, tests, locs };
         let kind = match mode {
             Mode::Positive => Kind::Join(join),
-            Mode::Negative => Kind::Neg { join, counts: FxMap::default(), exists: false },
-            Mode::Exists => Kind::Neg { join, counts: FxMap::default(), exists: true },
+            Mode::Negative => Kind::Neg { join, recs: FxMap::default(), exists: false },
+            Mode::Exists => Kind::Neg { join, recs: FxMap::default(), exists: true },
         };
         let n = self.new_node(b, parent, kind, Some(key), id);
         // An index registered for a node that turned out to be shared is released again.
@@ -956,10 +1131,12 @@ impl Network {
         }
         for n in 0..self.nodes.len() {
             let Some(node) = self.nodes[n].as_mut() else { continue };
-            for idx in &mut node.memory.indices {
+            for (i, idx) in node.memory.indices.iter_mut().enumerate() {
                 if idx.maintained() && idx.map.is_empty() {
-                    for t in node.memory.tokens.as_slice() {
-                        index_insert(&mut idx.map, Probe::Tok(&idx.spec, t, facts), t.clone());
+                    for &t in &node.memory.tokens {
+                        let tok = self.toks.get_mut(t);
+                        let b = index_insert(&mut idx.map, Probe::Tok(&idx.spec, &tok.facts, facts), t);
+                        set_bucket(&mut tok.buckets, i, b);
                     }
                 }
             }
@@ -1060,7 +1237,7 @@ impl Network {
 
     /// Removes a rule: its activations leave the agenda (and stop supporting logical facts),
     /// and the nodes and alpha memories no other rule uses are deleted.
-    pub fn remove_rule(&mut self, rn: &RuleNet) {
+    pub fn remove_rule(&mut self, rn: &RuleNet, facts: &FactStore) {
         for &n in rn.nodes.iter().rev() {
             let node = self.node_mut(n);
             node.refs -= 1;
@@ -1068,12 +1245,21 @@ impl Network {
                 continue;
             }
             let node = self.nodes[n.0 as usize].take().expect("live node");
-            if let Kind::Terminal { acts, rule, .. } = &node.kind {
-                let mut acts: Vec<(&Tok, &Act)> = acts.iter().collect();
-                acts.sort_by_key(|(_, a)| a.serial);
-                for (tok, act) in acts {
-                    self.drop_activation(*rule, tok, act);
+            // The node's tokens: its memory, and the records whose condition does not hold.
+            let mut toks = node.memory.tokens.clone();
+            if let Kind::Neg { recs, .. } | Kind::Ncc { recs, .. } = &node.kind {
+                toks.extend(recs.values().copied().filter(|&r| self.toks.get(r).mem_pos == NIL));
+            }
+            if let Kind::Terminal { rule, .. } = &node.kind {
+                // In the order they were made, as the activations' support goes.
+                toks.sort_by_key(|&t| self.toks.get(t).serial);
+                for &t in &toks {
+                    self.drop_activation(*rule, t, facts);
                 }
+            }
+            let is_join = matches!(node.kind, Kind::Join(_));
+            for t in toks {
+                self.free_quietly(t, is_join);
             }
             if let Some(key) = &node.share_key {
                 self.share.remove(key);
@@ -1143,33 +1329,32 @@ impl Network {
             .filter(|&i| matches!(self.nodes[i].as_ref().map(|n| &n.kind), Some(Kind::Join(_))))
             .map(|i| NodeId(i as u32))
             .collect();
-        for (i, node) in self.nodes.iter_mut().enumerate() {
+        for node in self.nodes.iter_mut() {
             let Some(node) = node else { continue };
-            if i != ROOT.0 as usize {
-                node.memory.tokens.clear();
-                for idx in &mut node.memory.indices {
-                    idx.map.clear();
-                }
+            node.memory.tokens.clear();
+            for idx in &mut node.memory.indices {
+                idx.map.clear();
             }
-            match &mut node.kind {
-                Kind::Neg { counts, .. } | Kind::Ncc { counts, .. } => counts.clear(),
-                Kind::Terminal { acts, .. } => acts.clear(),
-                _ => {}
+            if let Kind::Neg { recs, .. } | Kind::Ncc { recs, .. } = &mut node.kind {
+                recs.clear();
             }
             // Every alpha memory is empty: every join is left-unlinked.
             node.children.0.retain(|c| !joins.contains(c));
         }
+        // Only the root token is left.
+        self.toks = Arena::new();
+        self.toks.get_mut(ROOT_TOKEN).mem_pos = 0;
+        self.node_mut(ROOT).memory.tokens.push(ROOT_TOKEN);
         self.agenda.clear();
         self.supports.clear();
         self.lost_support.clear();
         self.fact_alphas.clear();
-        // The root token is the only one left: refill the root's indices, relink its children.
+        // Refill the root's indices, relink its children, let the root token flow.
         self.fill_indices(ctx.facts);
         self.relink_right(ROOT, true);
-        let root_tok = self.node(ROOT).memory.tokens.as_slice()[0].clone();
         let children = Nodes::from_slice(&self.node(ROOT).children.0);
         for c in children {
-            self.left_activate(c, root_tok.clone(), ctx);
+            self.left_activate(c, ROOT_TOKEN, ctx);
         }
     }
 
@@ -1283,10 +1468,11 @@ impl Network {
         let Some(fact) = ctx.facts.fact(id) else { return };
         let mems = self.fact_alphas.take(id);
         for a in mems {
-            // Ancestors first, the fact still in the memory: a join below one that loses a token
-            // recomputes the token's extensions, this fact included. The set is walked with a
-            // cursor, not snapshotted: a `not` that starts to hold during this removal links
-            // deeper successors, whose tokens made meanwhile with this fact must go too.
+            // Shallowest first, the fact still in the memory: a join's tokens ending with the
+            // fact go (with their subtrees) before deeper nodes are told, and a `not` / `exists`
+            // below counts the fact until its turn. The set is walked with a cursor, not
+            // snapshotted: a `not` that starts to hold during this removal links deeper
+            // successors, whose tokens made meanwhile with this fact must go too.
             let mut cursor: Option<(Reverse<u32>, NodeId)> = None;
             while let Some(next) = self.alpha(a).linked.last_below(cursor) {
                 cursor = Some(next);
@@ -1303,6 +1489,11 @@ impl Network {
                 self.relink_left(a, false);
             }
         }
+        // Tokens a join made with the fact while unlinked from its memory's list (none are
+        // expected; the fact is out of every memory now, so nothing makes new ones).
+        while let Some(t) = self.toks.first_of_fact(id) {
+            self.delete_token(t, ctx);
+        }
     }
 
     // ---------------------------------------------------------------- beta side
@@ -1314,11 +1505,16 @@ impl Network {
         }
     }
 
-    fn tests_pass(&mut self, n: NodeId, tok: &[FactId], fact: FactId, ctx: &Ctx) -> bool {
-        let outcome = match self.join_data(n) {
+    /// The join tests of `n` between a token and a fact.
+    fn beta_tests(&self, n: NodeId, tok: &[FactId], fact: FactId, ctx: &Ctx) -> Result<bool, EvalError> {
+        match self.join_data(n) {
             Some(j) => run_beta_tests(j, tok, fact, ctx),
             None => Ok(true),
-        };
+        }
+    }
+
+    /// Whether tests passed; an evaluation error counts as failed and is recorded for `n`'s rule.
+    fn passed(&mut self, n: NodeId, outcome: Result<bool, EvalError>) -> bool {
         match outcome {
             Ok(pass) => pass,
             Err(e) => {
@@ -1360,11 +1556,11 @@ impl Network {
         }
     }
 
-    fn tok_at(&self, c: &Candidates<NodeId>, i: usize) -> Option<Tok> {
+    fn tok_at(&self, c: &Candidates<NodeId>, i: usize) -> Option<TokenId> {
         let mem = |n: &NodeId| &self.node(*n).memory;
         match c {
-            Candidates::Whole(n) => mem(n).tokens.as_slice().get(i).cloned(),
-            Candidates::Bucket(n, k, b) => mem(n).indices[*k].map.bucket(*b).get(i).cloned(),
+            Candidates::Whole(n) => mem(n).tokens.get(i).copied(),
+            Candidates::Bucket(n, k, b) => mem(n).indices[*k].map.bucket(*b).get(i).copied(),
             Candidates::None => None,
         }
     }
@@ -1384,55 +1580,106 @@ impl Network {
         let mut i = 0;
         while let Some(t) = self.tok_at(&toks, i) {
             i += 1;
-            if !self.tests_pass(n, &t, id, ctx) {
+            let outcome = self.beta_tests(n, &self.toks.get(t).facts, id, ctx);
+            if !self.passed(n, outcome) {
                 continue;
             }
             if is_join {
-                self.emit(n, extend(&t, id), ctx);
+                self.join_token(n, t, id, ctx);
                 continue;
             }
-            let Kind::Neg { counts, exists, .. } = &mut self.node_mut(n).kind else { continue };
-            let exists = *exists;
-            let Some(c) = counts.get_mut(&t) else { continue };
-            *c += 1;
-            if *c == 1 {
+            let Some((rec, exists)) = self.record(n, t) else { continue };
+            let count = &mut self.toks.get_mut(rec).count;
+            *count += 1;
+            if *count == 1 {
                 if exists {
-                    self.emit(n, t, ctx);
+                    self.insert_mem(n, rec, ctx);
                 } else {
-                    self.retract_token(n, &t, ctx);
+                    self.remove_mem(n, rec, ctx);
                 }
             }
         }
     }
 
     fn right_remove(&mut self, n: NodeId, id: FactId, fact: &Fact, ctx: &Ctx) {
+        if matches!(self.node(n).kind, Kind::Join(_)) {
+            // The fact's own tokens at this join, each with its subtree: no token recomputed.
+            while let Some(t) = self.fact_token_at(id, n) {
+                self.delete_token(t, ctx);
+            }
+            return;
+        }
         let toks = self.left_bucket(n, fact);
-        let is_join = matches!(self.node(n).kind, Kind::Join(_));
         let mut i = 0;
         while let Some(t) = self.tok_at(&toks, i) {
             i += 1;
-            if is_join {
-                self.retract_token(n, &extended(&t, id), ctx);
+            let outcome = self.beta_tests(n, &self.toks.get(t).facts, id, ctx);
+            if !self.passed(n, outcome) {
                 continue;
             }
-            if !self.tests_pass(n, &t, id, ctx) {
+            let Some((rec, exists)) = self.record(n, t) else { continue };
+            let count = &mut self.toks.get_mut(rec).count;
+            if *count == 0 {
                 continue;
             }
-            let Kind::Neg { counts, exists, .. } = &mut self.node_mut(n).kind else { continue };
-            let exists = *exists;
-            let Some(c) = counts.get_mut(&t) else { continue };
-            *c = c.saturating_sub(1);
-            if *c == 0 {
+            *count -= 1;
+            if *count == 0 {
                 if exists {
-                    self.retract_token(n, &t, ctx);
+                    self.remove_mem(n, rec, ctx);
                 } else {
-                    self.emit(n, t, ctx);
+                    self.insert_mem(n, rec, ctx);
                 }
             }
         }
     }
 
-    fn left_activate(&mut self, n: NodeId, tok: Tok, ctx: &Ctx) {
+    /// The first token of join `n` that ends with fact `f`.
+    fn fact_token_at(&self, f: FactId, n: NodeId) -> Option<TokenId> {
+        let mut cur = self.toks.first_of_fact(f);
+        while let Some(t) = cur {
+            let tok = self.toks.get(t);
+            if tok.node == n {
+                return Some(t);
+            }
+            cur = (tok.next_of_fact != NIL).then_some(TokenId(tok.next_of_fact));
+        }
+        None
+    }
+
+    /// `n`'s record of parent token `t` (a `not` / `exists` / NCC node) and whether the node is
+    /// an `exists`.
+    fn record(&self, n: NodeId, t: TokenId) -> Option<(TokenId, bool)> {
+        match &self.node(n).kind {
+            Kind::Neg { recs, exists, .. } | Kind::Ncc { recs, exists, .. } => {
+                recs.get(&t).map(|&r| (r, *exists))
+            }
+            _ => None,
+        }
+    }
+
+    /// Join `n`'s token for parent token `t` extended by fact `f`, into `n`'s memory.
+    fn join_token(&mut self, n: NodeId, t: TokenId, f: FactId, ctx: &Ctx) {
+        let mut facts = Tok::from_slice(&self.toks.get(t).facts);
+        facts.push(f);
+        let child = self.toks.alloc(n, t.0, facts, Some(f));
+        self.insert_mem(n, child, ctx);
+    }
+
+    /// A `not` / `exists` / NCC node's record of parent token `t` with its count; in the memory
+    /// if the condition holds.
+    fn make_record(&mut self, n: NodeId, t: TokenId, count: u32, exists: bool, ctx: &Ctx) {
+        let facts = Tok::from_slice(&self.toks.get(t).facts);
+        let rec = self.toks.alloc(n, t.0, facts, None);
+        self.toks.get_mut(rec).count = count;
+        if let Kind::Neg { recs, .. } | Kind::Ncc { recs, .. } = &mut self.node_mut(n).kind {
+            recs.insert(t, rec);
+        }
+        if (count > 0) == exists {
+            self.insert_mem(n, rec, ctx);
+        }
+    }
+
+    fn left_activate(&mut self, n: NodeId, t: TokenId, ctx: &Ctx) {
         self.visits += 1;
         enum Step {
             Nothing,
@@ -1442,7 +1689,13 @@ impl Network {
             Test(Result<bool, EvalError>),
             Terminal,
         }
-        let step = match &self.node(n).kind {
+        let node = self.node(n);
+        let tok = self.toks.get(t);
+        // Only a live token of the parent's memory propagates.
+        if tok.mem_pos == NIL || node.parent != Some(tok.node) {
+            return;
+        }
+        let step = match &node.kind {
             Kind::Root | Kind::Never => Step::Nothing,
             Kind::Join(_) => Step::Join,
             Kind::Neg { exists, .. } => Step::Neg(*exists),
@@ -1450,122 +1703,107 @@ impl Network {
                 let partner_mem = &self.node(*partner).memory;
                 let pm = &partner_mem.indices[*partner_index];
                 let count = if pm.keyed {
-                    pm.find(Probe::Tok(&pm.spec, &tok, ctx.facts)).map_or(0, |b| pm.map.bucket(b).len())
+                    pm.find(Probe::Tok(&pm.spec, &tok.facts, ctx.facts)).map_or(0, |b| pm.map.bucket(b).len())
                 } else {
                     partner_mem.tokens.len()
                 };
                 Step::Ncc(*exists, count as u32)
             }
             Kind::Test { expr, locs } => {
-                Step::Test(eval::eval_bool(expr, &MatchEnv { ctx, tok: &tok, extra: None, locs }))
+                Step::Test(eval::eval_bool(expr, &MatchEnv { ctx, tok: &tok.facts, extra: None, locs }))
             }
             Kind::Terminal { .. } => Step::Terminal,
         };
         match step {
             Step::Nothing => {}
             Step::Join => {
-                let facts = self.right_bucket(n, &tok, ctx);
+                let facts = self.right_bucket(n, &self.toks.get(t).facts, ctx);
                 let mut i = 0;
                 while let Some(f) = self.fact_at(&facts, i) {
                     i += 1;
-                    if self.tests_pass(n, &tok, f, ctx) {
-                        self.emit(n, extend(&tok, f), ctx);
+                    let outcome = self.beta_tests(n, &self.toks.get(t).facts, f, ctx);
+                    if self.passed(n, outcome) {
+                        self.join_token(n, t, f, ctx);
                     }
                 }
             }
             Step::Neg(exists) => {
                 let mut count = 0;
-                let facts = self.right_bucket(n, &tok, ctx);
+                let facts = self.right_bucket(n, &self.toks.get(t).facts, ctx);
                 let mut i = 0;
                 while let Some(f) = self.fact_at(&facts, i) {
                     i += 1;
-                    if self.tests_pass(n, &tok, f, ctx) {
+                    let outcome = self.beta_tests(n, &self.toks.get(t).facts, f, ctx);
+                    if self.passed(n, outcome) {
                         count += 1;
                     }
                 }
-                if let Kind::Neg { counts, .. } = &mut self.node_mut(n).kind {
-                    counts.insert(tok.clone(), count);
-                }
-                if (count > 0) == exists {
-                    self.emit(n, tok, ctx);
-                }
+                self.make_record(n, t, count, exists, ctx);
             }
-            Step::Ncc(exists, count) => {
-                if let Kind::Ncc { counts, .. } = &mut self.node_mut(n).kind {
-                    counts.insert(tok.clone(), count);
-                }
-                if (count > 0) == exists {
-                    self.emit(n, tok, ctx);
-                }
+            Step::Ncc(exists, count) => self.make_record(n, t, count, exists, ctx),
+            Step::Test(Ok(true)) => {
+                let facts = Tok::from_slice(&self.toks.get(t).facts);
+                let child = self.toks.alloc(n, t.0, facts, None);
+                self.insert_mem(n, child, ctx);
             }
-            Step::Test(Ok(true)) => self.emit(n, tok, ctx),
             Step::Test(Ok(false)) => {}
             Step::Test(Err(e)) => {
                 let rule = self.node(n).rule;
                 self.errors.push((rule, e));
             }
-            Step::Terminal => self.activate(n, tok, ctx),
+            Step::Terminal => self.activate(n, t, ctx),
         }
     }
 
-    fn left_remove(&mut self, n: NodeId, tok: &[FactId], ctx: &Ctx) {
-        let node = self.node_mut(n);
-        match &mut node.kind {
-            Kind::Root | Kind::Never => {}
-            Kind::Join(_) => {
-                let facts = self.right_bucket(n, tok, ctx);
-                let mut i = 0;
-                while let Some(f) = self.fact_at(&facts, i) {
-                    i += 1;
-                    self.retract_token(n, &extended(tok, f), ctx);
-                }
+    /// The token of `t`'s ancestry (itself included) that is at node `at`.
+    fn ancestor_at(&self, mut t: TokenId, at: NodeId) -> Option<TokenId> {
+        loop {
+            let tok = self.toks.get(t);
+            if tok.node == at {
+                return Some(t);
             }
-            Kind::Neg { counts, exists, .. } | Kind::Ncc { counts, exists, .. } => {
-                let exists = *exists;
-                if let Some(c) = counts.remove(tok)
-                    && (c > 0) == exists
-                {
-                    self.retract_token(n, tok, ctx);
-                }
+            if tok.parent == NIL {
+                return None;
             }
-            Kind::Test { .. } => self.retract_token(n, tok, ctx),
-            Kind::Terminal { acts, rule, .. } => {
-                let rule = *rule;
-                if let Some(act) = acts.remove(tok) {
-                    self.drop_activation(rule, tok, &act);
-                }
-            }
+            t = TokenId(tok.parent);
         }
     }
 
-    fn ncc_partner_added(&mut self, n: NodeId, sub: &Tok, ctx: &Ctx) {
-        let len = self.node(n).len as usize;
-        let Kind::Ncc { counts, exists, .. } = &mut self.node_mut(n).kind else { return };
-        let exists = *exists;
-        let Some((owner, c)) = counts.get_key_value(&sub[..len]) else { return };
-        let (owner, c) = (owner.clone(), *c + 1);
-        counts.insert(owner.clone(), c);
-        if c == 1 {
+    /// The NCC `n`'s record of the owner of subnetwork result `sub`, unless the owner's
+    /// subtree is being deleted (then its results going or coming change nothing).
+    fn ncc_record(&self, n: NodeId, sub: TokenId) -> Option<(TokenId, bool)> {
+        let owner = self.ancestor_at(sub, self.node(n).parent?)?;
+        if self.toks.get(owner).dying {
+            return None;
+        }
+        self.record(n, owner)
+    }
+
+    fn ncc_partner_added(&mut self, n: NodeId, sub: TokenId, ctx: &Ctx) {
+        let Some((rec, exists)) = self.ncc_record(n, sub) else { return };
+        let count = &mut self.toks.get_mut(rec).count;
+        *count += 1;
+        if *count == 1 {
             if exists {
-                self.emit(n, owner, ctx);
+                self.insert_mem(n, rec, ctx);
             } else {
-                self.retract_token(n, &owner, ctx);
+                self.remove_mem(n, rec, ctx);
             }
         }
     }
 
-    fn ncc_partner_removed(&mut self, n: NodeId, sub: &[FactId], ctx: &Ctx) {
-        let len = self.node(n).len as usize;
-        let Kind::Ncc { counts, exists, .. } = &mut self.node_mut(n).kind else { return };
-        let exists = *exists;
-        let Some((owner, c)) = counts.get_key_value(&sub[..len]) else { return };
-        let (owner, c) = (owner.clone(), c.saturating_sub(1));
-        counts.insert(owner.clone(), c);
-        if c == 0 {
+    fn ncc_partner_removed(&mut self, n: NodeId, sub: TokenId, ctx: &Ctx) {
+        let Some((rec, exists)) = self.ncc_record(n, sub) else { return };
+        let count = &mut self.toks.get_mut(rec).count;
+        if *count == 0 {
+            return;
+        }
+        *count -= 1;
+        if *count == 0 {
             if exists {
-                self.retract_token(n, &owner, ctx);
+                self.remove_mem(n, rec, ctx);
             } else {
-                self.emit(n, owner, ctx);
+                self.insert_mem(n, rec, ctx);
             }
         }
     }
@@ -1574,14 +1812,19 @@ impl Network {
         matches!(self.node(child).kind, Kind::Ncc { partner, .. } if partner == n)
     }
 
-    fn emit(&mut self, n: NodeId, tok: Tok, ctx: &Ctx) {
-        let node = self.node_mut(n);
-        if !node.memory.tokens.insert(tok.clone()) {
+    /// Puts token `t` (of node `n`) into `n`'s memory and indices and passes it to the children.
+    fn insert_mem(&mut self, n: NodeId, t: TokenId, ctx: &Ctx) {
+        let node = self.nodes[n.0 as usize].as_mut().expect("live node id");
+        let tok = self.toks.get_mut(t);
+        if tok.mem_pos != NIL {
             return;
         }
-        for idx in &mut node.memory.indices {
+        tok.mem_pos = node.memory.tokens.len() as u32;
+        node.memory.tokens.push(t);
+        for (i, idx) in node.memory.indices.iter_mut().enumerate() {
             if idx.maintained() {
-                index_insert(&mut idx.map, Probe::Tok(&idx.spec, &tok, ctx.facts), tok.clone());
+                let b = index_insert(&mut idx.map, Probe::Tok(&idx.spec, &tok.facts, ctx.facts), t);
+                set_bucket(&mut tok.buckets, i, b);
             }
         }
         let became_nonempty = node.memory.tokens.len() == 1;
@@ -1592,121 +1835,201 @@ impl Network {
         // Children in creation order: an NCC's subnetwork sees the token before the NCC does.
         for c in children {
             if self.is_partner_of(c, n) {
-                self.ncc_partner_added(c, &tok, ctx);
+                self.ncc_partner_added(c, t, ctx);
             } else {
-                self.left_activate(c, tok.clone(), ctx);
+                self.left_activate(c, t, ctx);
             }
         }
     }
 
-    fn retract_token(&mut self, n: NodeId, tok: &[FactId], ctx: &Ctx) {
-        let node = self.node_mut(n);
-        if !node.memory.tokens.remove(tok) {
+    /// Takes token `t` out of node `n`'s memory and indices (it stays in the arena: a record
+    /// whose condition stopped holding) and deletes its children.
+    fn remove_mem(&mut self, n: NodeId, t: TokenId, ctx: &Ctx) {
+        let pos = self.toks.get(t).mem_pos;
+        if pos == NIL {
             return;
         }
-        for idx in &mut node.memory.indices {
-            if idx.maintained() {
-                index_remove(&mut idx.map, Probe::Tok(&idx.spec, tok, ctx.facts), tok);
+        let node = self.nodes[n.0 as usize].as_mut().expect("live node id");
+        node.memory.tokens.swap_remove(pos as usize);
+        if let Some(&moved) = node.memory.tokens.get(pos as usize) {
+            self.toks.get_mut(moved).mem_pos = pos;
+        }
+        let tok = self.toks.get_mut(t);
+        tok.mem_pos = NIL;
+        // While its children go, the token counts as dying: an NCC it owns must not react.
+        let was_dying = std::mem::replace(&mut tok.dying, true);
+        let tok = self.toks.get(t);
+        for (i, idx) in node.memory.indices.iter_mut().enumerate() {
+            if idx.maintained()
+                && let Some(&b) = tok.buckets.get(i)
+                && b != NIL
+            {
+                idx.map.remove_from(b, &t);
             }
         }
         let now_empty = node.memory.tokens.is_empty();
-        // Reverse creation order: an NCC drops its owner token before its subnetwork's results
-        // go, so it never briefly believes the group has no match.
-        let children: Nodes = node.children.0.iter().rev().copied().collect();
-        for c in children {
+        // By index, newest first: links change only when an alpha memory does, never while a
+        // token goes.
+        for i in (0..node.children.0.len()).rev() {
+            let Some(&c) = self.node(n).children.0.get(i) else { continue };
             if self.is_partner_of(c, n) {
-                self.ncc_partner_removed(c, tok, ctx);
-            } else {
-                self.left_remove(c, tok, ctx);
+                self.ncc_partner_removed(c, t, ctx);
             }
         }
+        self.delete_children(t, ctx);
+        self.toks.get_mut(t).dying = was_dying;
         if now_empty {
             self.relink_right(n, false);
         }
     }
 
+    fn delete_children(&mut self, t: TokenId, ctx: &Ctx) {
+        while let Some(c) = self.toks.first_child(t) {
+            self.delete_token(c, ctx);
+        }
+    }
+
+    /// Deletes token `t` and its subtree: out of its memory, off the agenda (terminal), out of
+    /// its node's records, unlinked and freed.
+    fn delete_token(&mut self, t: TokenId, ctx: &Ctx) {
+        let tok = self.toks.get_mut(t);
+        tok.dying = true;
+        let (n, parent) = (tok.node, tok.parent);
+        let mut is_join = false;
+        match &mut self.node_mut(n).kind {
+            Kind::Join(_) => is_join = true,
+            Kind::Neg { recs, .. } | Kind::Ncc { recs, .. } => {
+                recs.remove(&TokenId(parent));
+            }
+            Kind::Terminal { rule, .. } => {
+                let rule = *rule;
+                self.drop_activation(rule, t, ctx.facts);
+            }
+            _ => {}
+        }
+        if self.toks.get(t).mem_pos != NIL {
+            self.remove_mem(n, t, ctx);
+        } else {
+            self.delete_children(t, ctx);
+        }
+        self.toks.release(t, is_join);
+    }
+
+    /// Frees token `t` and whatever is left of its subtree without telling anything (its node
+    /// is being removed with its rule).
+    fn free_quietly(&mut self, t: TokenId, is_join: bool) {
+        while let Some(c) = self.toks.first_child(t) {
+            let node = self.toks.get(c).node;
+            let child_is_join = self
+                .nodes
+                .get(node.0 as usize)
+                .and_then(Option::as_ref)
+                .is_some_and(|n| matches!(n.kind, Kind::Join(_)));
+            self.free_quietly(c, child_is_join);
+        }
+        self.toks.release(t, is_join);
+    }
+
     // ---------------------------------------------------------------- agenda
 
-    fn activate(&mut self, n: NodeId, tok: Tok, ctx: &Ctx) {
-        let Kind::Terminal { rule, salience, acts } = &self.node(n).kind else { return };
-        if acts.contains_key(&tok) {
-            return;
-        }
-        let (rule, salience) = (*rule, *salience);
-        let tags: ActTags = tok.iter().map(|&f| ctx.facts.tag(f)).collect();
+    fn activate(&mut self, n: NodeId, t: TokenId, ctx: &Ctx) {
+        let Kind::Terminal { rule, salience } = self.node(n).kind else { return };
+        let facts = Tok::from_slice(&self.toks.get(t).facts);
+        let tags: ActTags = facts.iter().map(|&f| ctx.facts.tag(f)).collect();
         let key = agenda_key(self.strategy, salience, rule, self.stamp, &tags);
         self.next_serial += 1;
         if self.watch_activations {
             self.activation_log.push(ActivationChange {
                 added: true,
                 rule,
-                facts: tok.to_vec(),
+                facts: facts.to_vec(),
                 tags: tags.to_vec(),
             });
         }
-        let act = Act { serial: self.next_serial, stamp: self.stamp, tags, key: Some(key.clone()) };
-        let Kind::Terminal { acts, .. } = &mut self.node_mut(n).kind else { return };
-        acts.insert(tok.clone(), act);
-        self.agenda.insert(key, (n, tok));
+        let a = self.toks.alloc(n, t.0, facts, None);
+        let memory = &mut self.nodes[n.0 as usize].as_mut().expect("live node id").memory;
+        let tok = self.toks.get_mut(a);
+        tok.serial = self.next_serial;
+        tok.stamp = self.stamp;
+        tok.queued = true;
+        tok.mem_pos = memory.tokens.len() as u32;
+        memory.tokens.push(a);
+        self.agenda.insert(key, (a, self.next_serial));
     }
 
-    fn drop_activation(&mut self, rule: RuleId, tok: &[FactId], act: &Act) {
-        if let Some(key) = &act.key {
-            self.agenda.remove(key);
+    /// The activation of terminal token `t` leaves the agenda (if still on it) and stops
+    /// supporting its logical facts.
+    fn drop_activation(&mut self, rule: RuleId, t: TokenId, facts: &FactStore) {
+        let tok = self.toks.get_mut(t);
+        let serial = tok.serial;
+        if std::mem::replace(&mut tok.queued, false) {
+            let toks = &self.toks;
+            self.agenda.remove(|(t, serial)| toks.queued(t, serial));
             if self.watch_activations {
+                let tok = self.toks.get(t);
                 self.activation_log.push(ActivationChange {
                     added: false,
                     rule,
-                    facts: tok.to_vec(),
-                    tags: act.tags.to_vec(),
+                    facts: tok.facts.to_vec(),
+                    tags: tok.facts.iter().map(|&f| facts.tag(f)).collect(),
                 });
             }
         }
-        if let Some(facts) = self.supports.remove(&act.serial) {
+        if let Some(facts) = self.supports.remove(&serial) {
             self.lost_support.extend(facts);
         }
     }
 
     /// Takes the next activation off the agenda, leaving it in its terminal (refraction).
-    /// Returns the rule, the token and the activation's serial (its TMS identity).
-    pub fn pop(&mut self) -> Option<(RuleId, Tok, u64)> {
-        let (_, (n, tok)) = self.agenda.pop_first()?;
-        let Kind::Terminal { acts, rule, .. } = &mut self.node_mut(n).kind else { return None };
-        let act = acts.get_mut(&tok)?;
-        act.key = None;
-        Some((*rule, tok, act.serial))
+    /// Returns the rule, the token (id and facts) and the activation's serial (its TMS
+    /// identity).
+    pub fn pop(&mut self) -> Option<(RuleId, TokenId, Tok, u64)> {
+        let toks = &self.toks;
+        let (t, _) = self.agenda.pop(|(t, serial)| toks.queued(t, serial))?;
+        let tok = self.toks.get_mut(t);
+        tok.queued = false;
+        let Kind::Terminal { rule, .. } = self.nodes[tok.node.0 as usize].as_ref()?.kind else {
+            return None;
+        };
+        Some((rule, t, Tok::from_slice(&tok.facts), tok.serial))
     }
 
-    /// Whether the activation `serial` of `terminal` for `tok` still exists.
-    pub fn activation_alive(&self, terminal: NodeId, tok: &Tok, serial: u64) -> bool {
-        match self.nodes.get(terminal.0 as usize).and_then(Option::as_ref).map(|n| &n.kind) {
-            Some(Kind::Terminal { acts, .. }) => acts.get(tok).is_some_and(|a| a.serial == serial),
-            _ => false,
-        }
+    /// Whether the activation `serial` (held by token `t`) still exists.
+    pub fn activation_alive(&self, t: TokenId, serial: u64) -> bool {
+        serial != 0 && self.toks.toks.get(t.0 as usize).is_some_and(|tok| tok.serial == serial)
     }
 
     /// The agenda in firing order: rule, salience, token.
     pub fn agenda_entries(&self) -> Vec<(RuleId, i32, Tok)> {
         self.agenda
-            .values()
-            .filter_map(|(n, tok)| match &self.node(*n).kind {
-                Kind::Terminal { rule, salience, .. } => Some((*rule, *salience, tok.clone())),
-                _ => None,
+            .sorted(|(t, serial)| self.toks.queued(t, serial))
+            .into_iter()
+            .filter_map(|(t, _)| {
+                let tok = self.toks.get(t);
+                match &self.node(tok.node).kind {
+                    Kind::Terminal { rule, salience } => Some((*rule, *salience, tok.facts.clone())),
+                    _ => None,
+                }
             })
             .collect()
     }
 
-    pub fn set_strategy(&mut self, strategy: Strategy) {
+    pub fn set_strategy(&mut self, strategy: Strategy, facts: &FactStore) {
         self.strategy = strategy;
-        let entries = std::mem::take(&mut self.agenda);
-        for (_, (n, tok)) in entries {
-            let Kind::Terminal { acts, rule, salience } = &mut self.node_mut(n).kind else { continue };
-            let (rule, salience) = (*rule, *salience);
-            let Some(act) = acts.get_mut(&tok) else { continue };
-            let key = agenda_key(strategy, salience, rule, act.stamp, &act.tags);
-            act.key = Some(key.clone());
-            self.agenda.insert(key, (n, tok));
-        }
+        let (toks, nodes) = (&self.toks, &self.nodes);
+        self.agenda.rekey(|(t, serial)| {
+            if !toks.queued(t, serial) {
+                return None;
+            }
+            let tok = toks.get(t);
+            let Some(Kind::Terminal { rule, salience }) =
+                nodes[tok.node.0 as usize].as_ref().map(|n| &n.kind)
+            else {
+                return None;
+            };
+            let tags: ActTags = tok.facts.iter().map(|&f| facts.tag(f)).collect();
+            Some(agenda_key(strategy, *salience, *rule, tok.stamp, &tags))
+        });
     }
 
     // ---------------------------------------------------------------- inspection
@@ -1719,30 +2042,35 @@ impl Network {
             .unwrap_or_default()
     }
 
-    pub fn node_tokens(&self, n: NodeId) -> Vec<Tok> {
+    /// The facts of the tokens in node `n`'s memory that satisfy `keep`.
+    fn memory_tokens(&self, n: NodeId, keep: impl Fn(&Token) -> bool) -> Vec<Tok> {
         self.nodes
             .get(n.0 as usize)
             .and_then(Option::as_ref)
-            .map(|m| m.memory.tokens.as_slice().to_vec())
+            .map(|node| {
+                node.memory
+                    .tokens
+                    .iter()
+                    .map(|&t| self.toks.get(t))
+                    .filter(|tok| keep(tok))
+                    .map(|tok| tok.facts.clone())
+                    .collect()
+            })
             .unwrap_or_default()
+    }
+
+    pub fn node_tokens(&self, n: NodeId) -> Vec<Tok> {
+        self.memory_tokens(n, |_| true)
     }
 
     /// The tokens of a terminal that are on the agenda.
     pub fn pending(&self, terminal: NodeId) -> Vec<Tok> {
-        match self.nodes.get(terminal.0 as usize).and_then(Option::as_ref).map(|n| &n.kind) {
-            Some(Kind::Terminal { acts, .. }) => {
-                acts.iter().filter(|(_, a)| a.key.is_some()).map(|(t, _)| t.clone()).collect()
-            }
-            _ => Vec::new(),
-        }
+        self.memory_tokens(terminal, |tok| tok.queued)
     }
 
     /// Every token a terminal holds (fired or not): the conflict set with refraction ignored.
     pub fn terminal_tokens(&self, terminal: NodeId) -> Vec<Tok> {
-        match self.nodes.get(terminal.0 as usize).and_then(Option::as_ref).map(|n| &n.kind) {
-            Some(Kind::Terminal { acts, .. }) => acts.keys().cloned().collect(),
-            _ => Vec::new(),
-        }
+        self.memory_tokens(terminal, |_| true)
     }
 
     /// The network as plain data: live alpha memories in id order, then live beta nodes in id

@@ -11,7 +11,7 @@ use std::fmt::Write as _;
 use std::path::{Path, PathBuf};
 use std::sync::Arc;
 
-use prodc_ir::Program;
+use prodc_ir::{Level, Program, TaskId};
 use prodc_runtime::{Config, EngineProduction, Runtime, RuntimeError, TraceKind};
 
 mod plot;
@@ -156,6 +156,30 @@ impl MissionReport {
 
 /// Runs `program` against the scene the options describe. `progress` is called with the
 /// simulated time about once per simulated second.
+/// The system on the simulated robot, started: the scene of `opts` behind the control tasks the
+/// simulator implements (bindings `finger`, `arm`, `eye`), a Rete engine in every conscious
+/// task, and the paper's start-up done (Supervisor, TMDB, nodes, TOP, children). What
+/// [`run_mission`] runs, and what `prodc supervise` drives by hand.
+pub fn start_system(
+    program: Arc<Program>,
+    opts: &MissionOptions,
+) -> Result<(Runtime, SharedRig), MissionError> {
+    let rig: SharedRig = Rig::shared(Scene::new(opts.scene_config())?);
+    let mut rt = Runtime::new(Arc::clone(&program), Config::default())?;
+    for (name, hardware) in SimHardware::all(&rig) {
+        rt.bind_hardware(name, Box::new(hardware));
+    }
+    for (i, task) in program.tasks.iter().enumerate() {
+        if task.level == Level::Conscious {
+            let engine = EngineProduction::new(Arc::clone(&program), TaskId(i as u32))
+                .map_err(MissionError::Production)?;
+            rt.set_production_system(&task.name, Box::new(engine))?;
+        }
+    }
+    rt.start()?;
+    Ok((rt, rig))
+}
+
 pub fn run_mission(
     program: Arc<Program>,
     opts: &MissionOptions,
@@ -167,18 +191,9 @@ pub fn run_mission(
             opts.time_limit_s
         )));
     }
-    let top = program.task_by_name("TOP").ok_or_else(|| MissionError::MissingTask("TOP".into()))?;
-    let scene = Scene::new(opts.scene_config())?;
-    let destination = scene.destination();
-    let rig: SharedRig = Rig::shared(scene);
-
-    let mut rt = Runtime::new(Arc::clone(&program), Config::default())?;
-    for (name, hardware) in SimHardware::all(&rig) {
-        rt.bind_hardware(name, Box::new(hardware));
-    }
-    let production = EngineProduction::new(Arc::clone(&program), top).map_err(MissionError::Production)?;
-    rt.set_production_system("TOP", Box::new(production))?;
-    rt.start()?;
+    program.task_by_name("TOP").ok_or_else(|| MissionError::MissingTask("TOP".into()))?;
+    let (mut rt, rig) = start_system(program, opts)?;
+    let destination = rig.borrow().scene().destination();
 
     let limit_us = (opts.time_limit_s * 1e6).round() as u64;
     let mut samples = Vec::new();
