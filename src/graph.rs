@@ -89,7 +89,9 @@ pub fn rete_dot(network: &prodc_engine::NetworkDescription) -> String {
             NodeKind::Root => "shape = point",
             NodeKind::Alpha => "shape = ellipse",
             NodeKind::Join => "shape = box",
-            NodeKind::Not | NodeKind::Exists | NodeKind::Ncc | NodeKind::Never => "shape = box, style = dashed",
+            NodeKind::Not | NodeKind::Exists | NodeKind::Ncc | NodeKind::Never => {
+                "shape = box, style = dashed"
+            }
             NodeKind::Test => "shape = hexagon",
             NodeKind::Terminal => "shape = box, style = bold",
         };
@@ -103,7 +105,11 @@ pub fn rete_dot(network: &prodc_engine::NetworkDescription) -> String {
     for &(from, to) in &network.edges {
         let alpha = network.nodes.get(from as usize).is_some_and(|n| n.kind == NodeKind::Alpha);
         let attrs = if alpha { "style = dotted" } else { "" };
-        graph.add_edge(NodeIndex::new(from as usize), NodeIndex::new(to as usize), Item { label: String::new(), attrs });
+        graph.add_edge(
+            NodeIndex::new(from as usize),
+            NodeIndex::new(to as usize),
+            Item { label: String::new(), attrs },
+        );
     }
     dot(&graph, "rete", "    node [fontname = \"Helvetica\"]\n")
 }

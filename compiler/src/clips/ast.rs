@@ -14,14 +14,29 @@ pub struct Form {
 #[derive(Clone, Debug, PartialEq)]
 pub enum FormKind {
     Deftemplate(Deftemplate),
-    Deffacts { name: Name, facts: Vec<Sexpr> },
+    Deffacts {
+        name: Name,
+        facts: Vec<Sexpr>,
+    },
     Defrule(Defrule),
-    Defglobal { module: Option<Name>, globals: Vec<(Name, Sexpr)> },
-    Deffunction { name: Name, params: Vec<Param>, body: Vec<Sexpr> },
-    Defmodule { name: Name, specs: Vec<Sexpr> },
+    Defglobal {
+        module: Option<Name>,
+        globals: Vec<(Name, Sexpr)>,
+    },
+    Deffunction {
+        name: Name,
+        params: Vec<Param>,
+        body: Vec<Sexpr>,
+    },
+    Defmodule {
+        name: Name,
+        specs: Vec<Sexpr>,
+    },
     /// A construct prodc does not run (COOL's `defclass`, generic functions): named so that
     /// the diagnostic can say which.
-    Unsupported { keyword: Name },
+    Unsupported {
+        keyword: Name,
+    },
     /// A command (`reset`, `run`, `load` ...): what batch files hold.
     Command(Call),
 }
@@ -61,7 +76,11 @@ pub struct Defrule {
 #[derive(Clone, Debug, PartialEq)]
 pub enum Ce {
     /// A pattern, with the fact-address variable of `?f <- (...)`.
-    Pattern { binding: Option<Name>, pattern: Pattern, span: Span },
+    Pattern {
+        binding: Option<Name>,
+        pattern: Pattern,
+        span: Span,
+    },
     Not(Box<Ce>, Span),
     Exists(Vec<Ce>, Span),
     Forall(Vec<Ce>, Span),

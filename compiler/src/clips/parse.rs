@@ -18,7 +18,8 @@ struct ClipsParser;
 
 type Node<'i> = Pair<'i, Rule>;
 
-const WORDS: Words<Rule> = Words { words: rule_words, lexical: is_lexical, quiet_tokens: &[";", "\"", "?", "$?"] };
+const WORDS: Words<Rule> =
+    Words { words: rule_words, lexical: is_lexical, quiet_tokens: &[";", "\"", "?", "$?"] };
 
 /// Parses every top-level form of `source`, reporting each syntax error (P0701).
 pub(crate) fn parse(file: FileId, source: &str, diags: &mut Vec<Diagnostic>) -> Vec<Form> {
@@ -29,7 +30,8 @@ pub(crate) fn parse(file: FileId, source: &str, diags: &mut Vec<Diagnostic>) -> 
         let rest = &source[pos..];
         match ClipsParser::parse(Rule::lone_form, rest) {
             Ok(mut pairs) => {
-                let Some(node) = pairs.next().and_then(|top| top.into_inner().find(|p| p.as_rule() == Rule::form))
+                let Some(node) =
+                    pairs.next().and_then(|top| top.into_inner().find(|p| p.as_rule() == Rule::form))
                 else {
                     break;
                 };
@@ -206,7 +208,8 @@ impl Builder {
             Rule::or_ce => Ce::Or(nested(self, inner), span),
             Rule::logical_ce => Ce::Logical(nested(self, inner), span),
             Rule::test_ce => {
-                let call = inner.into_inner().find(|p| p.as_rule() == Rule::call).expect("grammar: test call");
+                let call =
+                    inner.into_inner().find(|p| p.as_rule() == Rule::call).expect("grammar: test call");
                 Ce::Test(Sexpr::Call(self.call(call)), span)
             }
             other => unreachable!("grammar: {other:?} is not a conditional element"),
