@@ -110,6 +110,23 @@ struct Pending {
     abandoned: Option<String>,
 }
 
+impl Pending {
+    /// Why the request times out: its receiver stopped, or its deadline passed.
+    fn timeout_reason(&self) -> String {
+        self.abandoned.clone().unwrap_or_else(|| "not acknowledged in time".into())
+    }
+}
+
+/// The requests of `pending` that time out at `now` (deadline passed or receiver stopped), in
+/// request order.
+fn due_requests(pending: &BTreeMap<u64, Pending>, now: u64) -> Vec<u64> {
+    pending
+        .iter()
+        .filter(|(_, p)| p.abandoned.is_some() || p.deadline_us.is_some_and(|d| d <= now))
+        .map(|(id, _)| *id)
+        .collect()
+}
+
 /// The signal that triggered a handler or transition: `data.field` reads it.
 #[derive(Clone, Debug)]
 struct Data {
@@ -454,15 +471,9 @@ impl Runtime {
     /// receiver stopped. Each is traced (`timeout`, subject `supervisor`) and kept.
     fn expire_supervisor_requests(&mut self) {
         let now = self.now_us;
-        let expired: Vec<u64> = self
-            .supervisor_pending
-            .iter()
-            .filter(|(_, p)| p.abandoned.is_some() || p.deadline_us.is_some_and(|d| d <= now))
-            .map(|(id, _)| *id)
-            .collect();
-        for id in expired {
+        for id in due_requests(&self.supervisor_pending, now) {
             let Some(p) = self.supervisor_pending.remove(&id) else { continue };
-            let reason = p.abandoned.unwrap_or_else(|| "not acknowledged in time".into());
+            let reason = p.timeout_reason();
             let signal = self.program.signal(p.signal).name.clone();
             self.log_supervisor(TraceKind::Timeout { id, signal, reason: reason.clone() });
             self.supervisor_timeouts.push(SupervisorTimeout {
@@ -737,16 +748,9 @@ impl Runtime {
             self.run_production(t)?;
         }
         // Expired requests, in request order.
-        let now = self.now_us;
-        let expired: Vec<u64> = self.tasks[t.index()]
-            .pending
-            .iter()
-            .filter(|(_, p)| p.abandoned.is_some() || p.deadline_us.is_some_and(|d| d <= now))
-            .map(|(id, _)| *id)
-            .collect();
-        for id in expired {
+        for id in due_requests(&self.tasks[t.index()].pending, self.now_us) {
             let Some(p) = self.tasks[t.index()].pending.remove(&id) else { continue };
-            let reason = p.abandoned.unwrap_or_else(|| "not acknowledged in time".into());
+            let reason = p.timeout_reason();
             let signal_name = self.program.signal(p.signal).name.clone();
             self.log(t, TraceKind::Timeout { id, signal: signal_name.clone(), reason });
             self.touch(t);
