@@ -1589,15 +1589,7 @@ impl Network {
                 continue;
             }
             let Some((rec, exists)) = self.record(n, t) else { continue };
-            let count = &mut self.toks.get_mut(rec).count;
-            *count += 1;
-            if *count == 1 {
-                if exists {
-                    self.insert_mem(n, rec, ctx);
-                } else {
-                    self.remove_mem(n, rec, ctx);
-                }
-            }
+            self.count_up(n, rec, exists, ctx);
         }
     }
 
@@ -1618,18 +1610,7 @@ impl Network {
                 continue;
             }
             let Some((rec, exists)) = self.record(n, t) else { continue };
-            let count = &mut self.toks.get_mut(rec).count;
-            if *count == 0 {
-                continue;
-            }
-            *count -= 1;
-            if *count == 0 {
-                if exists {
-                    self.remove_mem(n, rec, ctx);
-                } else {
-                    self.insert_mem(n, rec, ctx);
-                }
-            }
+            self.count_down(n, rec, exists, ctx);
         }
     }
 
@@ -1780,7 +1761,20 @@ impl Network {
     }
 
     fn ncc_partner_added(&mut self, n: NodeId, sub: TokenId, ctx: &Ctx) {
-        let Some((rec, exists)) = self.ncc_record(n, sub) else { return };
+        if let Some((rec, exists)) = self.ncc_record(n, sub) {
+            self.count_up(n, rec, exists, ctx);
+        }
+    }
+
+    fn ncc_partner_removed(&mut self, n: NodeId, sub: TokenId, ctx: &Ctx) {
+        if let Some((rec, exists)) = self.ncc_record(n, sub) {
+            self.count_down(n, rec, exists, ctx);
+        }
+    }
+
+    /// One more match for the `not`/`exists` record `rec` of node `n`: its first match lets an
+    /// `exists` token through and stops a `not` token.
+    fn count_up(&mut self, n: NodeId, rec: TokenId, exists: bool, ctx: &Ctx) {
         let count = &mut self.toks.get_mut(rec).count;
         *count += 1;
         if *count == 1 {
@@ -1792,8 +1786,9 @@ impl Network {
         }
     }
 
-    fn ncc_partner_removed(&mut self, n: NodeId, sub: TokenId, ctx: &Ctx) {
-        let Some((rec, exists)) = self.ncc_record(n, sub) else { return };
+    /// One match fewer for `rec`: losing its last match stops an `exists` token and lets a
+    /// `not` token through.
+    fn count_down(&mut self, n: NodeId, rec: TokenId, exists: bool, ctx: &Ctx) {
         let count = &mut self.toks.get_mut(rec).count;
         if *count == 0 {
             return;
