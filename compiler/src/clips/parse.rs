@@ -221,6 +221,7 @@ impl Builder {
         let template = inner.as_rule() == Rule::template_pattern;
         let mut parts = inner.into_inner();
         let relation = self.name(parts.next().expect("grammar: the relation"));
+        self.check_relation(&relation);
         if template {
             let slots = parts
                 .map(|slot| {
@@ -233,6 +234,23 @@ impl Builder {
         } else {
             Pattern::Ordered { relation, fields: parts.map(|c| self.constraint(c)).collect() }
         }
+    }
+
+    /// A relation named like a conditional element is a malformed element (`(not)`,
+    /// `(test ?x)`): reported as what it is (P0701).
+    fn check_relation(&self, relation: &Name) {
+        let what = match relation.text.as_str() {
+            "not" | "exists" | "and" | "or" | "logical" => "one or more conditional elements",
+            "forall" => "two or more conditional elements",
+            "test" => "one function call, like `(test (> ?x 1))`",
+            _ => return,
+        };
+        self.diags.borrow_mut().push(
+            Diagnostic::error("P0701", format!("`({} ...)` needs {what}", relation.text)).primary(
+                relation.span,
+                format!("`{}` is a conditional element, not a relation", relation.text),
+            ),
+        );
     }
 
     fn constraint(&self, node: Node<'_>) -> Constraint {

@@ -9,6 +9,8 @@
 
 (defrule no-arrow (point ?x) (printout t ?x))
 
+(defrule bad-elements (not) (exists) (test ?x) (forall (a)) => (halt))
+
 (deftemplate big (slot n (default 99999999999999999999)))
 
 (defclass POINT (is-a USER) (slot x))
