@@ -6,14 +6,7 @@
 mod support;
 
 fn main() {
-    let n: u64 = match std::env::args().nth(1).map(|a| a.parse()) {
-        None => 100_000,
-        Some(Ok(n)) => n,
-        Some(Err(e)) => {
-            eprintln!("decision_loop [N]: {e}");
-            std::process::exit(2);
-        }
-    };
+    let n: u64 = support::size_arg("decision_loop", 100_000);
     let mut dl = support::decision::DecisionLoop::new();
     let fired: u64 = (0..n).map(|_| dl.cycle().fired).sum();
     println!("{n} cycles, {fired} firings");

@@ -12,14 +12,7 @@ use prodc_ir::{Type, Value};
 use support::{ProgramBuilder, bind, is, v};
 
 fn main() {
-    let n: i64 = match std::env::args().nth(1).map(|a| a.parse()) {
-        None => 1_000_000,
-        Some(Ok(n)) => n,
-        Some(Err(e)) => {
-            eprintln!("join_scale [N]: {e}");
-            std::process::exit(2);
-        }
-    };
+    let n: i64 = support::size_arg("join_scale", 1_000_000);
     let mut pb = ProgramBuilder::new();
     let a = pb.template("a", &[("k", Type::Int), ("v", Type::Int)]);
     let b = pb.template("b", &[("k", Type::Int), ("j", Type::Int)]);

@@ -1,5 +1,5 @@
-//! Miss Manners N (16, 32, 64 or 128 guests) to `halt`, timed: the engine's side of
-//! `rules/bench/vs-clips-engine.sh`. Prints the firings and the run's time (the facts are
+//! Miss Manners N (16, 32, 64 or 128 guests) to `halt`, timed: the engine alone, for the CPU
+//! and callgrind comparisons with CLIPS in docs/benchmarks.md. Prints the firings and the run's time (the facts are
 //! asserted before the clock starts, as CLIPS's `(load-facts)` is outside its `(run)` too;
 //! the script times both whole processes as well).
 
@@ -11,14 +11,7 @@ use std::time::Instant;
 use prodc_engine::NullHost;
 
 fn main() {
-    let n: usize = match std::env::args().nth(1).map(|a| a.parse()) {
-        None => 128,
-        Some(Ok(n)) => n,
-        Some(Err(e)) => {
-            eprintln!("manners [N]: {e}");
-            std::process::exit(2);
-        }
-    };
+    let n: usize = support::size_arg("manners", 128);
     let (_, mut session) = support::manners::session(n);
     let start = Instant::now();
     let outcome = session.run(None, &mut NullHost).expect("runs");

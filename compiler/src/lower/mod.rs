@@ -42,9 +42,7 @@ pub(crate) fn lower_facts(
     items: &[ParsedItem<'_>],
     diags: &mut Vec<Diagnostic>,
 ) -> (Vec<prodc_ir::Fact>, prodc_ir::Symbols) {
-    let mut cx = Lowerer::new(file, diags);
-    cx.program = program.clone();
-    cx.index_program();
+    let mut cx = Lowerer::over(program, file, diags);
     let mut facts = Vec::new();
     for item in items {
         cx.offset = item.offset;
@@ -65,21 +63,11 @@ pub(crate) fn lower_signal(
     kind: SignalKind,
     diags: &mut Vec<Diagnostic>,
 ) -> Option<(SignalId, Vec<Value>, prodc_ir::Symbols)> {
-    let mut cx = Lowerer::new(file, diags);
-    cx.program = program.clone();
-    cx.index_program();
+    let mut cx = Lowerer::over(program, file, diags);
     let mut inner = node.into_inner();
     let name = inner.next().expect("grammar: signal name");
     let signal = cx.signal_ref(&name, kind)?;
-    let mut args: Vec<Value> = cx.program.signal(signal).fields.iter().map(|f| f.default.clone()).collect();
-    if let Some(inits) = inner.next() {
-        for (field, e) in cx.slot_inits(inits, Target::Signal(signal), &mut Scope::constant())? {
-            match e {
-                prodc_ir::Expr::Const(v) => args[field] = v,
-                _ => unreachable!("constant scope yields constants"),
-            }
-        }
-    }
+    let args = cx.constant_values(inner.next(), Target::Signal(signal))?;
     Some((signal, args, cx.program.symbols))
 }
 
@@ -140,7 +128,16 @@ impl<'d> Lowerer<'d> {
         }
     }
 
-    /// Fills the name maps from `self.program` (for lowering facts against a finished program).
+    /// A lowerer over an already lowered program (for facts files and hand-written signals),
+    /// with its names indexed.
+    fn over(program: &Program, file: FileId, diags: &'d mut Vec<Diagnostic>) -> Lowerer<'d> {
+        let mut cx = Lowerer::new(file, diags);
+        cx.program = program.clone();
+        cx.index_program();
+        cx
+    }
+
+    /// Fills the name maps from `self.program`.
     fn index_program(&mut self) {
         fn index<T>(
             names: impl Iterator<Item = (String, Span)>,
@@ -644,20 +641,26 @@ impl<'d> Lowerer<'d> {
         let mut inner = node.into_inner();
         let tname = inner.next().expect("grammar: fact template");
         let template = self.template_ref(&tname)?;
-        let mut slots: Vec<Value> =
-            self.program.template(template).slots.iter().map(|s| s.default.clone()).collect();
-        let inits = self.slot_inits(
-            inner.next().expect("grammar: fact slots"),
-            Target::Template(template),
-            &mut Scope::constant(),
-        )?;
-        for (slot, e) in inits {
-            match e {
-                prodc_ir::Expr::Const(v) => slots[slot] = v,
-                _ => unreachable!("constant scope yields constants"),
+        let slots = self.constant_values(inner.next(), Target::Template(template))?;
+        Some(prodc_ir::Fact { template, slots, span })
+    }
+
+    /// Every slot or field of `target`: the constants `inits` gives (`{ name: value, ... }`),
+    /// defaults for the rest.
+    fn constant_values(&mut self, inits: Option<Node<'_>>, target: Target) -> Option<Vec<Value>> {
+        let mut values: Vec<Value> = match target {
+            Target::Template(t) => self.program.template(t).slots.iter().map(|s| s.default.clone()).collect(),
+            Target::Signal(s) => self.program.signal(s).fields.iter().map(|f| f.default.clone()).collect(),
+        };
+        if let Some(inits) = inits {
+            for (i, e) in self.slot_inits(inits, target, &mut Scope::constant())? {
+                match e {
+                    prodc_ir::Expr::Const(v) => values[i] = v,
+                    _ => unreachable!("constant scope yields constants"),
+                }
             }
         }
-        Some(prodc_ir::Fact { template, slots, span })
+        Some(values)
     }
 }
 

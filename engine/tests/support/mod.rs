@@ -11,6 +11,22 @@ pub mod naive;
 
 use std::sync::Arc;
 
+/// An example's one optional argument (a size or a count), or `default`; a bad one ends the
+/// process with a usage line (`name [N]: why`) and exit status 2.
+pub fn size_arg<T: std::str::FromStr>(name: &str, default: T) -> T
+where
+    T::Err: std::fmt::Display,
+{
+    match std::env::args().nth(1).map(|a| a.parse::<T>()) {
+        None => default,
+        Some(Ok(n)) => n,
+        Some(Err(e)) => {
+            eprintln!("{name} [N]: {e}");
+            std::process::exit(2);
+        }
+    }
+}
+
 use prodc_ir::{
     Action, BinOp, CmpOp, Condition, Constraint, Expr, FieldDef, HostFn, Pattern, Program, Rule, RuleId,
     SlotDef, Span, TemplateId, Type, Value, VarDef, VarId,
