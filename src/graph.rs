@@ -65,6 +65,16 @@ pub fn action_words(program: &Program, task: Option<&Task>, action: &Action) -> 
         Action::Call { func, .. } => format!("call {}", program.functions[func.index()].name),
         Action::Print { .. } => "print".to_string(),
         Action::Halt => "halt".to_string(),
+        Action::Bind { .. } => "bind".to_string(),
+        Action::SetGlobal { global, .. } => format!("bind ?*{}*", program.globals[global.index()].name),
+        Action::If { .. } => "if".to_string(),
+        Action::While { .. } => "while".to_string(),
+        Action::ForEach { .. } => "foreach".to_string(),
+        Action::Break => "break".to_string(),
+        Action::Return(_) => "return".to_string(),
+        Action::CallProc { proc, .. } => format!("call {}", program.procedures[proc.index()].name),
+        Action::Write { router, .. } => format!("printout {router}"),
+        Action::Duplicate { .. } => "duplicate".to_string(),
     }
 }
 

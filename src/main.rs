@@ -3,6 +3,7 @@
 //! Exit codes (as ripgrep): 0 success (warnings allowed), 1 errors in the input, 2 usage or I/O
 //! errors. All I/O of the project's libraries happens here.
 
+mod clips_run;
 mod diagnostics;
 mod graph;
 mod mission_run;
@@ -106,6 +107,8 @@ enum Command {
         #[arg(long)]
         limit: Option<u64>,
     },
+    /// Execute a CLIPS batch file, printing what CLIPS 6.30 prints (`clips -f2 FILE`).
+    Batch { file: PathBuf },
     /// The Supervisor's console: start the system (against the simulated robot) and query,
     /// send data to, terminate and start tasks, advancing simulated time by command.
     /// Commands come from `--script` or standard input; `help` lists them.
@@ -186,6 +189,7 @@ fn main() -> ExitCode {
             };
             run(&file, facts.as_deref(), &options, &mission)
         }
+        Command::Batch { file } => clips_batch(&file),
         Command::Supervise { file, seed, script, trace } => {
             supervise(&file, seed, script.as_ref(), trace.as_ref())
         }
@@ -313,6 +317,9 @@ fn run(
     options: &RunOptions,
     mission: &mission_run::MissionRun<'_>,
 ) -> Result<(), Failure> {
+    if path.extension().is_some_and(|e| e == "clp") {
+        return clips_program(path, options.watch.contains(&rules_run::WatchItem::Rules));
+    }
     let mut sources = Sources::default();
     let program = load_into(path, &mut sources)?;
     if facts.is_some() || program.tasks.is_empty() {
@@ -328,6 +335,27 @@ fn run(
             Err(Failure::Input)
         }
     }
+}
+
+/// The shell's output goes out as it is; any error makes the exit status 1.
+fn clips_finish(shell: clips_run::Shell) -> Result<(), Failure> {
+    print!("{}", shell.out);
+    eprint!("{}", shell.err);
+    if shell.failed { Err(Failure::Input) } else { Ok(()) }
+}
+
+/// `prodc batch FILE.bat`: paths inside are relative to the working directory, as in CLIPS.
+fn clips_batch(path: &std::path::Path) -> Result<(), Failure> {
+    let mut shell = clips_run::Shell::new(PathBuf::new());
+    shell.batch(path);
+    clips_finish(shell)
+}
+
+/// `prodc run FILE.clp`: load, reset, run.
+fn clips_program(path: &std::path::Path, watch_rules: bool) -> Result<(), Failure> {
+    let mut shell = clips_run::Shell::new(PathBuf::new());
+    shell.run_program(path, watch_rules);
+    clips_finish(shell)
 }
 
 fn run_rules(

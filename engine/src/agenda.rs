@@ -134,6 +134,11 @@ impl<T: Ord + Copy> Default for Agenda<T> {
 }
 
 impl<T: Ord + Copy> Agenda<T> {
+    /// How many live entries there are.
+    pub fn len(&self) -> usize {
+        self.live
+    }
+
     pub fn insert(&mut self, key: AgendaKey, id: T) {
         self.heap.push(Reverse(Entry { key, id }));
         self.live += 1;

@@ -217,6 +217,7 @@ mod tests {
                 slot("state", Type::Enum(prodc_ir::EnumId(0)), Value::Enum(prodc_ir::EnumId(0), 0)),
                 slot("w", Type::Float, Value::Float(0.0)),
             ],
+            views: Vec::new(),
             span: Span::default(),
         });
         p

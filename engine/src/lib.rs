@@ -142,19 +142,57 @@ pub struct Session {
 
 /// Inline for rules of up to 8 variables: firing allocates nothing for them.
 type VarValues = smallvec::SmallVec<[Option<Value>; 8]>;
+type FactVars = smallvec::SmallVec<[Option<FactId>; 8]>;
 
-/// A rule's variables, captured when it fires (CLIPS binds variables at the start of the RHS).
-struct RhsEnv {
+/// The variables of a running rule or procedure (CLIPS binds a rule's variables at the start
+/// of its RHS; `bind` changes them there).
+struct Frame {
     values: VarValues,
+    fact_vars: FactVars,
     fns: Rc<Functions>,
 }
 
-impl Env for RhsEnv {
+impl Env for Frame {
     fn var(&self, var: VarId) -> Result<Value, EvalError> {
         self.values.get(var.index()).cloned().flatten().ok_or(EvalError::Unavailable("unbound variables"))
     }
-    fn call(&self, func: FnId, args: &[Value]) -> Result<Value, EvalError> {
-        self.fns.call(func, args)
+    fn outer(&self) -> Option<&dyn Env> {
+        Some(&*self.fns)
+    }
+}
+
+/// What a list of actions ends with.
+enum Flow {
+    Next,
+    Break,
+    Return(Option<Value>),
+}
+
+/// The firing that runs actions: for error messages, logical support and `halt`.
+struct Firing {
+    rule: Arc<Rule>,
+    token: TokenId,
+    serial: u64,
+    halted: bool,
+    /// Procedure calls in progress (a bound on recursion).
+    depth: u32,
+}
+
+/// How deep procedures may recurse before the firing fails (CLIPS would exhaust its stack).
+const MAX_CALL_DEPTH: u32 = 2_000;
+
+impl Firing {
+    fn eval_err(&self, error: EvalError) -> EngineError {
+        EngineError::Eval { rule: self.rule.name.clone(), error }
+    }
+    fn action_err(&self, message: String) -> EngineError {
+        EngineError::Action { rule: self.rule.name.clone(), message }
+    }
+    fn slot_err(&self, e: Result<EvalError, String>) -> EngineError {
+        match e {
+            Ok(error) => self.eval_err(error),
+            Err(message) => self.action_err(message),
+        }
     }
 }
 
@@ -163,7 +201,7 @@ fn type_ok(ty: Type, v: &Value, program: &Program) -> bool {
         (Type::Enum(e), Value::Enum(f, variant)) => {
             e == *f && program.enums.get(e.index()).is_some_and(|d| (*variant as usize) < d.variants.len())
         }
-        _ => v.ty() == ty,
+        _ => ty.admits(v),
     }
 }
 
@@ -188,23 +226,52 @@ impl Session {
     }
 
     fn with_rules(program: Arc<Program>, ids: &[RuleId]) -> Result<Session, EngineError> {
-        let names = program.functions.iter().map(|f| f.name.clone()).collect();
         let mut s = Session {
             program: program.clone(),
             net: Network::new(),
             facts: FactStore::default(),
-            fns: Rc::new(Functions { by_id: Default::default(), names }),
+            fns: Rc::new(Functions::new(program.clone())),
             rules: (0..program.rules.len()).map(|_| None).collect(),
             fired: 0,
             watch: Watch::default(),
             trace: Vec::new(),
             in_firing: false,
         };
+        s.reset_globals()?;
         for &id in ids {
             let rule = Arc::new(program.rules[id.index()].clone());
             s.install(id, rule)?;
         }
         Ok(s)
+    }
+
+    /// Sets every global to its initial value, in order (an initializer may read the globals
+    /// before it).
+    fn reset_globals(&mut self) -> Result<(), EngineError> {
+        self.fns.globals.borrow_mut().clear();
+        for g in &self.program.globals {
+            let v = eval::eval(&g.init, &*self.fns)
+                .map_err(|error| EngineError::Eval { rule: format!("?*{}*", g.name), error })?;
+            self.fns.globals.borrow_mut().push(v);
+        }
+        Ok(())
+    }
+
+    /// Carries over what expressions keep between calls (globals, the `gensym` counter, the
+    /// random generator) from a session of an earlier version of the same program.
+    pub fn take_state_from(&mut self, other: &Session) {
+        let theirs = other.fns.globals.borrow();
+        let mut ours = self.fns.globals.borrow_mut();
+        for (o, t) in ours.iter_mut().zip(theirs.iter()) {
+            *o = t.clone();
+        }
+        self.fns.gensym.set(other.fns.gensym.get());
+        *self.fns.rng.borrow_mut() = other.fns.rng.borrow().clone();
+    }
+
+    /// A global's current value.
+    pub fn global(&self, id: prodc_ir::GlobalId) -> Option<Value> {
+        self.fns.globals.borrow().get(id.index()).cloned()
     }
 
     fn install(&mut self, id: RuleId, rule: Arc<Rule>) -> Result<(), EngineError> {
@@ -233,6 +300,7 @@ impl Session {
         let ctx = Ctx { facts: &self.facts, fns: &self.fns };
         self.net.clear(&ctx);
         self.flush_activations();
+        self.reset_globals()?;
         let program = self.program.clone();
         for f in &program.facts {
             self.validate(f.template, &f.slots)?;
@@ -360,6 +428,13 @@ impl Session {
         })
     }
 
+    fn views(&self, template: TemplateId, slots: &[Value]) -> Vec<Value> {
+        match self.program.templates.get(template.index()) {
+            Some(t) if !t.views.is_empty() => t.view_values(slots),
+            _ => Vec::new(),
+        }
+    }
+
     /// Asserts (or finds the duplicate of) a fact; `logical` is the supporting activation.
     fn assert_fact(&mut self, template: TemplateId, slots: Vec<Value>, logical: Option<u64>) -> FactId {
         if let Some(dup) = self.facts.find_duplicate(template, &slots) {
@@ -376,7 +451,8 @@ impl Session {
             return dup;
         }
         self.net.stamp += 1;
-        let id = self.facts.add(template, slots, logical.is_none());
+        let views = self.views(template, &slots);
+        let id = self.facts.add(template, slots, views, logical.is_none());
         if let Some(serial) = logical {
             if let Some(e) = self.facts.get_mut(id) {
                 e.support = 1;
@@ -419,15 +495,18 @@ impl Session {
             return dup;
         }
         let old_tag = entry.fact.time_tag;
+        let tracing = self.watch.facts || (self.watch.rules && self.in_firing);
+        let old_slots = if tracing { entry.fact.slots.clone() } else { Vec::new() };
         self.net.stamp += 1;
         let ctx = Ctx { facts: &self.facts, fns: &self.fns };
         self.net.remove_fact(id, &ctx);
-        self.facts.update(id, slots);
+        let views = self.views(template, &slots);
+        self.facts.update(id, slots, views);
         let ctx = Ctx { facts: &self.facts, fns: &self.fns };
         self.net.add_fact(id, &ctx);
-        if self.watch.facts || (self.watch.rules && self.in_firing) {
+        if tracing {
             let fact = self.view(id).expect("live");
-            self.trace.push(TraceEvent::Modify { fact, old_tag, in_firing: self.in_firing });
+            self.trace.push(TraceEvent::Modify { fact, old_tag, old_slots, in_firing: self.in_firing });
         }
         self.flush_activations();
         id
@@ -544,6 +623,41 @@ impl Session {
                 tags: tok.iter().map(|&f| self.facts.tag(f)).collect(),
             })
             .collect()
+    }
+
+    /// How many activations are on the agenda.
+    pub fn agenda_len(&self) -> usize {
+        self.net.agenda_len()
+    }
+
+    /// Runs actions outside any rule, as a rule without facts would (a CLIPS command at the
+    /// top level): `vars` variables, all unbound at first.
+    pub fn exec_actions(
+        &mut self,
+        actions: &[Action],
+        vars: &[prodc_ir::VarDef],
+        host: &mut dyn Host,
+    ) -> Result<bool, EngineError> {
+        let rule = Arc::new(Rule {
+            name: "top level".into(),
+            doc: None,
+            salience: 0,
+            task: None,
+            table: None,
+            vars: vars.to_vec(),
+            conditions: Vec::new(),
+            actions: actions.to_vec(),
+            span: prodc_ir::Span::default(),
+        });
+        let mut frame = Frame {
+            values: smallvec::smallvec![None; vars.len()],
+            fact_vars: smallvec::smallvec![None; vars.len()],
+            fns: self.fns.clone(),
+        };
+        let mut firing = Firing { rule, token: TokenId::NONE, serial: 0, halted: false, depth: 0 };
+        let result = self.exec(actions, &mut frame, &mut firing, host);
+        self.in_firing = false;
+        result.map(|_| firing.halted)
     }
 
     /// Every (rule, token) that matches now, fired or not, sorted: the conflict set without
@@ -684,14 +798,13 @@ impl Session {
         };
         let rule = entry.rule.clone();
         let mut values: VarValues = smallvec::smallvec![None; rule.vars.len()];
-        let mut fact_vars: smallvec::SmallVec<[Option<FactId>; 8]> =
-            smallvec::smallvec![None; rule.vars.len()];
+        let mut fact_vars: FactVars = smallvec::smallvec![None; rule.vars.len()];
         for (v, loc) in entry.net.locs.iter().enumerate() {
             let Some(Loc { pos, slot }) = *loc else { continue };
             let Some(&fid) = tok.get(pos as usize) else { continue };
             match slot {
                 None => fact_vars[v] = Some(fid),
-                Some(s) => values[v] = self.facts.fact(fid).and_then(|f| f.slots.get(s.index()).cloned()),
+                Some(s) => values[v] = self.facts.fact(fid).and_then(|f| f.slot(s).cloned()),
             }
         }
         if self.watch.rules {
@@ -699,91 +812,233 @@ impl Session {
             self.trace.push(TraceEvent::Fire { cycle: self.fired, rule: rule.name.clone(), facts });
         }
         self.in_firing = true;
-        let env = RhsEnv { values, fns: self.fns.clone() };
-        let eval_err = |error: EvalError| EngineError::Eval { rule: rule.name.clone(), error };
-        let action_err = |message: String| EngineError::Action { rule: rule.name.clone(), message };
-        let mut halted = false;
-        for action in &rule.actions {
-            match action {
-                Action::Insert { template, slots, logical } => {
-                    let values = self.slot_values(*template, slots, &env).map_err(|e| match e {
-                        Ok(error) => eval_err(error),
-                        Err(message) => action_err(message),
-                    })?;
-                    if *logical {
-                        // Support that is already gone (the RHS retracted one of its facts)
-                        // supports nothing.
-                        if self.net.activation_alive(token, serial) {
-                            self.assert_fact(*template, values, Some(serial));
-                        }
-                    } else {
-                        self.assert_fact(*template, values, None);
+        let mut frame = Frame { values, fact_vars, fns: self.fns.clone() };
+        let mut firing = Firing { rule: rule.clone(), token, serial, halted: false, depth: 0 };
+        self.exec(&rule.actions, &mut frame, &mut firing, host)?;
+        Ok(firing.halted)
+    }
+
+    /// Runs actions in order; truth maintenance and matching errors are settled after each.
+    fn exec(
+        &mut self,
+        actions: &[Action],
+        frame: &mut Frame,
+        firing: &mut Firing,
+        host: &mut dyn Host,
+    ) -> Result<Flow, EngineError> {
+        for action in actions {
+            let flow = self.exec_one(action, frame, firing, host)?;
+            self.after_change()?;
+            if !matches!(flow, Flow::Next) {
+                return Ok(flow);
+            }
+        }
+        Ok(Flow::Next)
+    }
+
+    fn exec_one(
+        &mut self,
+        action: &Action,
+        frame: &mut Frame,
+        firing: &mut Firing,
+        host: &mut dyn Host,
+    ) -> Result<Flow, EngineError> {
+        let eval = |e: &Expr, frame: &Frame| eval::eval(e, frame);
+        match action {
+            Action::Insert { template, slots, logical } => {
+                let values = self.slot_values(*template, slots, frame).map_err(|e| firing.slot_err(e))?;
+                if *logical {
+                    // Support that is already gone (the RHS retracted one of its facts)
+                    // supports nothing.
+                    if self.net.activation_alive(firing.token, firing.serial) {
+                        self.assert_fact(*template, values, Some(firing.serial));
+                    }
+                } else {
+                    self.assert_fact(*template, values, None);
+                }
+            }
+            Action::Modify { fact, slots } => {
+                let id = self.fact_var(&frame.fact_vars, *fact, &firing.rule)?;
+                let changes = self.changes(slots, frame).map_err(|e| firing.eval_err(e))?;
+                let new = self.changed_slots(id, &changes).map_err(|e| firing.action_err(e.to_string()))?;
+                self.modify_fact(id, new);
+            }
+            Action::Duplicate { fact, slots } => {
+                let id = self.fact_var(&frame.fact_vars, *fact, &firing.rule)?;
+                let changes = self.changes(slots, frame).map_err(|e| firing.eval_err(e))?;
+                let new = self.changed_slots(id, &changes).map_err(|e| firing.action_err(e.to_string()))?;
+                let template = self.facts.fact(id).map(|f| f.template).expect("checked live");
+                self.assert_fact(template, new, None);
+            }
+            Action::Retract { fact } => {
+                let id = self.fact_var(&frame.fact_vars, *fact, &firing.rule)?;
+                self.retract_fact(id);
+            }
+            Action::Rewrite { template, slots } => {
+                let changes = self.changes(slots, frame).map_err(|e| firing.eval_err(e))?;
+                self.rewrite_fact(*template, &changes).map_err(|e| firing.action_err(e.to_string()))?;
+            }
+            Action::Send { signal, to, args } => {
+                let args = self.signal_args(*signal, args, frame).map_err(|e| firing.slot_err(e))?;
+                self.effect(Effect::Send { signal: *signal, to: *to, args }, host, &firing.rule)?;
+            }
+            Action::Ack { signal, args } => {
+                let args = self.signal_args(*signal, args, frame).map_err(|e| firing.slot_err(e))?;
+                self.effect(Effect::Ack { signal: *signal, args }, host, &firing.rule)?;
+            }
+            Action::Post { signal, args } => {
+                let args = self.signal_args(*signal, args, frame).map_err(|e| firing.slot_err(e))?;
+                self.effect(Effect::Post { signal: *signal, args }, host, &firing.rule)?;
+            }
+            Action::Set { var, value } => {
+                let value = eval(value, frame).map_err(|e| firing.eval_err(e))?;
+                self.effect(Effect::Set { var: *var, value }, host, &firing.rule)?;
+            }
+            Action::Call { func, args } => {
+                let args = self.values(args, frame).map_err(|e| firing.eval_err(e))?;
+                self.effect(Effect::Call { func: *func, args }, host, &firing.rule)?;
+            }
+            Action::Print { parts } => {
+                let mut text = String::new();
+                for p in parts {
+                    match eval(p, frame).map_err(|e| firing.eval_err(e))? {
+                        Value::Str(s) => text.push_str(&s),
+                        v => text.push_str(&v.display(&*self.program).to_string()),
                     }
                 }
-                Action::Modify { fact, slots } => {
-                    let id = self.fact_var(&fact_vars, *fact, &rule)?;
-                    let changes = self.changes(slots, &env).map_err(eval_err)?;
-                    let new = self.changed_slots(id, &changes).map_err(|e| action_err(e.to_string()))?;
-                    self.modify_fact(id, new);
+                self.effect(Effect::Print(text), host, &firing.rule)?;
+            }
+            Action::Write { router, parts } => {
+                let parts = self.values(parts, frame).map_err(|e| firing.eval_err(e))?;
+                self.effect(Effect::Write { router: router.clone(), parts }, host, &firing.rule)?;
+            }
+            Action::Halt => {
+                firing.halted = true;
+                if self.watch.rules {
+                    self.trace.push(TraceEvent::Halt);
                 }
-                Action::Retract { fact } => {
-                    let id = self.fact_var(&fact_vars, *fact, &rule)?;
-                    self.retract_fact(id);
+            }
+            Action::Bind { var, value } => {
+                let value = eval(value, frame).map_err(|e| firing.eval_err(e))?;
+                let slot = frame
+                    .values
+                    .get_mut(var.index())
+                    .ok_or_else(|| firing.action_err(format!("variable #{} is not declared", var.0)))?;
+                *slot = Some(value);
+            }
+            Action::SetGlobal { global, value } => {
+                let value = eval(value, frame).map_err(|e| firing.eval_err(e))?;
+                let mut globals = self.fns.globals.borrow_mut();
+                let slot = globals
+                    .get_mut(global.index())
+                    .ok_or_else(|| firing.action_err(format!("global #{} is not declared", global.0)))?;
+                *slot = value;
+            }
+            Action::If { cond, then, otherwise } => {
+                let holds = eval::eval_bool(cond, frame).map_err(|e| firing.eval_err(e))?;
+                return self.exec(if holds { then } else { otherwise }, frame, firing, host);
+            }
+            Action::While { pre, cond, body } => loop {
+                if let flow @ (Flow::Return(_) | Flow::Break) = self.exec(pre, frame, firing, host)? {
+                    return Ok(if let Flow::Return(v) = flow { Flow::Return(v) } else { Flow::Next });
                 }
-                Action::Rewrite { template, slots } => {
-                    let changes = self.changes(slots, &env).map_err(eval_err)?;
-                    self.rewrite_fact(*template, &changes).map_err(|e| action_err(e.to_string()))?;
+                if !eval::eval_bool(cond, frame).map_err(|e| firing.eval_err(e))? {
+                    break;
                 }
-                Action::Send { signal, to, args } => {
-                    let args = self
-                        .signal_args(*signal, args, &env)
-                        .map_err(|e| e.map_or_else(action_err, eval_err))?;
-                    self.effect(Effect::Send { signal: *signal, to: *to, args }, host, &rule)?;
+                match self.exec(body, frame, firing, host)? {
+                    Flow::Next => {}
+                    Flow::Break => break,
+                    flow @ Flow::Return(_) => return Ok(flow),
                 }
-                Action::Ack { signal, args } => {
-                    let args = self
-                        .signal_args(*signal, args, &env)
-                        .map_err(|e| e.map_or_else(action_err, eval_err))?;
-                    self.effect(Effect::Ack { signal: *signal, args }, host, &rule)?;
-                }
-                Action::Post { signal, args } => {
-                    let args = self
-                        .signal_args(*signal, args, &env)
-                        .map_err(|e| e.map_or_else(action_err, eval_err))?;
-                    self.effect(Effect::Post { signal: *signal, args }, host, &rule)?;
-                }
-                Action::Set { var, value } => {
-                    let value = eval::eval(value, &env).map_err(eval_err)?;
-                    self.effect(Effect::Set { var: *var, value }, host, &rule)?;
-                }
-                Action::Call { func, args } => {
-                    let args = args
-                        .iter()
-                        .map(|a| eval::eval(a, &env))
-                        .collect::<Result<Vec<_>, _>>()
-                        .map_err(eval_err)?;
-                    self.effect(Effect::Call { func: *func, args }, host, &rule)?;
-                }
-                Action::Print { parts } => {
-                    let mut text = String::new();
-                    for p in parts {
-                        match eval::eval(p, &env).map_err(eval_err)? {
-                            Value::Str(s) => text.push_str(&s),
-                            v => text.push_str(&v.display(&*self.program).to_string()),
-                        }
+            },
+            Action::ForEach { var, index, list, body } => {
+                let items = match eval(list, frame).map_err(|e| firing.eval_err(e))? {
+                    Value::Multi(items) => items,
+                    _ => return Err(firing.eval_err(EvalError::Type("progn$ over a non-multifield"))),
+                };
+                for (i, item) in items.iter().enumerate() {
+                    frame.values[var.index()] = Some(item.clone());
+                    if let Some(ix) = index {
+                        frame.values[ix.index()] = Some(Value::Int(i as i64 + 1));
                     }
-                    self.effect(Effect::Print(text), host, &rule)?;
-                }
-                Action::Halt => {
-                    halted = true;
-                    if self.watch.rules {
-                        self.trace.push(TraceEvent::Halt);
+                    match self.exec(body, frame, firing, host)? {
+                        Flow::Next => {}
+                        Flow::Break => break,
+                        flow @ Flow::Return(_) => return Ok(flow),
                     }
                 }
             }
-            self.after_change()?;
+            Action::Break => return Ok(Flow::Break),
+            Action::Return(value) => {
+                let value =
+                    value.as_ref().map(|e| eval(e, frame)).transpose().map_err(|e| firing.eval_err(e))?;
+                return Ok(Flow::Return(value));
+            }
+            Action::CallProc { proc, args, result } => {
+                let args = self.values(args, frame).map_err(|e| firing.eval_err(e))?;
+                let value = self.call_proc(*proc, args, firing, host)?;
+                if let Some(var) = result {
+                    frame.values[var.index()] = Some(value);
+                }
+            }
         }
-        Ok(halted)
+        Ok(Flow::Next)
+    }
+
+    /// Runs a procedure in a frame of its own; its value is what it returns, else `FALSE`.
+    fn call_proc(
+        &mut self,
+        id: prodc_ir::ProcId,
+        mut args: Vec<Value>,
+        firing: &mut Firing,
+        host: &mut dyn Host,
+    ) -> Result<Value, EngineError> {
+        let program = self.program.clone();
+        let proc = program
+            .procedures
+            .get(id.index())
+            .ok_or_else(|| firing.action_err(format!("unknown procedure #{}", id.0)))?;
+        let params = proc.params as usize;
+        if args.len() < params || (proc.rest.is_none() && args.len() > params) {
+            return Err(firing.action_err(format!(
+                "function `{}` expects {}{} argument(s), got {}",
+                proc.name,
+                if proc.rest.is_some() { "at least " } else { "" },
+                params,
+                args.len()
+            )));
+        }
+        if firing.depth >= MAX_CALL_DEPTH {
+            return Err(firing.action_err(format!("function `{}` recursed too deep", proc.name)));
+        }
+        let mut values: VarValues = smallvec::smallvec![None; proc.vars.len()];
+        if let Some(rest) = proc.rest {
+            // CLIPS spreads multifield arguments into the wildcard parameter's list.
+            let mut items = Vec::new();
+            for v in args.split_off(params) {
+                match v {
+                    Value::Multi(more) => items.extend(more.iter().cloned()),
+                    v => items.push(v),
+                }
+            }
+            values[rest.index()] = Some(Value::Multi(items.into()));
+        }
+        for (i, v) in args.into_iter().enumerate() {
+            values[i] = Some(v);
+        }
+        let mut frame = Frame { values, fact_vars: FactVars::new(), fns: self.fns.clone() };
+        firing.depth += 1;
+        let flow = self.exec(&proc.body, &mut frame, firing, host);
+        firing.depth -= 1;
+        // Without a value to return, a function gives CLIPS's "void", which prints as nothing.
+        Ok(match flow? {
+            Flow::Return(Some(v)) => v,
+            _ => Value::Str(Arc::from("")),
+        })
+    }
+
+    fn values(&self, exprs: &[Expr], frame: &Frame) -> Result<Vec<Value>, EvalError> {
+        exprs.iter().map(|e| eval::eval(e, frame)).collect()
     }
 
     fn fact_var(&self, fact_vars: &[Option<FactId>], var: VarId, rule: &Rule) -> Result<FactId, EngineError> {
@@ -803,7 +1058,7 @@ impl Session {
         Ok(id)
     }
 
-    fn changes(&self, slots: &[(SlotId, Expr)], env: &RhsEnv) -> Result<Vec<(SlotId, Value)>, EvalError> {
+    fn changes(&self, slots: &[(SlotId, Expr)], env: &Frame) -> Result<Vec<(SlotId, Value)>, EvalError> {
         slots.iter().map(|(s, e)| Ok((*s, eval::eval(e, env)?))).collect()
     }
 
@@ -813,7 +1068,7 @@ impl Session {
         &self,
         template: TemplateId,
         slots: &[(SlotId, Expr)],
-        env: &RhsEnv,
+        env: &Frame,
     ) -> Result<Vec<Value>, Result<EvalError, String>> {
         let t = self.template(template).map_err(|e| Err(e.to_string()))?;
         let mut values: Vec<Value> = t.slots.iter().map(|s| s.default.clone()).collect();
@@ -833,7 +1088,7 @@ impl Session {
         &self,
         signal: SignalId,
         args: &[(FieldId, Expr)],
-        env: &RhsEnv,
+        env: &Frame,
     ) -> Result<Vec<Value>, Result<EvalError, String>> {
         let sig = self
             .program

@@ -9,9 +9,13 @@
 //! children and each fact the join tokens it ends, so a retraction deletes exactly the
 //! subtrees of the fact's tokens, with no token recomputed and none looked up by hashing.
 
+use std::cell::{Cell, RefCell};
 use std::cmp::Reverse;
 use std::collections::{BTreeMap, BTreeSet};
 use std::rc::Rc;
+use std::sync::Arc;
+
+use prodc_ir::funcs::GlibcRandom;
 
 use smallvec::SmallVec;
 
@@ -36,6 +40,11 @@ pub(crate) type Tok = SmallVec<[FactId; 8]>;
 #[derive(Clone, Copy, Debug, PartialEq, Eq, PartialOrd, Ord, Hash)]
 pub(crate) struct TokenId(u32);
 
+impl TokenId {
+    /// No token: what actions run outside a rule carry (nothing supports their facts).
+    pub const NONE: TokenId = TokenId(NIL);
+}
+
 /// "No token" in the arena's links.
 const NIL: u32 = u32::MAX;
 
@@ -45,13 +54,61 @@ const ROOT_TOKEN: TokenId = TokenId(0);
 /// Host functions callable from expressions, by the program's function id.
 pub(crate) type HostFnBox = Rc<dyn Fn(&[Value]) -> Result<Value, String>>;
 
-#[derive(Default, Clone)]
+/// What expressions reach besides variables: host functions, the program's symbols, and the
+/// session's globals, `gensym` counter and random generator (interior state: expressions are
+/// evaluated through `&self`, also while matching).
+#[derive(Clone)]
 pub(crate) struct Functions {
     pub by_id: BTreeMap<FnId, HostFnBox>,
     pub names: Vec<String>,
+    pub program: Arc<Program>,
+    pub globals: RefCell<Vec<Value>>,
+    pub gensym: Cell<u64>,
+    pub rng: RefCell<GlibcRandom>,
+}
+
+impl Env for Functions {
+    fn var(&self, _: VarId) -> Result<Value, EvalError> {
+        Err(EvalError::Unavailable("variables"))
+    }
+    fn call(&self, func: FnId, args: &[Value]) -> Result<Value, EvalError> {
+        Functions::call(self, func, args)
+    }
+    fn symbols(&self) -> Result<&prodc_ir::Symbols, EvalError> {
+        Ok(&self.program.symbols)
+    }
+    fn global(&self, global: prodc_ir::GlobalId) -> Result<Value, EvalError> {
+        self.globals.borrow().get(global.index()).cloned().ok_or(EvalError::Unavailable("undefined globals"))
+    }
+    fn gensym(&self) -> Result<u64, EvalError> {
+        self.gensym.set(self.gensym.get() + 1);
+        Ok(self.gensym.get())
+    }
+    fn random(&self) -> Result<i64, EvalError> {
+        Ok(self.rng.borrow_mut().next_number())
+    }
+    fn seed(&self, seed: i64) -> Result<(), EvalError> {
+        *self.rng.borrow_mut() = GlibcRandom::new(seed as u32);
+        Ok(())
+    }
+    fn set_gensym(&self, next: u64) -> Result<(), EvalError> {
+        self.gensym.set(next.saturating_sub(1));
+        Ok(())
+    }
 }
 
 impl Functions {
+    pub fn new(program: Arc<Program>) -> Functions {
+        Functions {
+            by_id: BTreeMap::new(),
+            names: program.functions.iter().map(|f| f.name.clone()).collect(),
+            program,
+            globals: RefCell::new(Vec::new()),
+            gensym: Cell::new(0),
+            rng: RefCell::new(GlibcRandom::new(1)),
+        }
+    }
+
     pub fn call(&self, func: FnId, args: &[Value]) -> Result<Value, EvalError> {
         match self.by_id.get(&func) {
             Some(f) => f(args).map_err(EvalError::Host),
@@ -143,15 +200,27 @@ struct AlphaTest {
     slot: SlotId,
     op: CmpOp,
     rhs: AlphaRhs,
+    /// Equality by identity (an untyped CLIPS slot: `1` is not `1.0`).
+    exact: bool,
+}
+
+/// A slot's value against a test's: `exact` equality is by identity, as CLIPS's `eq`; the
+/// typed language's compares numbers across int and float.
+fn compare_slot(op: CmpOp, lhs: &Value, rhs: &Value, exact: bool) -> Result<bool, EvalError> {
+    match op {
+        CmpOp::Eq if exact => Ok(lhs == rhs),
+        CmpOp::Ne if exact => Ok(lhs != rhs),
+        _ => eval::compare(op, lhs, rhs),
+    }
 }
 
 /// One alpha test on a fact: `None` if the fact lacks the slot, else the comparison's outcome.
 fn alpha_test(t: &AlphaTest, fact: &Fact, ctx: &Ctx) -> Option<Result<bool, EvalError>> {
-    let lhs = fact.slots.get(t.slot.index())?;
+    let lhs = fact.slot(t.slot)?;
     Some(match &t.rhs {
-        AlphaRhs::Const(v) => eval::compare(t.op, lhs, v),
+        AlphaRhs::Const(v) => compare_slot(t.op, lhs, v, t.exact),
         AlphaRhs::Intra(e) => {
-            eval::eval(e, &FactEnv { ctx, fact }).and_then(|rhs| eval::compare(t.op, lhs, &rhs))
+            eval::eval(e, &FactEnv { ctx, fact }).and_then(|rhs| compare_slot(t.op, lhs, &rhs, t.exact))
         }
     })
 }
@@ -183,6 +252,8 @@ struct BetaTest {
     slot: SlotId,
     op: CmpOp,
     rhs: Expr,
+    /// Equality by identity (an untyped CLIPS slot: `1` is not `1.0`).
+    exact: bool,
 }
 
 struct JoinData {
@@ -545,10 +616,10 @@ impl Env for MatchEnv<'_> {
         };
         let slot = loc.slot.ok_or(EvalError::Unavailable("values of fact variables"))?;
         let fact = self.ctx.facts.fact(fact).ok_or(EvalError::Unavailable("retracted facts"))?;
-        fact.slots.get(slot.index()).cloned().ok_or(EvalError::Type("slot out of range"))
+        fact.slot(slot).cloned().ok_or(EvalError::Type("slot out of range"))
     }
-    fn call(&self, func: FnId, args: &[Value]) -> Result<Value, EvalError> {
-        self.ctx.fns.call(func, args)
+    fn outer(&self) -> Option<&dyn Env> {
+        Some(self.ctx.fns)
     }
 }
 
@@ -559,10 +630,10 @@ struct FactEnv<'a> {
 
 impl Env for FactEnv<'_> {
     fn var(&self, var: VarId) -> Result<Value, EvalError> {
-        self.fact.slots.get(var.index()).cloned().ok_or(EvalError::Type("slot out of range"))
+        self.fact.slot(SlotId(var.0)).cloned().ok_or(EvalError::Type("slot out of range"))
     }
-    fn call(&self, func: FnId, args: &[Value]) -> Result<Value, EvalError> {
-        self.ctx.fns.call(func, args)
+    fn outer(&self) -> Option<&dyn Env> {
+        Some(self.ctx.fns)
     }
 }
 
@@ -573,9 +644,9 @@ fn run_beta_tests(j: &JoinData, tok: &[FactId], fact: FactId, ctx: &Ctx) -> Resu
     let Some(f) = ctx.facts.fact(fact) else { return Ok(false) };
     let env = MatchEnv { ctx, tok, extra: Some(fact), locs: &j.locs };
     for t in &j.tests {
-        let Some(lhs) = f.slots.get(t.slot.index()) else { return Ok(false) };
+        let Some(lhs) = f.slot(t.slot) else { return Ok(false) };
         let rhs = eval::eval(&t.rhs, &env)?;
-        if !eval::compare(t.op, lhs, &rhs)? {
+        if !compare_slot(t.op, lhs, &rhs, t.exact)? {
             return Ok(false);
         }
     }
@@ -615,11 +686,11 @@ impl<'a> Probe<'a> {
         match *self {
             Probe::Tok(spec, tok, facts) => match spec[i] {
                 KeyPart::Fact(pos) => AtomRef::F(tok[pos as usize]),
-                KeyPart::Slot(pos, slot) => AtomRef::V(
-                    facts.fact(tok[pos as usize]).and_then(|f| f.slots.get(slot.index())).unwrap_or(&MISSING),
-                ),
+                KeyPart::Slot(pos, slot) => {
+                    AtomRef::V(facts.fact(tok[pos as usize]).and_then(|f| f.slot(slot)).unwrap_or(&MISSING))
+                }
             },
-            Probe::Fact(spec, fact) => AtomRef::V(fact.slots.get(spec[i].index()).unwrap_or(&MISSING)),
+            Probe::Fact(spec, fact) => AtomRef::V(fact.slot(spec[i]).unwrap_or(&MISSING)),
         }
     }
 
@@ -692,13 +763,15 @@ impl<T: Hash + Eq + Clone, S> Index<T, S> {
 fn collect_vars(e: &Expr, out: &mut Vec<VarId>) {
     match e {
         Expr::Var(v) => out.push(*v),
-        Expr::Const(_) | Expr::TaskVar(_) | Expr::Data(_) => {}
+        Expr::Const(_) | Expr::TaskVar(_) | Expr::Data(_) | Expr::Global(_) => {}
         Expr::Component(e, _) | Expr::Unary(_, e) => collect_vars(e, out),
         Expr::Binary(_, a, b) => {
             collect_vars(a, out);
             collect_vars(b, out);
         }
-        Expr::Builtin(_, args) | Expr::Call(_, args) => args.iter().for_each(|a| collect_vars(a, out)),
+        Expr::Builtin(_, args) | Expr::Call(_, args) | Expr::Fn(_, args) => {
+            args.iter().for_each(|a| collect_vars(a, out))
+        }
     }
 }
 
@@ -706,7 +779,7 @@ fn collect_vars(e: &Expr, out: &mut Vec<VarId>) {
 fn rename_vars(e: &Expr, map: &mut dyn FnMut(VarId) -> Result<VarId, String>) -> Result<Expr, String> {
     Ok(match e {
         Expr::Var(v) => Expr::Var(map(*v)?),
-        Expr::Const(_) | Expr::TaskVar(_) | Expr::Data(_) => e.clone(),
+        Expr::Const(_) | Expr::TaskVar(_) | Expr::Data(_) | Expr::Global(_) => e.clone(),
         Expr::Component(x, i) => Expr::Component(Box::new(rename_vars(x, map)?), *i),
         Expr::Unary(op, x) => Expr::Unary(*op, Box::new(rename_vars(x, map)?)),
         Expr::Binary(op, a, b) => {
@@ -717,6 +790,9 @@ fn rename_vars(e: &Expr, map: &mut dyn FnMut(VarId) -> Result<VarId, String>) ->
         }
         Expr::Call(f, args) => {
             Expr::Call(*f, args.iter().map(|a| rename_vars(a, map)).collect::<Result<_, _>>()?)
+        }
+        Expr::Fn(f, args) => {
+            Expr::Fn(*f, args.iter().map(|a| rename_vars(a, map)).collect::<Result<_, _>>()?)
         }
     })
 }
@@ -951,7 +1027,7 @@ impl Network {
                 Constraint::Bind { slot, var, .. } => {
                     declared(scope, *var)?;
                     if scope[var.index()].is_none() {
-                        if slot.index() >= template.slots.len() {
+                        if slot.index() >= template.addressable() {
                             return Err(format!("template `{}` has no slot #{}", template.name, slot.0));
                         }
                         scope[var.index()] = Some(Loc { pos: len, slot: Some(*slot) });
@@ -961,9 +1037,10 @@ impl Network {
                 }
                 Constraint::Compare { slot, op, rhs, .. } => (*slot, *op, rhs.clone()),
             };
-            let Some(slot_def) = template.slots.get(slot.index()) else {
+            let Some(slot_ty) = template.slot_type(slot) else {
                 return Err(format!("template `{}` has no slot #{}", template.name, slot.0));
             };
+            let exact = matches!(slot_ty, Type::Any | Type::Multi);
             let mut vars = Vec::new();
             collect_vars(&rhs, &mut vars);
             let mut all_local = true;
@@ -980,12 +1057,12 @@ impl Network {
                         })
                     })?),
                 };
-                alpha_tests.push(AlphaTest { slot, op, rhs });
+                alpha_tests.push(AlphaTest { slot, op, rhs, exact });
                 continue;
             }
             if let (CmpOp::Eq, Expr::Var(v)) = (op, &rhs) {
                 let loc = scope[v.index()].expect("checked above");
-                let same_type = rule.vars.get(v.index()).and_then(|d| d.ty) == Some(slot_def.ty);
+                let same_type = rule.vars.get(v.index()).and_then(|d| d.ty) == Some(slot_ty);
                 if let (Some(vslot), true) = (loc.slot, same_type) {
                     left_spec.push(KeyPart::Slot(loc.pos, vslot));
                     right_spec.push(slot);
@@ -993,9 +1070,10 @@ impl Network {
                 }
             }
             let rhs = localize(&rhs, scope, &mut locs, rule)?;
-            tests.push(BetaTest { slot, op, rhs });
+            tests.push(BetaTest { slot, op, rhs, exact });
         }
-        let slot_types: Vec<Type> = template.slots.iter().map(|s| s.ty).collect();
+        let slot_types: Vec<Type> =
+            (0..template.addressable()).filter_map(|i| template.slot_type(SlotId(i as u32))).collect();
         let alpha = self.alpha_for(b, id, p.template, &slot_types, alpha_tests, ctx);
         b.patterns.push((alpha, p.template, nested));
         let left_index = self.beta_index(parent, left_spec.clone());
@@ -1040,7 +1118,10 @@ impl Network {
         // Hashing finds only values equal by `Value`'s own equality: a constant of another type
         // than the slot's (an int against a float slot) is left to `compare`, unhashed.
         let dispatch = tests.iter().find_map(|t| match (&t.rhs, t.op) {
-            (AlphaRhs::Const(v), CmpOp::Eq) if slot_types.get(t.slot.index()) == Some(&v.ty()) => {
+            // An untyped (CLIPS) slot's constant is matched by identity, as CLIPS's `eq`: hashed.
+            (AlphaRhs::Const(v), CmpOp::Eq)
+                if matches!(slot_types.get(t.slot.index()), Some(&ty) if ty == v.ty() || ty == Type::Any) =>
+            {
                 Some((t.slot, v.clone()))
             }
             _ => None,
@@ -1387,7 +1468,7 @@ impl Network {
         if let Some(d) = self.dispatch.get(&fact.template) {
             candidates.extend_from_slice(&d.unindexed);
             for (slot, by_value) in &d.indexed {
-                if let Some(list) = fact.slots.get(slot.index()).and_then(|v| by_value.get(v)) {
+                if let Some(list) = fact.slot(*slot).and_then(|v| by_value.get(v)) {
                     candidates.extend_from_slice(list);
                 }
             }
@@ -1987,6 +2068,10 @@ impl Network {
             return None;
         };
         Some((rule, t, Tok::from_slice(&tok.facts), tok.serial))
+    }
+
+    pub fn agenda_len(&self) -> usize {
+        self.agenda.len()
     }
 
     /// Whether the activation `serial` (held by token `t`) still exists.

@@ -47,10 +47,11 @@ pub enum TraceEvent {
         fact: FactView,
         in_firing: bool,
     },
-    /// The fact keeps its id; `old_tag` was its time tag before.
+    /// The fact keeps its id; `old_tag` was its time tag before, `old_slots` its values.
     Modify {
         fact: FactView,
         old_tag: u64,
+        old_slots: Vec<Value>,
         in_firing: bool,
     },
     Activate {
@@ -123,6 +124,10 @@ pub fn render_effect(effect: &Effect, program: &Program) -> String {
             format!("call {name}({})", args.join(", "))
         }
         Effect::Print(text) => format!("print {text:?}"),
+        Effect::Write { router, parts } => {
+            let parts: Vec<String> = parts.iter().map(|v| v.display(program).to_string()).collect();
+            format!("printout {router} {}", parts.join(" "))
+        }
     }
 }
 
@@ -145,7 +150,7 @@ pub fn render_trace(events: &[TraceEvent], program: &Program) -> String {
             TraceEvent::Retract { fact, in_firing } => {
                 let _ = writeln!(out, "{}<== {}", indent(*in_firing), render_fact(fact, program));
             }
-            TraceEvent::Modify { fact, old_tag, in_firing } => {
+            TraceEvent::Modify { fact, old_tag, in_firing, .. } => {
                 let _ = writeln!(
                     out,
                     "{}<=> {} (was f-{old_tag})",

@@ -3,7 +3,7 @@
 
 use std::hash::{Hash, Hasher};
 
-use prodc_ir::{TemplateId, Value};
+use prodc_ir::{SlotId, TemplateId, Value};
 
 use smallvec::SmallVec;
 
@@ -32,9 +32,23 @@ impl FactId {
 pub struct Fact {
     pub template: TemplateId,
     pub slots: Vec<Value>,
+    /// The values of the template's views (parts of multifield slots), derived from `slots`.
+    pub views: Vec<Value>,
     /// When the fact was last asserted or modified: the `f-N` of traces. Unique among live facts
     /// and increasing with time.
     pub time_tag: u64,
+}
+
+impl Fact {
+    /// A slot's value, or a view's (`SlotId`s past the slots address the views).
+    #[inline]
+    pub fn slot(&self, slot: SlotId) -> Option<&Value> {
+        let i = slot.index();
+        match self.slots.get(i) {
+            Some(v) => Some(v),
+            None => self.views.get(i - self.slots.len()),
+        }
+    }
 }
 
 #[derive(Debug)]
@@ -167,7 +181,13 @@ impl FactStore {
         self.last_tag
     }
 
-    pub fn add(&mut self, template: TemplateId, slots: Vec<Value>, unconditional: bool) -> FactId {
+    pub fn add(
+        &mut self,
+        template: TemplateId,
+        slots: Vec<Value>,
+        views: Vec<Value>,
+        unconditional: bool,
+    ) -> FactId {
         let time_tag = self.next_tag();
         let index = match self.free.pop() {
             Some(i) => i,
@@ -181,7 +201,7 @@ impl FactStore {
         self.by_tag.push(time_tag, id);
         self.template_facts(template).push(time_tag, id);
         self.slots[index as usize].entry =
-            Some(Entry { fact: Fact { template, slots, time_tag }, unconditional, support: 0 });
+            Some(Entry { fact: Fact { template, slots, views, time_tag }, unconditional, support: 0 });
         id
     }
 
@@ -219,11 +239,12 @@ impl FactStore {
     }
 
     /// Replaces the slots of a live fact and gives it a new time tag.
-    pub fn update(&mut self, id: FactId, slots: Vec<Value>) {
+    pub fn update(&mut self, id: FactId, slots: Vec<Value>, views: Vec<Value>) {
         self.unindex(id);
         let tag = self.next_tag();
         if let Some(e) = self.get_mut(id) {
             e.fact.slots = slots;
+            e.fact.views = views;
             e.fact.time_tag = tag;
         }
         self.reindex(id);

@@ -1024,6 +1024,20 @@ impl Runtime {
                 return Err("`modify` and `retract` need a fact variable bound by a rule".into());
             }
             Action::Halt => Step::Halt,
+            // The `.rules` language has no procedural actions: only CLIPS programs, which run
+            // in the engine, have them.
+            Action::Bind { .. }
+            | Action::SetGlobal { .. }
+            | Action::If { .. }
+            | Action::While { .. }
+            | Action::ForEach { .. }
+            | Action::Break
+            | Action::Return(_)
+            | Action::CallProc { .. }
+            | Action::Write { .. }
+            | Action::Duplicate { .. } => {
+                return Err("procedural CLIPS actions run only in rules, not in task actions".into());
+            }
         })
     }
 
@@ -1066,6 +1080,14 @@ impl Runtime {
             }
             Effect::Print(text) => {
                 self.log(from, TraceKind::Print { text });
+                Ok(())
+            }
+            Effect::Write { router, parts } => {
+                let mut text = String::new();
+                for v in &parts {
+                    prodc_ir::funcs::write_value(&mut text, v, &self.program.symbols, false);
+                }
+                self.log(from, TraceKind::Print { text: format!("{router}: {text}") });
                 Ok(())
             }
         }

@@ -36,6 +36,7 @@ fn rule_driven_top() -> Arc<Program> {
             slot("pos", Type::Vec3, vec3(0.0, 0.0, 0.0)),
             slot("locked", Type::Bool, Value::Bool(false)),
         ],
+        views: Vec::new(),
         span: Span::default(),
     });
     let sig = |n: &str| p.signal_by_name(n).unwrap();

@@ -85,7 +85,7 @@ mod tests {
     use super::*;
 
     fn sample() -> Compiled {
-        let mut program = Program::default();
+        let program = Program::default();
         program.symbols.intern("nil");
         Compiled { program }
     }

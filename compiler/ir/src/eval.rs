@@ -7,23 +7,55 @@
 
 use std::fmt;
 
-use crate::{BinOp, Builtin, CmpOp, Expr, FieldId, FnId, SignalId, TaskId, TaskVarId, UnOp, Value, VarId};
+use crate::{
+    BinOp, Builtin, CmpOp, Expr, FieldId, FnId, Func, GlobalId, SignalId, Symbols, TaskId, TaskVarId, UnOp,
+    Value, VarId, funcs,
+};
 
-/// Where an expression finds the values its leaves name.
+/// Where an expression finds the values its leaves name. Everything but variables may come
+/// from an [`outer`](Env::outer) environment: a rule's bindings over the session's functions,
+/// globals and symbols, say.
 pub trait Env {
     /// The value of a rule variable. Fact variables have no value: the engine never asks.
     fn var(&self, var: VarId) -> Result<Value, EvalError>;
+    /// Where the other leaves are looked up when this environment has none of its own.
+    fn outer(&self) -> Option<&dyn Env> {
+        None
+    }
     /// The value of a task variable.
-    fn task_var(&self, _var: TaskVarId) -> Result<Value, EvalError> {
-        Err(EvalError::Unavailable("task variables"))
+    fn task_var(&self, var: TaskVarId) -> Result<Value, EvalError> {
+        self.outer().ok_or(EvalError::Unavailable("task variables"))?.task_var(var)
     }
     /// A field of the triggering event, ack or message.
-    fn data(&self, _field: FieldId) -> Result<Value, EvalError> {
-        Err(EvalError::Unavailable("`data` fields"))
+    fn data(&self, field: FieldId) -> Result<Value, EvalError> {
+        self.outer().ok_or(EvalError::Unavailable("`data` fields"))?.data(field)
     }
     /// Calls a declared host function.
-    fn call(&self, _func: FnId, _args: &[Value]) -> Result<Value, EvalError> {
-        Err(EvalError::Unavailable("host functions"))
+    fn call(&self, func: FnId, args: &[Value]) -> Result<Value, EvalError> {
+        self.outer().ok_or(EvalError::Unavailable("host functions"))?.call(func, args)
+    }
+    /// The symbol table, for functions that make symbols (and CLIPS's `TRUE` and `FALSE`).
+    fn symbols(&self) -> Result<&Symbols, EvalError> {
+        self.outer().ok_or(EvalError::Unavailable("symbols"))?.symbols()
+    }
+    /// A global variable's value.
+    fn global(&self, global: GlobalId) -> Result<Value, EvalError> {
+        self.outer().ok_or(EvalError::Unavailable("global variables"))?.global(global)
+    }
+    /// The next `gensym` number (1, 2, ...).
+    fn gensym(&self) -> Result<u64, EvalError> {
+        self.outer().ok_or(EvalError::Unavailable("gensym"))?.gensym()
+    }
+    /// The next number of the seeded random generator.
+    fn random(&self) -> Result<i64, EvalError> {
+        self.outer().ok_or(EvalError::Unavailable("random numbers"))?.random()
+    }
+    fn seed(&self, seed: i64) -> Result<(), EvalError> {
+        self.outer().ok_or(EvalError::Unavailable("random numbers"))?.seed(seed)
+    }
+    /// Sets the number the next `gensym` starts from.
+    fn set_gensym(&self, next: u64) -> Result<(), EvalError> {
+        self.outer().ok_or(EvalError::Unavailable("gensym"))?.set_gensym(next)
     }
 }
 
@@ -69,6 +101,8 @@ pub enum Effect {
     Call { func: FnId, args: Vec<Value> },
     /// `print ...`: the parts rendered and joined.
     Print(String),
+    /// `(printout router ...)`: the values, for the host to render and route.
+    Write { router: String, parts: Vec<Value> },
 }
 
 /// Evaluates `expr` in `env`.
@@ -93,6 +127,22 @@ pub fn eval(expr: &Expr, env: &dyn Env) -> Result<Value, EvalError> {
         Expr::Call(f, args) => {
             let args = args.iter().map(|a| eval(a, env)).collect::<Result<Vec<_>, _>>()?;
             env.call(*f, &args)
+        }
+        Expr::Global(g) => env.global(*g),
+        // CLIPS's `and` and `or` stop at the first argument that decides.
+        Expr::Fn(f @ (Func::And | Func::Or), args) => {
+            let symbols = env.symbols()?;
+            let want = *f == Func::Or;
+            for a in args {
+                if symbols.truthy(&eval(a, env)?) == want {
+                    return Ok(Value::Symbol(symbols.truth(want)));
+                }
+            }
+            Ok(Value::Symbol(symbols.truth(!want)))
+        }
+        Expr::Fn(f, args) => {
+            let args = args.iter().map(|a| eval(a, env)).collect::<Result<Vec<_>, _>>()?;
+            funcs::call(*f, &args, env)
         }
     }
 }
@@ -174,6 +224,9 @@ pub fn compare(op: CmpOp, a: &Value, b: &Value) -> Result<bool, EvalError> {
         (Value::Int(x), Value::Float(y)) => (*x as f64).total_cmp(y),
         (Value::Float(x), Value::Int(y)) => x.total_cmp(&(*y as f64)),
         _ if a.ty() == b.ty() => a.cmp(b),
+        // Values of different types are simply unequal (untyped CLIPS slots hold any value);
+        // only ordering them is an error.
+        _ if matches!(op, CmpOp::Eq | CmpOp::Ne) => return Ok(op == CmpOp::Ne),
         _ => return Err(EvalError::Type("comparison of values of different types")),
     };
     Ok(match op {
@@ -254,7 +307,8 @@ mod tests {
     #[test]
     fn comparisons_mix_numbers_only() {
         assert_eq!(compare(CmpOp::Lt, &Value::Int(1), &Value::Float(1.5)), Ok(true));
-        assert!(compare(CmpOp::Eq, &Value::Int(1), &Value::Bool(true)).is_err());
+        assert_eq!(compare(CmpOp::Eq, &Value::Int(1), &Value::Bool(true)), Ok(false));
+        assert!(compare(CmpOp::Lt, &Value::Int(1), &Value::Bool(true)).is_err());
         let d = Expr::Builtin(
             Builtin::Dist,
             vec![Expr::Const(Value::Vec3([0.0, 3.0, 0.0])), Expr::Const(Value::Vec3([4.0, 0.0, 0.0]))],

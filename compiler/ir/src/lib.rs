@@ -17,12 +17,14 @@ use serde::{Deserialize, Serialize};
 
 pub mod compiled;
 pub mod eval;
+pub mod funcs;
 mod value;
 
+pub use funcs::Func;
 pub use value::{Symbol, Symbols, Type, Value};
 
 /// Version of the IR's serialized form; bumped on every incompatible change.
-pub const IR_VERSION: u32 = 2;
+pub const IR_VERSION: u32 = 3;
 
 macro_rules! handle {
     ($($(#[$doc:meta])* $name:ident),* $(,)?) => {$(
@@ -63,6 +65,10 @@ handle!(
     VarId,
     /// A variable of a task: index into [`Task::vars`].
     TaskVarId,
+    /// A [`Procedure`] in [`Program::procedures`].
+    ProcId,
+    /// A [`Global`] in [`Program::globals`].
+    GlobalId,
 );
 
 /// A byte range in a source file.
@@ -95,6 +101,12 @@ pub struct Program {
     pub tasks: Vec<Task>,
     /// Facts asserted when a session starts (the language's `facts { ... }` blocks).
     pub facts: Vec<Fact>,
+    /// Functions defined in the program (CLIPS `deffunction`).
+    #[serde(default)]
+    pub procedures: Vec<Procedure>,
+    /// Global variables (CLIPS `defglobal`), set to their initial values at every reset.
+    #[serde(default)]
+    pub globals: Vec<Global>,
 }
 
 impl Program {
@@ -146,13 +158,119 @@ pub struct Template {
     pub name: String,
     pub doc: Option<String>,
     pub slots: Vec<SlotDef>,
+    /// Values derived from multifield slots, computed once per fact when it is asserted or
+    /// modified, so that patterns constrain and join on parts of a multifield (`(point ?x $?)`)
+    /// like on slots. View `i` is addressed as `SlotId(slots.len() + i)`.
+    #[serde(default)]
+    pub views: Vec<SlotView>,
     pub span: Span,
 }
 
 impl Template {
+    /// A template with slots and no views.
+    pub fn new(name: impl Into<String>, slots: Vec<SlotDef>, span: Span) -> Template {
+        Template { name: name.into(), doc: None, slots, views: Vec::new(), span }
+    }
+
     pub fn slot_by_name(&self, name: &str) -> Option<SlotId> {
         position(&self.slots, |s| s.name == name).map(SlotId)
     }
+
+    /// The type of a slot or a view; `None` past both.
+    pub fn slot_type(&self, slot: SlotId) -> Option<Type> {
+        match self.slots.get(slot.index()) {
+            Some(def) => Some(def.ty),
+            None => self.views.get(slot.index() - self.slots.len()).map(|v| v.part.ty()),
+        }
+    }
+
+    /// How many slots and views a pattern may address.
+    pub fn addressable(&self) -> usize {
+        self.slots.len() + self.views.len()
+    }
+
+    /// The view's value for a fact with these slot values (a multifield's element that does not
+    /// exist reads as an empty multifield, which no single-field constraint matches).
+    pub fn view_values(&self, slots: &[Value]) -> Vec<Value> {
+        self.views
+            .iter()
+            .map(|v| {
+                slots
+                    .get(v.slot.index())
+                    .map_or_else(|| Value::Multi(std::sync::Arc::from([])), |s| v.part.of(s))
+            })
+            .collect()
+    }
+}
+
+/// A part of a multifield slot that patterns address.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Hash, Serialize, Deserialize)]
+pub struct SlotView {
+    pub slot: SlotId,
+    pub part: Part,
+}
+
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Hash, Serialize, Deserialize)]
+pub enum Part {
+    /// The number of elements (an int).
+    Length,
+    /// The element at this 0-based position from the start.
+    Nth(u32),
+    /// The element at this 0-based position from the end (0 is the last).
+    NthFromEnd(u32),
+    /// The elements from position `from` up to `to_end` before the end, as a multifield.
+    Range { from: u32, to_end: u32 },
+}
+
+impl Part {
+    pub fn ty(self) -> Type {
+        match self {
+            Part::Length => Type::Int,
+            Part::Nth(_) | Part::NthFromEnd(_) => Type::Any,
+            Part::Range { .. } => Type::Multi,
+        }
+    }
+
+    pub fn of(self, v: &Value) -> Value {
+        let empty = || Value::Multi(std::sync::Arc::from([]));
+        let Value::Multi(items) = v else { return empty() };
+        let n = items.len();
+        match self {
+            Part::Length => Value::Int(n as i64),
+            Part::Nth(i) => items.get(i as usize).cloned().unwrap_or_else(empty),
+            Part::NthFromEnd(i) => {
+                let i = i as usize;
+                if i < n { items[n - 1 - i].clone() } else { empty() }
+            }
+            Part::Range { from, to_end } => {
+                let (from, to) = (from as usize, n.saturating_sub(to_end as usize));
+                if from <= to { Value::Multi(items[from..to].into()) } else { empty() }
+            }
+        }
+    }
+}
+
+/// A function defined in the program (CLIPS `deffunction`): parameters and locals are its own
+/// variables; it returns the value of `Action::Return`, or an empty string (CLIPS's "void",
+/// which prints as nothing) if it ends without one.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct Procedure {
+    pub name: String,
+    /// The first `params` variables are the parameters, in order.
+    pub params: u32,
+    /// `$?rest`: the variable that takes the remaining arguments as a multifield.
+    pub rest: Option<VarId>,
+    pub vars: Vec<VarDef>,
+    pub body: Vec<Action>,
+    pub span: Span,
+}
+
+/// A global variable (CLIPS `?*name*`).
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct Global {
+    pub name: String,
+    pub init: Expr,
+    pub span: Span,
 }
 
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
@@ -379,6 +497,10 @@ pub enum Expr {
     Binary(BinOp, Box<Expr>, Box<Expr>),
     Builtin(Builtin, Vec<Expr>),
     Call(FnId, Vec<Expr>),
+    /// A function of the CLIPS dialect (dynamically typed; see [`Func`]).
+    Fn(Func, Vec<Expr>),
+    /// A global variable's current value.
+    Global(GlobalId),
 }
 
 /// A right-hand-side action, or an entry/transition/handler action of a task.
@@ -408,6 +530,28 @@ pub enum Action {
     Print { parts: Vec<Expr> },
     /// `halt`: stops the rule engine after this activation.
     Halt,
+    /// `(bind ?x e)`: assigns a variable of the rule or procedure.
+    Bind { var: VarId, value: Expr },
+    /// `(bind ?*g* e)`
+    SetGlobal { global: GlobalId, value: Expr },
+    /// `(if c then ... else ...)`: `cond` is a bool.
+    If { cond: Expr, then: Vec<Action>, otherwise: Vec<Action> },
+    /// `(while c do ...)`: `pre` runs before each evaluation of `cond` (what the condition's
+    /// calls of procedures need done first).
+    While { pre: Vec<Action>, cond: Expr, body: Vec<Action> },
+    /// `(progn$ (?x list) ...)` / `(foreach ...)`: `var` takes each element of the multifield
+    /// in turn, `index` its 1-based position.
+    ForEach { var: VarId, index: Option<VarId>, list: Expr, body: Vec<Action> },
+    /// `(break)`: leaves the innermost loop.
+    Break,
+    /// `(return e)`: leaves the procedure (or the rule's actions) with a value.
+    Return(Option<Expr>),
+    /// Calls a procedure; its value goes into `result`.
+    CallProc { proc: ProcId, args: Vec<Expr>, result: Option<VarId> },
+    /// `(printout router e ...)`: the values go to the host, which renders and routes them.
+    Write { router: String, parts: Vec<Expr> },
+    /// `(duplicate ?f (slot e))`: a copy of the fact with changed slots, asserted as new.
+    Duplicate { fact: VarId, slots: Vec<(SlotId, Expr)> },
 }
 
 /// `table name { rule ... }`: rules meant to cover every combination of their enum and bool

@@ -3,7 +3,7 @@
 use std::collections::HashMap;
 use std::fmt;
 use std::hash::{Hash, Hasher};
-use std::sync::Arc;
+use std::sync::{Arc, Mutex, OnceLock};
 
 use serde::{Deserialize, Serialize};
 
@@ -19,6 +19,20 @@ pub enum Type {
     Symbol,
     Enum(EnumId),
     Vec3,
+    /// Any single value: a CLIPS slot without a type facet. Never a multifield.
+    Any,
+    /// A multifield: a sequence of single values (a CLIPS multislot or `$?x`).
+    Multi,
+}
+
+impl Type {
+    /// Whether a value may be stored where this type is declared.
+    pub fn admits(self, v: &Value) -> bool {
+        match self {
+            Type::Any => !matches!(v, Value::Multi(_)),
+            ty => v.ty() == ty,
+        }
+    }
 }
 
 /// An interned symbol: an index into [`Symbols`].
@@ -26,61 +40,100 @@ pub enum Type {
 pub struct Symbol(pub u32);
 
 /// The symbol table. Symbols compare by identity, so that joins on symbol slots hash an integer.
-/// Consumers may intern more symbols at run time (facts read from files, for example).
-#[derive(Clone, Debug, Default, Serialize, Deserialize)]
+///
+/// The table only grows, and it grows through `&self`: consumers intern symbols at run time
+/// (facts read from files, CLIPS's `sym-cat` and `gensym`) into the program they share behind
+/// an `Arc`. Names live in an append-only vector, so a `&str` handed out stays valid.
+#[derive(Default)]
 pub struct Symbols {
-    names: Vec<Arc<str>>,
-    #[serde(skip)]
-    index: HashMap<Arc<str>, Symbol>,
+    names: boxcar::Vec<Arc<str>>,
+    index: Mutex<HashMap<Arc<str>, Symbol>>,
+    truth: OnceLock<[Symbol; 2]>,
+}
+
+impl Clone for Symbols {
+    fn clone(&self) -> Symbols {
+        let copy = Symbols::default();
+        for (_, name) in self.names.iter() {
+            copy.intern(name);
+        }
+        copy
+    }
+}
+
+impl fmt::Debug for Symbols {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        f.debug_list().entries(self.names.iter().map(|(_, n)| n)).finish()
+    }
 }
 
 impl PartialEq for Symbols {
     fn eq(&self, other: &Symbols) -> bool {
-        self.names == other.names
+        self.len() == other.len() && self.names.iter().zip(other.names.iter()).all(|((_, a), (_, b))| a == b)
+    }
+}
+
+impl Serialize for Symbols {
+    fn serialize<S: serde::Serializer>(&self, s: S) -> Result<S::Ok, S::Error> {
+        s.collect_seq(self.names.iter().map(|(_, n)| &**n).collect::<Vec<&str>>())
+    }
+}
+
+impl<'de> Deserialize<'de> for Symbols {
+    fn deserialize<D: serde::Deserializer<'de>>(d: D) -> Result<Symbols, D::Error> {
+        let names = Vec::<String>::deserialize(d)?;
+        let symbols = Symbols::default();
+        for name in &names {
+            symbols.intern(name);
+        }
+        if symbols.len() != names.len() {
+            return Err(serde::de::Error::custom("a symbol is listed twice"));
+        }
+        Ok(symbols)
     }
 }
 
 impl Symbols {
-    pub fn intern(&mut self, name: &str) -> Symbol {
-        if self.index.len() != self.names.len() {
-            self.rebuild_index();
-        }
-        if let Some(&sym) = self.index.get(name) {
+    pub fn intern(&self, name: &str) -> Symbol {
+        let mut index = self.index.lock().unwrap_or_else(|e| e.into_inner());
+        if let Some(&sym) = index.get(name) {
             return sym;
         }
-        let sym = Symbol(self.names.len() as u32);
         let name: Arc<str> = Arc::from(name);
-        self.names.push(name.clone());
-        self.index.insert(name, sym);
+        let sym = Symbol(self.names.push(name.clone()) as u32);
+        index.insert(name, sym);
         sym
     }
 
     /// The symbol of `name` if it was interned.
     pub fn get(&self, name: &str) -> Option<Symbol> {
-        match self.index.get(name) {
-            Some(&sym) => Some(sym),
-            // After deserialization the index is empty until the first intern.
-            None if self.index.len() != self.names.len() => {
-                self.names.iter().position(|n| &**n == name).map(|i| Symbol(i as u32))
-            }
-            None => None,
-        }
+        self.index.lock().unwrap_or_else(|e| e.into_inner()).get(name).copied()
     }
 
     pub fn name(&self, sym: Symbol) -> &str {
-        &self.names[sym.0 as usize]
+        self.names.get(sym.0 as usize).map_or("<unknown symbol>", |n| n)
     }
 
     pub fn len(&self) -> usize {
-        self.names.len()
+        self.names.count()
     }
 
     pub fn is_empty(&self) -> bool {
-        self.names.is_empty()
+        self.names.count() == 0
     }
 
-    fn rebuild_index(&mut self) {
-        self.index = self.names.iter().enumerate().map(|(i, n)| (n.clone(), Symbol(i as u32))).collect();
+    /// CLIPS's booleans, the symbols `TRUE` and `FALSE`, interned once.
+    pub fn truth(&self, b: bool) -> Symbol {
+        self.truth.get_or_init(|| [self.intern("FALSE"), self.intern("TRUE")])[b as usize]
+    }
+
+    /// CLIPS's truth: every value but the symbol `FALSE` (and the IR's `false`) is true.
+    pub fn truthy(&self, v: &Value) -> bool {
+        match v {
+            Value::Bool(b) => *b,
+            Value::Symbol(s) => *s != self.truth(false),
+            _ => true,
+        }
     }
 }
 
@@ -96,11 +149,13 @@ pub enum Value {
     /// A variant of an enum: the enum and the variant's index.
     Enum(EnumId, u16),
     Vec3([f64; 3]),
+    /// A multifield (CLIPS): a sequence of single values.
+    Multi(Arc<[Value]>),
 }
 
 impl Value {
     /// The zero value of a type: what a slot holds when its template gives no default.
-    pub fn zero(ty: Type, symbols: &mut Symbols) -> Value {
+    pub fn zero(ty: Type, symbols: &Symbols) -> Value {
         match ty {
             Type::Int => Value::Int(0),
             Type::Float => Value::Float(0.0),
@@ -109,6 +164,8 @@ impl Value {
             Type::Symbol => Value::Symbol(symbols.intern("nil")),
             Type::Enum(e) => Value::Enum(e, 0),
             Type::Vec3 => Value::Vec3([0.0; 3]),
+            Type::Any => Value::Symbol(symbols.intern("nil")),
+            Type::Multi => Value::Multi(Arc::from([])),
         }
     }
 
@@ -122,6 +179,7 @@ impl Value {
             Value::Symbol(_) => Type::Symbol,
             Value::Enum(e, _) => Type::Enum(*e),
             Value::Vec3(_) => Type::Vec3,
+            Value::Multi(_) => Type::Multi,
         }
     }
 
@@ -150,6 +208,7 @@ impl Value {
             Value::Symbol(_) => 4,
             Value::Enum(..) => 5,
             Value::Vec3(_) => 6,
+            Value::Multi(_) => 7,
         }
     }
 
@@ -191,6 +250,7 @@ impl Ord for Value {
                 .map(|(x, y)| x.total_cmp(y))
                 .find(|o| o.is_ne())
                 .unwrap_or(std::cmp::Ordering::Equal),
+            (Multi(a), Multi(b)) => a.cmp(b),
             _ => self.rank().cmp(&other.rank()),
         }
     }
@@ -207,6 +267,7 @@ impl Hash for Value {
             Value::Symbol(s) => s.hash(state),
             Value::Enum(e, v) => (e, v).hash(state),
             Value::Vec3(v) => v.iter().for_each(|c| c.to_bits().hash(state)),
+            Value::Multi(items) => items.hash(state),
         }
     }
 }
@@ -241,6 +302,16 @@ impl fmt::Display for DisplayValue<'_> {
             Value::Symbol(s) => f.write_str(self.names.symbol_name(*s)),
             Value::Enum(e, v) => f.write_str(self.names.variant_name(*e, *v)),
             Value::Vec3([x, y, z]) => write!(f, "vec({x:?}, {y:?}, {z:?})"),
+            Value::Multi(items) => {
+                f.write_str("(")?;
+                for (i, item) in items.iter().enumerate() {
+                    if i > 0 {
+                        f.write_str(" ")?;
+                    }
+                    write!(f, "{}", item.display(self.names))?;
+                }
+                f.write_str(")")
+            }
         }
     }
 }

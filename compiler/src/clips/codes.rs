@@ -54,4 +54,88 @@ differently from CLIPS, prodc refuses it and names the construct.
 
 Fix: model objects as templates and facts.",
     },
+    CodeInfo {
+        code: "P0705",
+        title: "CLIPS feature not supported yet",
+        explanation: "\
+The program uses a part of CLIPS that prodc's front end does not lower yet: modules other than
+MAIN and the focus stack, two multifield wildcards in one slot, `or` nested inside `not` or
+`exists`, fact addresses used as values, deffunction calls inside patterns. Rather than run the
+program differently from CLIPS, prodc refuses it and says where.
+
+    (defrule r (items $? ?x $?) => (printout t ?x crlf))    ; two `$?` in one slot
+
+Fix: rewrite that part (for example with `member$` in a test), or run it in CLIPS.",
+    },
+    CodeInfo {
+        code: "P0706",
+        title: "CLIPS construct defined twice",
+        explanation: "\
+A deftemplate is defined twice in the same environment. CLIPS refuses to redefine a template
+that facts or rules use; prodc refuses any redefinition.
+
+    (deftemplate point (slot x))
+    (deftemplate point (slot y))     ; error
+
+Fix: give the second template another name, or `(clear)` first.",
+    },
+    CodeInfo {
+        code: "P0707",
+        title: "CLIPS value that must be constant",
+        explanation: "\
+A slot default, a salience, a deffacts fact or a global's initial value is evaluated when it is
+defined, so it cannot use rule variables or call deffunctions, and its evaluation must succeed.
+
+    (defrule r (declare (salience ?x)) => )     ; error: ?x is not bound here
+
+Fix: use a literal, a global, or a function of literals.",
+    },
+    CodeInfo {
+        code: "P0708",
+        title: "CLIPS pattern or fact does not fit its template",
+        explanation: "\
+A pattern, `assert`, `modify` or `duplicate` names a slot the deftemplate lacks, gives a
+single-field slot several values, or uses slots on an ordered fact (or fields on a deftemplate).
+
+    (deftemplate person (slot name))
+    (defrule r (person (age ?a)) => )            ; error: no slot `age`
+
+Fix: use the template's slot names; declare `multislot` for several values.",
+    },
+    CodeInfo {
+        code: "P0709",
+        title: "CLIPS variable not bound",
+        explanation: "\
+A variable is used before any pattern or `bind` gives it a value, a `~?x` negates a variable
+not bound yet, a `retract` or `modify` names a variable that is not a fact address, or a global
+is used without a defglobal.
+
+    (defrule r (a ?x) => (printout t ?y crlf))   ; error: ?y is not bound
+
+Fix: bind the variable in an earlier pattern (`?f <- (pattern)` for a fact address), or define
+the global.",
+    },
+    CodeInfo {
+        code: "P0710",
+        title: "CLIPS function or action used wrongly",
+        explanation: "\
+A call has the wrong number of arguments, or the wrong kind of argument where CLIPS needs a
+particular form: a logical name for `printout`, a variable for `bind`, `(?var start end)` for
+`loop-for-count`, `(slot value)` in `assert` of a deftemplate fact.
+
+    (printout \"x\" crlf)           ; error: the first argument is the logical name, like t
+
+Fix: follow the form the message gives.",
+    },
+    CodeInfo {
+        code: "P0711",
+        title: "unknown CLIPS function",
+        explanation: "\
+The call names neither a function prodc implements nor a deffunction defined before the call.
+As in CLIPS, a deffunction must be defined before the rules and functions that call it.
+
+    (defrule r => (printout t (squar 3) crlf))   ; error: did you mean a deffunction `square`?
+
+Fix: check the spelling, or define the deffunction earlier in the file.",
+    },
 ];

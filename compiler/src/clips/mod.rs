@@ -7,9 +7,11 @@
 
 pub mod ast;
 mod codes;
+pub mod lower;
 mod parse;
 
 pub use codes::CODES;
+pub use lower::{ClipsInfo, IMPLIED_SLOT, INITIAL_FACT, Lowered, fact_values, lower};
 
 use prodc_ir::FileId;
 

@@ -89,7 +89,12 @@ impl Builder {
                         Rule::symbol => module = Some(self.name(p)),
                         Rule::global_assign => {
                             let mut parts = p.into_inner();
-                            let global = self.name(parts.next().expect("grammar: global"));
+                            let node = parts.next().expect("grammar: global");
+                            let span = self.span(&node);
+                            // `?*name*` is the global `name`, as CLIPS names it.
+                            let text =
+                                node.as_str().trim_start_matches("?*").trim_end_matches('*').to_string();
+                            let global = Name { text, span };
                             let value = self.sexpr(parts.next().expect("grammar: global value"));
                             globals.push((global, value));
                         }

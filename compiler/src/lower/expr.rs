@@ -134,6 +134,8 @@ impl Lowerer<'_> {
             Type::Symbol => "symbol".into(),
             Type::Vec3 => "vec3".into(),
             Type::Enum(e) => format!("enum {}", self.program.enums[e.index()].name),
+            Type::Any => "any".into(),
+            Type::Multi => "multifield".into(),
         }
     }
 

@@ -244,12 +244,9 @@ impl<'d> Lowerer<'d> {
                         span,
                         id,
                     ) {
-                        self.program.templates.push(Template {
-                            name: name.as_str().to_string(),
-                            doc,
-                            slots: Vec::new(),
-                            span,
-                        });
+                        self.program
+                            .templates
+                            .push(Template { doc, ..Template::new(name.as_str(), Vec::new(), span) });
                     }
                 }
                 Rule::extern_fn => {
@@ -424,7 +421,7 @@ impl<'d> Lowerer<'d> {
         let ty = self.type_ref(&ty_node.into_inner().next().expect("grammar: type name"))?;
         let default = match inner.next() {
             Some(e) => self.const_expr(e, ty)?,
-            None => Value::zero(ty, &mut self.program.symbols),
+            None => Value::zero(ty, &self.program.symbols),
         };
         Some((name.as_str().to_string(), ty, default, span))
     }

@@ -181,7 +181,7 @@ impl Lowerer<'_> {
                             Some(v) => v,
                             None => continue,
                         },
-                        None => Value::zero(ty, &mut self.program.symbols),
+                        None => Value::zero(ty, &self.program.symbols),
                     };
                     let vars = &self.program.tasks[id.index()].vars;
                     if let Some(prev) = vars.iter().find(|v| v.name == name.as_str()) {

@@ -101,16 +101,11 @@ impl ProgramBuilder {
             .map(|(n, ty)| SlotDef {
                 name: n.to_string(),
                 ty: *ty,
-                default: Value::zero(*ty, &mut self.program.symbols),
+                default: Value::zero(*ty, &self.program.symbols),
                 span: Span::default(),
             })
             .collect();
-        self.program.templates.push(prodc_ir::Template {
-            name: name.to_string(),
-            doc: None,
-            slots,
-            span: Span::default(),
-        });
+        self.program.templates.push(prodc_ir::Template::new(name, slots, Span::default()));
         TemplateId(self.program.templates.len() as u32 - 1)
     }
 
@@ -130,7 +125,7 @@ impl ProgramBuilder {
             .map(|(n, ty)| FieldDef {
                 name: n.to_string(),
                 ty: *ty,
-                default: Value::zero(*ty, &mut self.program.symbols),
+                default: Value::zero(*ty, &self.program.symbols),
                 span: Span::default(),
             })
             .collect();

@@ -56,7 +56,7 @@ impl Builder {
             .map(|(n, ty)| FieldDef {
                 name: n.to_string(),
                 ty: *ty,
-                default: Value::zero(*ty, &mut self.p.symbols),
+                default: Value::zero(*ty, &self.p.symbols),
                 span: Span::default(),
             })
             .collect();
@@ -96,11 +96,11 @@ impl Builder {
             .map(|(n, ty)| SlotDef {
                 name: n.to_string(),
                 ty: *ty,
-                default: Value::zero(*ty, &mut self.p.symbols),
+                default: Value::zero(*ty, &self.p.symbols),
                 span: Span::default(),
             })
             .collect();
-        self.p.templates.push(Template { name: name.into(), doc: None, slots, span: Span::default() });
+        self.p.templates.push(Template::new(name, slots, Span::default()));
         self
     }
 

@@ -37,11 +37,11 @@ impl B {
         let slots = slots
             .iter()
             .map(|&(n, ty)| {
-                let default = Value::zero(ty, &mut self.p.symbols);
+                let default = Value::zero(ty, &self.p.symbols);
                 SlotDef { name: n.into(), ty, default, span }
             })
             .collect();
-        self.p.templates.push(Template { name: name.into(), doc: None, slots, span });
+        self.p.templates.push(Template::new(name, slots, span));
         TemplateId(self.p.templates.len() as u32 - 1)
     }
 

@@ -82,6 +82,7 @@ fn program(g: &mut Gen) -> Program {
             let ty = types(g);
             SlotDef { name: format!("s{}", g.span), ty, default: Value::Int(0), span: g.span() }
         }),
+        views: Vec::new(),
         span: g.span(),
     });
     let n_signals = 1 + g.rng.below(5);
@@ -222,6 +223,8 @@ fn program(g: &mut Gen) -> Program {
         tables,
         tasks,
         facts: vec![],
+        procedures: vec![],
+        globals: vec![],
     }
 }
 

@@ -1,0 +1,794 @@
+//! The functions of the CLIPS dialect: dynamically typed, variadic where CLIPS's are, with
+//! CLIPS 6.30's results (`/` always gives a float; predicates give the symbols `TRUE` and
+//! `FALSE`; `str-cat` prints numbers as CLIPS does). The `.rules` language has its own typed
+//! operators and builtins; these serve programs lowered from `.clp` files.
+//!
+//! Functions with side effects on the working memory or the output are actions, not functions:
+//! the front end lowers them into [`crate::Action`]s. What is stateful here (`gensym`, `random`)
+//! keeps its state in the [`Env`].
+
+use std::sync::Arc;
+
+use serde::{Deserialize, Serialize};
+
+use crate::Value;
+use crate::eval::{Env, EvalError};
+
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Hash, Serialize, Deserialize)]
+pub enum Func {
+    // arithmetic
+    Add,
+    Sub,
+    Mul,
+    Div,
+    IntDiv,
+    Mod,
+    Abs,
+    Min,
+    Max,
+    Integer,
+    Float,
+    Sqrt,
+    Round,
+    Pow,
+    Exp,
+    Log,
+    Log10,
+    Sin,
+    Cos,
+    Tan,
+    Pi,
+    Atan,
+    Asin,
+    Acos,
+    // comparison
+    NumEq,
+    NumNe,
+    Lt,
+    Le,
+    Gt,
+    Ge,
+    Eq,
+    Neq,
+    // logic (`and`, `or` evaluate their arguments lazily)
+    And,
+    Or,
+    Not,
+    /// The IR's bool of a CLIPS truth value: `FALSE` is false, everything else true.
+    Truth,
+    // type predicates
+    NumberP,
+    IntegerP,
+    FloatP,
+    SymbolP,
+    StringP,
+    LexemeP,
+    MultifieldP,
+    EvenP,
+    OddP,
+    // strings and symbols
+    StrCat,
+    SymCat,
+    SubString,
+    StrLength,
+    StrIndex,
+    StrCompare,
+    Upcase,
+    Lowcase,
+    // multifields
+    Nth,
+    Length,
+    Member,
+    Subsetp,
+    Create,
+    Explode,
+    Implode,
+    Subseq,
+    Rest,
+    First,
+    InsertAt,
+    DeleteRange,
+    ReplaceRange,
+    // stateful
+    Gensym,
+    GensymStar,
+    SetGen,
+    /// The first field read from a string, as `explode$` reads fields.
+    StringToField,
+    Random,
+    Seed,
+}
+
+impl Func {
+    /// Every function with its CLIPS name.
+    pub const ALL: &'static [(&'static str, Func)] = &[
+        ("+", Func::Add),
+        ("-", Func::Sub),
+        ("*", Func::Mul),
+        ("/", Func::Div),
+        ("div", Func::IntDiv),
+        ("mod", Func::Mod),
+        ("abs", Func::Abs),
+        ("min", Func::Min),
+        ("max", Func::Max),
+        ("integer", Func::Integer),
+        ("float", Func::Float),
+        ("sqrt", Func::Sqrt),
+        ("round", Func::Round),
+        ("**", Func::Pow),
+        ("exp", Func::Exp),
+        ("log", Func::Log),
+        ("log10", Func::Log10),
+        ("sin", Func::Sin),
+        ("cos", Func::Cos),
+        ("tan", Func::Tan),
+        ("pi", Func::Pi),
+        ("atan", Func::Atan),
+        ("asin", Func::Asin),
+        ("acos", Func::Acos),
+        ("string-to-field", Func::StringToField),
+        ("setgen", Func::SetGen),
+        ("=", Func::NumEq),
+        ("<>", Func::NumNe),
+        ("<", Func::Lt),
+        ("<=", Func::Le),
+        (">", Func::Gt),
+        (">=", Func::Ge),
+        ("eq", Func::Eq),
+        ("neq", Func::Neq),
+        ("and", Func::And),
+        ("or", Func::Or),
+        ("not", Func::Not),
+        ("numberp", Func::NumberP),
+        ("integerp", Func::IntegerP),
+        ("floatp", Func::FloatP),
+        ("symbolp", Func::SymbolP),
+        ("stringp", Func::StringP),
+        ("lexemep", Func::LexemeP),
+        ("multifieldp", Func::MultifieldP),
+        ("evenp", Func::EvenP),
+        ("oddp", Func::OddP),
+        ("str-cat", Func::StrCat),
+        ("sym-cat", Func::SymCat),
+        ("sub-string", Func::SubString),
+        ("str-length", Func::StrLength),
+        ("str-index", Func::StrIndex),
+        ("str-compare", Func::StrCompare),
+        ("upcase", Func::Upcase),
+        ("lowcase", Func::Lowcase),
+        ("nth$", Func::Nth),
+        ("length$", Func::Length),
+        ("length", Func::Length),
+        ("member$", Func::Member),
+        ("subsetp", Func::Subsetp),
+        ("create$", Func::Create),
+        ("explode$", Func::Explode),
+        ("implode$", Func::Implode),
+        ("subseq$", Func::Subseq),
+        ("rest$", Func::Rest),
+        ("first$", Func::First),
+        ("insert$", Func::InsertAt),
+        ("delete$", Func::DeleteRange),
+        ("replace$", Func::ReplaceRange),
+        ("gensym", Func::Gensym),
+        ("gensym*", Func::GensymStar),
+        ("random", Func::Random),
+        ("seed", Func::Seed),
+    ];
+
+    pub fn by_name(name: &str) -> Option<Func> {
+        Func::ALL.iter().find(|(n, _)| *n == name).map(|&(_, f)| f)
+    }
+
+    pub fn name(self) -> &'static str {
+        Func::ALL.iter().find(|(_, f)| *f == self).map_or("?", |(n, _)| n)
+    }
+
+    /// The fewest and most arguments the function takes (`None`: no upper bound).
+    pub fn arity(self) -> (usize, Option<usize>) {
+        use Func::*;
+        match self {
+            Add | Mul | And | Or | StrCat | SymCat | Create => (0, None),
+            Sub | Div | IntDiv => (1, None),
+            Min | Max => (1, None),
+            NumEq | NumNe | Lt | Le | Gt | Ge | Eq | Neq => (1, None),
+            Mod | StrIndex | StrCompare | Nth | Member | Subsetp => (2, Some(2)),
+            SubString | Subseq | DeleteRange => (3, Some(3)),
+            InsertAt | ReplaceRange => (3, None),
+            Gensym | GensymStar | Pi => (0, Some(0)),
+            Pow => (2, Some(2)),
+            Random => (0, Some(2)),
+            _ => (1, Some(1)),
+        }
+    }
+}
+
+type Res = Result<Value, EvalError>;
+
+fn num(v: &Value) -> Result<f64, EvalError> {
+    v.as_f64().ok_or(EvalError::Type("expected a number"))
+}
+
+fn int(v: &Value) -> Result<i64, EvalError> {
+    match v {
+        Value::Int(i) => Ok(*i),
+        Value::Float(f) if f.is_finite() => Ok(*f as i64),
+        _ => Err(EvalError::Type("expected an integer")),
+    }
+}
+
+fn text(v: &Value) -> Result<&str, EvalError> {
+    match v {
+        Value::Str(s) => Ok(s),
+        _ => Err(EvalError::Type("expected a string")),
+    }
+}
+
+fn multi(v: &Value) -> Result<&[Value], EvalError> {
+    match v {
+        Value::Multi(items) => Ok(items),
+        _ => Err(EvalError::Type("expected a multifield")),
+    }
+}
+
+/// The text of a symbol or string argument (CLIPS's "lexeme").
+fn lexeme<'a>(v: &'a Value, env: &'a dyn Env) -> Result<&'a str, EvalError> {
+    match v {
+        Value::Str(s) => Ok(s),
+        Value::Symbol(s) => Ok(env.symbols()?.name(*s)),
+        _ => Err(EvalError::Type("expected a symbol or a string")),
+    }
+}
+
+fn truth(b: bool, env: &dyn Env) -> Res {
+    Ok(Value::Symbol(env.symbols()?.truth(b)))
+}
+
+/// Sums, differences and products: an int while every operand is one, a float after.
+fn fold_arith(args: &[Value], op: fn(i64, i64) -> Option<i64>, fop: fn(f64, f64) -> f64) -> Res {
+    let mut acc = args.first().cloned().ok_or(EvalError::Type("no operands"))?;
+    for v in &args[1..] {
+        acc = match (&acc, v) {
+            (Value::Int(a), Value::Int(b)) => Value::Int(op(*a, *b).ok_or(EvalError::Overflow)?),
+            _ => Value::Float(fop(num(&acc)?, num(v)?)),
+        };
+    }
+    num(&acc)?;
+    Ok(acc)
+}
+
+fn numeric_order(a: &Value, b: &Value) -> Result<std::cmp::Ordering, EvalError> {
+    Ok(match (a, b) {
+        (Value::Int(x), Value::Int(y)) => x.cmp(y),
+        _ => num(a)?.total_cmp(&num(b)?),
+    })
+}
+
+fn slice_range(items: &[Value], start: i64, end: i64) -> Value {
+    let n = items.len() as i64;
+    let (s, e) = (start.max(1), end.min(n));
+    if s > e { Value::Multi(Arc::from([])) } else { Value::Multi(items[(s - 1) as usize..e as usize].into()) }
+}
+
+/// Calls a function on evaluated arguments. `and` and `or` reach here only with every
+/// argument evaluated; `crate::eval` short-circuits them before.
+pub fn call(f: Func, args: &[Value], env: &dyn Env) -> Res {
+    use Func::*;
+    let (min, max) = f.arity();
+    if args.len() < min || max.is_some_and(|m| args.len() > m) {
+        return Err(EvalError::Type("wrong number of arguments"));
+    }
+    let arg = |i: usize| &args[i];
+    match f {
+        Add => {
+            if args.is_empty() {
+                return Ok(Value::Int(0));
+            }
+            fold_arith(args, i64::checked_add, |a, b| a + b)
+        }
+        Mul => {
+            if args.is_empty() {
+                return Ok(Value::Int(1));
+            }
+            fold_arith(args, i64::checked_mul, |a, b| a * b)
+        }
+        Sub => fold_arith(args, i64::checked_sub, |a, b| a - b),
+        Div => {
+            let mut acc = num(arg(0))?;
+            for v in &args[1..] {
+                let d = num(v)?;
+                if d == 0.0 {
+                    return Err(EvalError::DivisionByZero);
+                }
+                acc /= d;
+            }
+            Ok(Value::Float(acc))
+        }
+        IntDiv => {
+            let mut acc = int(arg(0))?;
+            for v in &args[1..] {
+                let d = int(v)?;
+                if d == 0 {
+                    return Err(EvalError::DivisionByZero);
+                }
+                acc = acc.checked_div(d).ok_or(EvalError::Overflow)?;
+            }
+            Ok(Value::Int(acc))
+        }
+        Mod => match (arg(0), arg(1)) {
+            (Value::Int(_), Value::Int(0)) => Err(EvalError::DivisionByZero),
+            (Value::Int(a), Value::Int(b)) => a.checked_rem(*b).map(Value::Int).ok_or(EvalError::Overflow),
+            (a, b) => {
+                let (a, b) = (num(a)?, num(b)?);
+                if b == 0.0 {
+                    return Err(EvalError::DivisionByZero);
+                }
+                Ok(Value::Float(a - b * (a / b).trunc()))
+            }
+        },
+        Abs => match arg(0) {
+            Value::Int(i) => i.checked_abs().map(Value::Int).ok_or(EvalError::Overflow),
+            v => Ok(Value::Float(num(v)?.abs())),
+        },
+        Min | Max => {
+            let mut best = arg(0);
+            num(best)?;
+            for v in &args[1..] {
+                let o = numeric_order(v, best)?;
+                if (f == Min && o.is_lt()) || (f == Max && o.is_gt()) {
+                    best = v;
+                }
+            }
+            Ok(best.clone())
+        }
+        Integer => match arg(0) {
+            Value::Int(i) => Ok(Value::Int(*i)),
+            v => {
+                let x = num(v)?;
+                if x.is_finite() && x.abs() < 9.2e18 {
+                    Ok(Value::Int(x as i64))
+                } else {
+                    Err(EvalError::Overflow)
+                }
+            }
+        },
+        Float => Ok(Value::Float(num(arg(0))?)),
+        Sqrt => Ok(Value::Float(num(arg(0))?.sqrt())),
+        // CLIPS 6.30 rounds a half down: (round 2.5) is 2, (round -2.5) is -3.
+        Round => match arg(0) {
+            Value::Int(i) => Ok(Value::Int(*i)),
+            v => Ok(Value::Int((num(v)? - 0.5).ceil() as i64)),
+        },
+        Pow => Ok(Value::Float(num(arg(0))?.powf(num(arg(1))?))),
+        Exp => Ok(Value::Float(num(arg(0))?.exp())),
+        Log => Ok(Value::Float(num(arg(0))?.ln())),
+        Log10 => Ok(Value::Float(num(arg(0))?.log10())),
+        Sin => Ok(Value::Float(num(arg(0))?.sin())),
+        Cos => Ok(Value::Float(num(arg(0))?.cos())),
+        Tan => Ok(Value::Float(num(arg(0))?.tan())),
+        Pi => Ok(Value::Float(std::f64::consts::PI)),
+        Atan => Ok(Value::Float(num(arg(0))?.atan())),
+        Asin => Ok(Value::Float(num(arg(0))?.asin())),
+        Acos => Ok(Value::Float(num(arg(0))?.acos())),
+        StringToField => {
+            let s = env.symbols()?;
+            Ok(explode(text(arg(0))?, s).into_iter().next().unwrap_or_else(|| Value::Symbol(s.intern("EOF"))))
+        }
+        SetGen => {
+            let n = int(arg(0))?;
+            env.set_gensym(n.max(1) as u64)?;
+            Ok(Value::Int(n))
+        }
+        NumEq | NumNe => {
+            let first = arg(0);
+            let mut all = true;
+            for v in &args[1..] {
+                let eq = numeric_order(first, v)?.is_eq();
+                all &= if f == NumEq { eq } else { !eq };
+            }
+            truth(all, env)
+        }
+        Lt | Le | Gt | Ge => {
+            let mut ok = true;
+            for w in args.windows(2) {
+                let o = numeric_order(&w[0], &w[1])?;
+                ok &= match f {
+                    Lt => o.is_lt(),
+                    Le => o.is_le(),
+                    Gt => o.is_gt(),
+                    _ => o.is_ge(),
+                };
+            }
+            truth(ok, env)
+        }
+        Eq => truth(args[1..].iter().all(|v| v == arg(0)), env),
+        Neq => truth(args[1..].iter().all(|v| v != arg(0)), env),
+        And => {
+            let s = env.symbols()?;
+            truth(args.iter().all(|v| s.truthy(v)), env)
+        }
+        Or => {
+            let s = env.symbols()?;
+            truth(args.iter().any(|v| s.truthy(v)), env)
+        }
+        Not => {
+            let t = env.symbols()?.truthy(arg(0));
+            truth(!t, env)
+        }
+        Truth => Ok(Value::Bool(env.symbols()?.truthy(arg(0)))),
+        NumberP => truth(matches!(arg(0), Value::Int(_) | Value::Float(_)), env),
+        IntegerP => truth(matches!(arg(0), Value::Int(_)), env),
+        FloatP => truth(matches!(arg(0), Value::Float(_)), env),
+        SymbolP => truth(matches!(arg(0), Value::Symbol(_)), env),
+        StringP => truth(matches!(arg(0), Value::Str(_)), env),
+        LexemeP => truth(matches!(arg(0), Value::Symbol(_) | Value::Str(_)), env),
+        MultifieldP => truth(matches!(arg(0), Value::Multi(_)), env),
+        EvenP | OddP => {
+            let i = match arg(0) {
+                Value::Int(i) => *i,
+                _ => return Err(EvalError::Type("expected an integer")),
+            };
+            truth((i % 2 == 0) == (f == EvenP), env)
+        }
+        StrCat | SymCat => {
+            let s = env.symbols()?;
+            let mut out = String::new();
+            for v in args {
+                write_value(&mut out, v, s, false);
+            }
+            if f == StrCat { Ok(Value::Str(Arc::from(out))) } else { Ok(Value::Symbol(s.intern(&out))) }
+        }
+        SubString => {
+            let (start, end) = (int(arg(0))?, int(arg(1))?);
+            let chars: Vec<char> = lexeme(arg(2), env)?.chars().collect();
+            let n = chars.len() as i64;
+            let (s, e) = (start.max(1), end.min(n));
+            let out: String =
+                if s > e { String::new() } else { chars[(s - 1) as usize..e as usize].iter().collect() };
+            Ok(Value::Str(Arc::from(out)))
+        }
+        StrLength => Ok(Value::Int(lexeme(arg(0), env)?.chars().count() as i64)),
+        StrIndex => {
+            let (needle, hay) = (lexeme(arg(0), env)?, lexeme(arg(1), env)?);
+            match hay.find(needle) {
+                Some(i) => Ok(Value::Int(hay[..i].chars().count() as i64 + 1)),
+                None => truth(false, env),
+            }
+        }
+        StrCompare => {
+            let (a, b) = (lexeme(arg(0), env)?, lexeme(arg(1), env)?);
+            Ok(Value::Int(a.cmp(b) as i64))
+        }
+        Upcase | Lowcase => {
+            let t = lexeme(arg(0), env)?;
+            let out = if f == Upcase { t.to_uppercase() } else { t.to_lowercase() };
+            match arg(0) {
+                Value::Symbol(_) => Ok(Value::Symbol(env.symbols()?.intern(&out))),
+                _ => Ok(Value::Str(Arc::from(out))),
+            }
+        }
+        Nth => {
+            let i = int(arg(0))?;
+            let items = multi(arg(1))?;
+            // CLIPS answers an index past either end with `nil`, not an error.
+            match usize::try_from(i).ok().and_then(|i| i.checked_sub(1)).and_then(|i| items.get(i)) {
+                Some(v) => Ok(v.clone()),
+                None => Ok(Value::Symbol(env.symbols()?.intern("nil"))),
+            }
+        }
+        Length => match arg(0) {
+            Value::Multi(items) => Ok(Value::Int(items.len() as i64)),
+            v => Ok(Value::Int(lexeme(v, env)?.chars().count() as i64)),
+        },
+        Member => {
+            let items = multi(arg(1))?;
+            match arg(0) {
+                // A multifield is looked for as a run of elements: its first and last positions.
+                Value::Multi(run) if !run.is_empty() => {
+                    match items.windows(run.len()).position(|w| w == &run[..]) {
+                        Some(i) => Ok(Value::Multi(Arc::from([
+                            Value::Int(i as i64 + 1),
+                            Value::Int((i + run.len()) as i64),
+                        ]))),
+                        None => truth(false, env),
+                    }
+                }
+                v => match items.iter().position(|x| x == v) {
+                    Some(i) => Ok(Value::Int(i as i64 + 1)),
+                    None => truth(false, env),
+                },
+            }
+        }
+        Subsetp => {
+            let (sub, all) = (multi(arg(0))?, multi(arg(1))?);
+            truth(sub.iter().all(|v| all.contains(v)), env)
+        }
+        Create => {
+            let mut out = Vec::new();
+            for v in args {
+                match v {
+                    Value::Multi(items) => out.extend(items.iter().cloned()),
+                    v => out.push(v.clone()),
+                }
+            }
+            Ok(Value::Multi(out.into()))
+        }
+        Explode => Ok(Value::Multi(explode(text(arg(0))?, env.symbols()?).into())),
+        Implode => {
+            let s = env.symbols()?;
+            let mut out = String::new();
+            for (i, v) in multi(arg(0))?.iter().enumerate() {
+                if i > 0 {
+                    out.push(' ');
+                }
+                write_value(&mut out, v, s, true);
+            }
+            Ok(Value::Str(Arc::from(out)))
+        }
+        Subseq => Ok(slice_range(multi(arg(0))?, int(arg(1))?, int(arg(2))?)),
+        Rest => {
+            let items = multi(arg(0))?;
+            Ok(Value::Multi(items.get(1..).unwrap_or(&[]).into()))
+        }
+        First => {
+            let items = multi(arg(0))?;
+            Ok(Value::Multi(items.get(..1).unwrap_or(&[]).into()))
+        }
+        InsertAt | ReplaceRange | DeleteRange => {
+            let items = multi(arg(0))?;
+            let n = items.len() as i64;
+            let (from, to, rest) = match f {
+                InsertAt => {
+                    let at = int(arg(1))?;
+                    if at < 1 || at > n + 1 {
+                        return Err(EvalError::Type("insert$ position out of range"));
+                    }
+                    (at, at - 1, &args[2..])
+                }
+                _ => {
+                    let (a, b) = (int(arg(1))?, int(arg(2))?);
+                    if a < 1 || b > n || a > b {
+                        return Err(EvalError::Type("range out of bounds"));
+                    }
+                    (a, b, if f == ReplaceRange { &args[3..] } else { &[][..] })
+                }
+            };
+            let mut out: Vec<Value> = items[..(from - 1) as usize].to_vec();
+            for v in rest {
+                match v {
+                    Value::Multi(more) => out.extend(more.iter().cloned()),
+                    v => out.push(v.clone()),
+                }
+            }
+            out.extend(items[to as usize..].iter().cloned());
+            Ok(Value::Multi(out.into()))
+        }
+        Gensym => Ok(Value::Symbol(env.symbols()?.intern(&format!("gen{}", env.gensym()?)))),
+        GensymStar => {
+            let s = env.symbols()?;
+            loop {
+                let name = format!("gen{}", env.gensym()?);
+                if s.get(&name).is_none() {
+                    return Ok(Value::Symbol(s.intern(&name)));
+                }
+            }
+        }
+        Random => {
+            let r = env.random()?;
+            match args {
+                [] => Ok(Value::Int(r)),
+                [a, b] => {
+                    let (a, b) = (int(a)?, int(b)?);
+                    if b < a {
+                        return Err(EvalError::Type("random: the end is below the start"));
+                    }
+                    Ok(Value::Int(a + r % (b - a + 1)))
+                }
+                _ => Err(EvalError::Type("random takes no arguments or two")),
+            }
+        }
+        Seed => {
+            env.seed(int(arg(0))?)?;
+            truth(false, env)
+        }
+    }
+}
+
+/// Splits text into values the way CLIPS's `explode$` reads it: numbers, strings, symbols.
+fn explode(text: &str, symbols: &crate::Symbols) -> Vec<Value> {
+    let mut out = Vec::new();
+    let mut chars = text.char_indices().peekable();
+    while let Some(&(start, c)) = chars.peek() {
+        if c.is_whitespace() {
+            chars.next();
+            continue;
+        }
+        if c == '"' {
+            chars.next();
+            let mut s = String::new();
+            while let Some((_, c)) = chars.next() {
+                match c {
+                    '"' => break,
+                    '\\' => {
+                        if let Some((_, e)) = chars.next() {
+                            s.push(e);
+                        }
+                    }
+                    c => s.push(c),
+                }
+            }
+            out.push(Value::Str(Arc::from(s)));
+            continue;
+        }
+        let mut end = text.len();
+        while let Some(&(i, c)) = chars.peek() {
+            if c.is_whitespace() || c == '"' {
+                end = i;
+                break;
+            }
+            chars.next();
+        }
+        out.push(atom(&text[start..end], symbols));
+    }
+    out
+}
+
+/// A number if the word reads as one, else a symbol.
+pub fn atom(word: &str, symbols: &crate::Symbols) -> Value {
+    if let Ok(i) = word.parse::<i64>() {
+        return Value::Int(i);
+    }
+    let numeric = word.bytes().any(|b| b.is_ascii_digit())
+        && word.bytes().all(|b| b.is_ascii_digit() || b"+-.eE".contains(&b));
+    match word.parse::<f64>() {
+        Ok(f) if numeric => Value::Float(f),
+        _ => Value::Symbol(symbols.intern(word)),
+    }
+}
+
+/// Writes a value as CLIPS prints it. `quote`: strings in double quotes (how `printout` shows
+/// them inside a multifield, and `implode$` joins them); bare otherwise.
+pub fn write_value(out: &mut String, v: &Value, symbols: &crate::Symbols, quote: bool) {
+    use std::fmt::Write;
+    match v {
+        Value::Int(i) => {
+            let _ = write!(out, "{i}");
+        }
+        Value::Float(x) => out.push_str(&format_float(*x)),
+        Value::Bool(b) => out.push_str(if *b { "TRUE" } else { "FALSE" }),
+        // CLIPS 6.30 quotes strings inside multifields and facts without escaping them again.
+        Value::Str(s) if quote => {
+            out.push('"');
+            out.push_str(s);
+            out.push('"');
+        }
+        Value::Str(s) => out.push_str(s),
+        Value::Symbol(s) => out.push_str(symbols.name(*s)),
+        Value::Enum(_, v) => {
+            let _ = write!(out, "#{v}");
+        }
+        Value::Vec3([x, y, z]) => {
+            let _ = write!(out, "({} {} {})", format_float(*x), format_float(*y), format_float(*z));
+        }
+        Value::Multi(items) => {
+            out.push('(');
+            for (i, item) in items.iter().enumerate() {
+                if i > 0 {
+                    out.push(' ');
+                }
+                write_value(out, item, symbols, true);
+            }
+            out.push(')');
+        }
+    }
+}
+
+/// A float as CLIPS 6.30 prints it: C's `%.15g`, with `.0` added when that looks like an
+/// integer.
+pub fn format_float(x: f64) -> String {
+    if x.is_nan() {
+        return "nan".into();
+    }
+    if x.is_infinite() {
+        return if x > 0.0 { "inf".into() } else { "-inf".into() };
+    }
+    let mut s = g15(x);
+    if !s.contains(['.', 'e']) {
+        s.push_str(".0");
+    }
+    s
+}
+
+/// C's `%.15g`.
+fn g15(x: f64) -> String {
+    const P: i32 = 15;
+    if x == 0.0 {
+        return if x.is_sign_negative() { "-0".into() } else { "0".into() };
+    }
+    // The exponent after rounding to P significant digits.
+    let sci = format!("{:.*e}", (P - 1) as usize, x);
+    let (mantissa, exp) = sci.split_once('e').expect("an exponent");
+    let exp: i32 = exp.parse().expect("an integer exponent");
+    if !(-4..P).contains(&exp) {
+        let m = trim_zeros(mantissa);
+        format!("{m}e{}{:02}", if exp < 0 { '-' } else { '+' }, exp.abs())
+    } else {
+        let fixed = format!("{:.*}", (P - 1 - exp).max(0) as usize, x);
+        trim_zeros(&fixed).to_string()
+    }
+}
+
+fn trim_zeros(s: &str) -> &str {
+    if s.contains('.') { s.trim_end_matches('0').trim_end_matches('.') } else { s }
+}
+
+/// glibc's `random()` (the TYPE_3 additive feedback generator), which CLIPS's `random` calls:
+/// the same seed gives the same numbers as CLIPS on Linux.
+#[derive(Clone, Debug)]
+pub struct GlibcRandom {
+    r: Vec<i32>,
+}
+
+impl GlibcRandom {
+    pub fn new(seed: u32) -> GlibcRandom {
+        let seed = if seed == 0 { 1 } else { seed };
+        let mut r = vec![0i32; 34];
+        r[0] = seed as i32;
+        for i in 1..31 {
+            let hi = r[i - 1] as i64 / 127773;
+            let lo = r[i - 1] as i64 % 127773;
+            let mut word = 16807 * lo - 2836 * hi;
+            if word < 0 {
+                word += 2147483647;
+            }
+            r[i] = word as i32;
+        }
+        for i in 31..34 {
+            r[i] = r[i - 31];
+        }
+        let mut g = GlibcRandom { r };
+        for _ in 0..310 {
+            g.step();
+        }
+        g
+    }
+
+    fn step(&mut self) -> i32 {
+        let n = self.r.len();
+        let v = self.r[n - 31].wrapping_add(self.r[n - 3]);
+        self.r.push(v);
+        if self.r.len() > 1024 {
+            self.r.drain(..self.r.len() - 34);
+        }
+        v
+    }
+
+    /// The next number, 0 ..= 2^31 - 1.
+    pub fn next_number(&mut self) -> i64 {
+        ((self.step() as u32) >> 1) as i64
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn floats_print_as_clips() {
+        assert_eq!(format_float(32.0), "32.0");
+        assert_eq!(format_float(1e20), "1e+20");
+        assert_eq!(format_float(0.1), "0.1");
+        assert_eq!(format_float(1.0 / 3.0), "0.333333333333333");
+        assert_eq!(format_float(32.0 / 3.0), "10.6666666666667");
+        assert_eq!(format_float(-2.5), "-2.5");
+        assert_eq!(format_float(1e-5), "1e-05");
+        assert_eq!(format_float(123456789012345678.0), "1.23456789012346e+17");
+    }
+
+    #[test]
+    fn glibc_random_matches_the_c_library() {
+        // glibc: srandom(1); random() x3
+        let mut g = GlibcRandom::new(1);
+        assert_eq!([g.next_number(), g.next_number(), g.next_number()], [1804289383, 846930886, 1681692777]);
+    }
+}

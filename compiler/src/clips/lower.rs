@@ -1,0 +1,1827 @@
+//! Lowering CLIPS constructs into the IR: templates (with an implied template per ordered
+//! relation, and `initial-fact`), deffacts, rules, deffunctions and defglobals.
+//!
+//! CLIPS is dynamically typed: single-field slots are `Type::Any`, multislots and `$?x`
+//! variables `Type::Multi`. A pattern on a multifield addresses its parts through the
+//! template's views (`Part::Nth`, `Part::Range`, `Part::Length`), so element constraints and
+//! joins are alpha tests and hashed joins like any slot's. Connectives with `|` and `:`
+//! predicates become tests after the pattern (inside the same `not`/`exists` group).
+//! Right-hand sides are CLIPS expressions: calls with effects (`assert`, deffunctions, `bind`
+//! ...) become actions, and when one is an argument it is hoisted into a temporary first, so
+//! that IR expressions stay free of effects.
+
+use std::collections::HashMap;
+use std::sync::Arc;
+
+use prodc_ir::eval::{self, Env, EvalError};
+use prodc_ir::{
+    Action, CmpOp, Condition, Constraint as IrConstraint, Expr, Fact, Func, Global, GlobalId, Part,
+    Pattern as IrPattern, ProcId, Procedure, Program, Rule, SlotDef, SlotId, SlotView, Span, Symbols,
+    Template, TemplateId, Type, Value, VarDef, VarId,
+};
+
+use super::ast::*;
+use crate::diag::Diagnostic;
+
+/// The name of the one slot of an ordered (implied) template.
+pub const IMPLIED_SLOT: &str = "implied";
+pub const INITIAL_FACT: &str = "initial-fact";
+
+/// What the CLIPS runner needs besides the program.
+#[derive(Clone, Debug)]
+pub struct ClipsInfo {
+    /// By template: true for ordered (implied) relations, shown as `(name v1 v2)`.
+    pub ordered: Vec<bool>,
+    /// By rule: the top-level conditional elements that show in activations, in order: a fact
+    /// (`true`) or a `*` for a `not`/`exists` (`false`). Tests show nothing.
+    pub shapes: Vec<Vec<bool>>,
+    /// `(load)` prints a line per construct: (kind, name, joins) in definition order, with
+    /// CLIPS's `+j`/`=j` join notation for rules.
+    pub defined: Vec<(String, String, String)>,
+    pub initial_fact: TemplateId,
+}
+
+impl Default for ClipsInfo {
+    fn default() -> ClipsInfo {
+        ClipsInfo {
+            ordered: Vec::new(),
+            shapes: Vec::new(),
+            defined: Vec::new(),
+            initial_fact: TemplateId(0),
+        }
+    }
+}
+
+/// A lowered CLIPS environment.
+#[derive(Debug)]
+pub struct Lowered {
+    pub program: Program,
+    pub info: ClipsInfo,
+    pub diagnostics: Vec<Diagnostic>,
+}
+
+/// Lowers every construct of `forms` (commands are skipped), in order. `implied` names ordered
+/// relations known only from facts asserted at run time, so that they get a template.
+/// `symbols` is the table to extend: a running session's, so that its symbols keep their ids.
+pub fn lower(forms: &[&Form], implied: &[String], symbols: Symbols) -> Lowered {
+    let mut l = Lowerer::default();
+    l.program.symbols = symbols;
+    l.program.symbols.intern("nil");
+    let initial = l.implied_template(INITIAL_FACT, Span::default());
+    l.program.templates[initial.index()].slots.clear();
+    l.info.initial_fact = initial;
+    l.program.facts.push(Fact { template: initial, slots: Vec::new(), span: Span::default() });
+    for form in forms {
+        if let FormKind::Deftemplate(t) = &form.kind {
+            l.deftemplate(t);
+        }
+    }
+    for name in implied {
+        if !l.templates.contains_key(name) {
+            l.implied_template(name, Span::default());
+        }
+    }
+    for form in forms {
+        match &form.kind {
+            FormKind::Deftemplate(t) => {
+                l.info.defined.push(("deftemplate".into(), t.name.text.clone(), String::new()))
+            }
+            FormKind::Deffacts { name, facts } => {
+                for f in facts {
+                    if let Some(fact) = l.constant_fact(f) {
+                        l.program.facts.push(fact);
+                    }
+                }
+                l.info.defined.push(("deffacts".into(), name.text.clone(), String::new()));
+            }
+            FormKind::Defglobal { globals, .. } => {
+                for (name, init) in globals {
+                    l.defglobal(name, init);
+                    l.info.defined.push(("defglobal".into(), name.text.clone(), String::new()));
+                }
+            }
+            FormKind::Deffunction { name, params, body } => {
+                l.deffunction(name, params, body);
+                l.info.defined.push(("deffunction".into(), name.text.clone(), String::new()));
+            }
+            FormKind::Defrule(r) => {
+                let joins = l.defrule(r);
+                l.info.defined.push(("defrule".into(), r.name.text.clone(), joins));
+            }
+            FormKind::Defmodule { name, .. } => {
+                if name.text != "MAIN" {
+                    l.error("P0705", name.span, "modules other than MAIN are not supported yet", "defmodule");
+                }
+                l.info.defined.push(("defmodule".into(), name.text.clone(), String::new()));
+            }
+            FormKind::Unsupported { .. } | FormKind::Command(_) => {}
+        }
+    }
+    let Lowerer { program, mut info, diagnostics, .. } = l;
+    info.ordered.resize(program.templates.len(), false);
+    Lowered { program, info, diagnostics }
+}
+
+#[derive(Default)]
+struct Lowerer {
+    program: Program,
+    info: ClipsInfo,
+    diagnostics: Vec<Diagnostic>,
+    templates: HashMap<String, TemplateId>,
+    procs: HashMap<String, ProcId>,
+    /// Deffunctions that are one expression of their parameters.
+    inline: HashMap<ProcId, Expr>,
+    globals: HashMap<String, GlobalId>,
+    /// Join keys of the rules defined so far, for CLIPS's `=j` (shared) notation.
+    joins: std::collections::HashSet<String>,
+    /// While a rule's joins are keyed: patterns seen and where each variable was bound.
+    key_patterns: u32,
+    key_locations: HashMap<VarId, String>,
+}
+
+/// The variables of the rule or procedure being lowered.
+#[derive(Default)]
+struct Vars {
+    defs: Vec<VarDef>,
+    by_name: HashMap<String, VarId>,
+    /// Variables bound at this point of the left-hand side (or assigned on the right).
+    bound: Vec<bool>,
+    hidden: u32,
+    /// Fact variables: the template of the pattern that binds each.
+    fact_templates: HashMap<VarId, TemplateId>,
+}
+
+impl Vars {
+    fn id(&mut self, name: &str, ty: Option<Type>, span: Span) -> VarId {
+        if let Some(&v) = self.by_name.get(name) {
+            return v;
+        }
+        let v = VarId(self.defs.len() as u32);
+        self.defs.push(VarDef { name: name.to_string(), ty, span });
+        self.by_name.insert(name.to_string(), v);
+        self.bound.push(false);
+        v
+    }
+
+    /// A variable no CLIPS program can name (CLIPS variables cannot contain `<`).
+    fn hidden(&mut self, ty: Option<Type>, span: Span) -> VarId {
+        self.hidden += 1;
+        let name = format!("<t{}>", self.hidden);
+        self.id(&name, ty, span)
+    }
+
+    fn is_bound(&self, v: VarId) -> bool {
+        self.bound[v.index()]
+    }
+}
+
+/// Constant folding for the parts of constructs CLIPS evaluates at definition (defaults,
+/// salience, deffacts, global initial values).
+struct ConstEnv<'a>(&'a Program);
+
+impl Env for ConstEnv<'_> {
+    fn var(&self, _: VarId) -> Result<Value, EvalError> {
+        Err(EvalError::Unavailable("variables"))
+    }
+    fn symbols(&self) -> Result<&Symbols, EvalError> {
+        Ok(&self.0.symbols)
+    }
+    /// A global defined earlier, at its initial value.
+    fn global(&self, global: GlobalId) -> Result<Value, EvalError> {
+        let g = self.0.globals.get(global.index()).ok_or(EvalError::Unavailable("undefined globals"))?;
+        eval::eval(&g.init, self)
+    }
+}
+
+impl Lowerer {
+    fn error(&mut self, code: &'static str, span: Span, message: impl Into<String>, label: &str) {
+        self.diagnostics.push(Diagnostic::error(code, message).primary(span, label.to_string()));
+    }
+
+    fn implied_template(&mut self, name: &str, span: Span) -> TemplateId {
+        let id = TemplateId(self.program.templates.len() as u32);
+        let slot = SlotDef {
+            name: IMPLIED_SLOT.into(),
+            ty: Type::Multi,
+            default: Value::Multi(Arc::from([])),
+            span,
+        };
+        self.program.templates.push(Template::new(name, vec![slot], span));
+        self.templates.insert(name.to_string(), id);
+        self.info.ordered.resize(id.index() + 1, false);
+        self.info.ordered[id.index()] = true;
+        id
+    }
+
+    fn template_of(&mut self, relation: &Name) -> TemplateId {
+        match self.templates.get(&relation.text) {
+            Some(&t) => t,
+            None => self.implied_template(&relation.text, relation.span),
+        }
+    }
+
+    fn deftemplate(&mut self, t: &Deftemplate) {
+        if self.templates.contains_key(&t.name.text) {
+            self.error(
+                "P0706",
+                t.name.span,
+                format!("template `{}` is defined twice", t.name.text),
+                "defined again here",
+            );
+            return;
+        }
+        let slots = t.slots.iter().map(|s| self.slot_def(s)).collect();
+        let id = TemplateId(self.program.templates.len() as u32);
+        self.program.templates.push(Template::new(t.name.text.as_str(), slots, t.name.span));
+        self.templates.insert(t.name.text.clone(), id);
+        self.info.ordered.resize(id.index() + 1, false);
+    }
+
+    /// A slot's default, as CLIPS derives it: `(default v)`, else the first allowed value, the
+    /// low end of a range, or the zero of the first allowed type; `nil` or `()` otherwise.
+    fn slot_def(&mut self, s: &SlotSpec) -> SlotDef {
+        let mut default = None;
+        let mut derived = None;
+        for (facet, values) in &s.facets {
+            match facet.text.as_str() {
+                "default" | "default-dynamic" => {
+                    if let [Sexpr::Atom(Atom::Symbol(w), _)] = values.as_slice()
+                        && (w == "?DERIVE" || w == "?NONE")
+                    {
+                        continue;
+                    }
+                    let vals: Vec<Value> = values.iter().filter_map(|v| self.constant(v)).collect();
+                    default = Some(if s.multi {
+                        Value::Multi(vals.into())
+                    } else {
+                        vals.into_iter().next().unwrap_or_else(|| self.nil())
+                    });
+                }
+                _ if derived.is_some() => {}
+                "allowed-values" | "allowed-symbols" | "allowed-strings" | "allowed-numbers"
+                | "allowed-integers" | "allowed-floats" | "allowed-lexemes" => {
+                    derived = values.first().and_then(|v| self.constant(v));
+                }
+                "range" => {
+                    derived = values.first().and_then(|v| self.constant(v)).filter(|v| v.as_f64().is_some());
+                }
+                "type" => {
+                    derived = values.first().and_then(|v| match v {
+                        Sexpr::Atom(Atom::Symbol(t), _) => match t.as_str() {
+                            "INTEGER" | "NUMBER" => Some(Value::Int(0)),
+                            "FLOAT" => Some(Value::Float(0.0)),
+                            "STRING" => Some(Value::Str(Arc::from(""))),
+                            _ => None,
+                        },
+                        _ => None,
+                    });
+                }
+                _ => {}
+            }
+        }
+        let default = default.unwrap_or_else(|| {
+            if s.multi { Value::Multi(Arc::from([])) } else { derived.unwrap_or_else(|| self.nil()) }
+        });
+        SlotDef {
+            name: s.name.text.clone(),
+            ty: if s.multi { Type::Multi } else { Type::Any },
+            default,
+            span: s.span,
+        }
+    }
+
+    fn nil(&self) -> Value {
+        Value::Symbol(self.program.symbols.intern("nil"))
+    }
+
+    /// A value CLIPS computes at definition: a literal, or a call of functions on literals.
+    fn constant(&mut self, e: &Sexpr) -> Option<Value> {
+        let mut vars = Vars::default();
+        let mut pre = Vec::new();
+        let expr = self.value(e, &mut vars, &mut pre)?;
+        if !pre.is_empty() || !vars.defs.is_empty() {
+            self.error(
+                "P0707",
+                e.span(),
+                "this must be a constant",
+                "variables and effects are not allowed here",
+            );
+            return None;
+        }
+        match eval::eval(&expr, &ConstEnv(&self.program)) {
+            Ok(v) => Some(v),
+            Err(err) => {
+                self.error(
+                    "P0707",
+                    e.span(),
+                    format!("cannot evaluate this: {err}"),
+                    "evaluated at definition",
+                );
+                None
+            }
+        }
+    }
+
+    fn constant_fact(&mut self, f: &Sexpr) -> Option<Fact> {
+        let mut vars = Vars::default();
+        let mut pre = Vec::new();
+        let (template, slots) = self.fact_exprs(f, &mut vars, &mut pre)?;
+        let mut values: Vec<Value> =
+            self.program.template(template).slots.iter().map(|s| s.default.clone()).collect();
+        for (slot, e) in slots {
+            match eval::eval(&e, &ConstEnv(&self.program)) {
+                Ok(v) => values[slot.index()] = v,
+                Err(err) => {
+                    self.error("P0707", f.span(), format!("cannot evaluate this fact: {err}"), "in deffacts");
+                    return None;
+                }
+            }
+        }
+        Some(Fact { template, slots: values, span: f.span() })
+    }
+
+    fn defglobal(&mut self, name: &Name, init: &Sexpr) {
+        let mut vars = Vars::default();
+        let mut pre = Vec::new();
+        let Some(init) = self.value(init, &mut vars, &mut pre) else { return };
+        if !pre.is_empty() || !vars.defs.is_empty() {
+            self.error(
+                "P0707",
+                name.span,
+                "a global's initial value must not call deffunctions or bind variables",
+                "here",
+            );
+            return;
+        }
+        match self.globals.get(&name.text) {
+            Some(&g) => self.program.globals[g.index()].init = init,
+            None => {
+                self.globals.insert(name.text.clone(), GlobalId(self.program.globals.len() as u32));
+                self.program.globals.push(Global { name: name.text.clone(), init, span: name.span });
+            }
+        }
+    }
+
+    fn deffunction(&mut self, name: &Name, params: &[Param], body: &[Sexpr]) {
+        let id = match self.procs.get(&name.text) {
+            Some(&p) => p,
+            None => {
+                let id = ProcId(self.program.procedures.len() as u32);
+                self.procs.insert(name.text.clone(), id);
+                self.program.procedures.push(Procedure {
+                    name: name.text.clone(),
+                    params: 0,
+                    rest: None,
+                    vars: Vec::new(),
+                    body: Vec::new(),
+                    span: name.span,
+                });
+                id
+            }
+        };
+        let mut vars = Vars::default();
+        let mut rest = None;
+        let mut count = 0;
+        for p in params {
+            match p {
+                Param::Single(n) => {
+                    let v = vars.id(&n.text, Some(Type::Any), n.span);
+                    vars.bound[v.index()] = true;
+                    count += 1;
+                }
+                Param::Rest(n) => {
+                    let v = vars.id(&n.text, Some(Type::Multi), n.span);
+                    vars.bound[v.index()] = true;
+                    rest = Some(v);
+                }
+            }
+        }
+        // Set before the body is lowered, so that a recursive call checks its arity.
+        self.program.procedures[id.index()].params = count;
+        self.program.procedures[id.index()].rest = rest;
+        let mut actions = Vec::new();
+        self.body(body, &mut vars, &mut actions, Some(Tail::Return));
+        // A function that only computes a value is inlined where it is called: patterns can
+        // call it then, and rules pay no call.
+        match actions.as_slice() {
+            [Action::Return(Some(e))] if rest.is_none() && vars.defs.len() == count as usize => {
+                self.inline.insert(id, e.clone());
+            }
+            _ => {
+                self.inline.remove(&id);
+            }
+        }
+        let p = &mut self.program.procedures[id.index()];
+        p.vars = vars.defs;
+        p.body = actions;
+    }
+
+    // ------------------------------------------------------------------ rules
+
+    /// Lowers a rule (one IR rule per alternative of its `or`s); returns its join notation.
+    fn defrule(&mut self, r: &Defrule) -> String {
+        let salience = match &r.salience {
+            None => 0,
+            Some(e) => match self.constant(e) {
+                Some(Value::Int(i)) if (-10000..=10000).contains(&i) => i as i32,
+                Some(_) => {
+                    self.error("P0707", e.span(), "salience must be an integer from -10000 to 10000", "here");
+                    0
+                }
+                None => 0,
+            },
+        };
+        let alternatives = match expand_or(&r.lhs) {
+            Ok(a) => a,
+            Err(span) => {
+                self.error(
+                    "P0705",
+                    span,
+                    "`or` inside this conditional element is not supported yet",
+                    "here",
+                );
+                return String::new();
+            }
+        };
+        let logical = r.lhs.iter().any(|c| matches!(c, Ce::Logical(..)));
+        let mut notation = String::new();
+        for (i, lhs) in alternatives.iter().enumerate() {
+            if i > 0 {
+                notation.push('\n');
+            }
+            let mut vars = Vars::default();
+            let mut conditions = Vec::new();
+            let mut shape = Vec::new();
+            let mut lhs: Vec<Ce> = lhs.clone();
+            if lhs.iter().all(|c| matches!(c, Ce::Test(..))) {
+                let initial = Name { text: INITIAL_FACT.into(), span: r.name.span };
+                let pattern = Pattern::Ordered { relation: initial, fields: Vec::new() };
+                lhs.insert(0, Ce::Pattern { binding: None, pattern, span: r.name.span });
+            }
+            let mut ok = true;
+            for ce in &lhs {
+                match ce {
+                    Ce::Pattern { .. } => shape.push(true),
+                    Ce::Not(..) | Ce::Exists(..) | Ce::Forall(..) => shape.push(false),
+                    _ => {}
+                }
+                ok &= self.ce(ce, &mut vars, &mut conditions);
+            }
+            notation.push_str(&self.join_notation(&conditions));
+            let mut actions = Vec::new();
+            self.body(&r.rhs, &mut vars, &mut actions, None);
+            if logical {
+                make_logical(&mut actions);
+            }
+            if !ok {
+                continue;
+            }
+            self.program.rules.push(Rule {
+                name: r.name.text.clone(),
+                doc: None,
+                salience,
+                task: None,
+                table: None,
+                vars: vars.defs,
+                conditions,
+                actions,
+                span: r.name.span,
+            });
+            self.info.shapes.push(shape);
+        }
+        notation
+    }
+
+    /// CLIPS 6.30's `+j`/`=j` for a rule: a join per pattern, `not` or `exists` (tests ride on
+    /// the join before them), the joins inside a group of several patterns and one for the
+    /// group, and a last one for the terminal. A join is shared (`=j`) when an earlier rule has
+    /// one with the same path from the top.
+    fn join_notation(&mut self, conditions: &[Condition]) -> String {
+        self.key_patterns = 0;
+        self.key_locations.clear();
+        let mut out = String::new();
+        self.joins_of(conditions, String::new(), &mut out);
+        out.push_str("+j");
+        out
+    }
+
+    fn joins_of(&mut self, conditions: &[Condition], mut parent: String, out: &mut String) -> String {
+        let mut i = 0;
+        while i < conditions.len() {
+            let c = &conditions[i];
+            let mut tests = String::new();
+            while let Some(Condition::Test(e, _)) = conditions.get(i + 1) {
+                tests.push_str(&format!("&{}", self.located(e)));
+                i += 1;
+            }
+            let key = match c {
+                Condition::Pattern(p) => format!("{parent}/{}{tests}", self.pattern_key(p)),
+                Condition::Not(group, _) | Condition::Exists(group, _) => {
+                    let kind = if matches!(c, Condition::Not(..)) { "not" } else { "exists" };
+                    match group.as_slice() {
+                        [Condition::Pattern(p), rest @ ..]
+                            if rest.iter().all(|r| matches!(r, Condition::Test(..))) =>
+                        {
+                            let inner: Vec<String> = rest
+                                .iter()
+                                .map(|r| match r {
+                                    Condition::Test(e, _) => self.located(e),
+                                    _ => String::new(),
+                                })
+                                .collect();
+                            format!("{parent}/{kind}:{}{}{tests}", self.pattern_key(p), inner.join("&"))
+                        }
+                        _ => {
+                            let inner = self.joins_of(group, parent.clone(), out);
+                            format!("{parent}/{kind}-group:{inner}{tests}")
+                        }
+                    }
+                }
+                Condition::Test(e, _) => format!("{parent}/test:{}", self.located(e)),
+            };
+            out.push_str(if self.joins.contains(&key) { "=j" } else { "+j" });
+            self.joins.insert(key.clone());
+            parent = key;
+            i += 1;
+        }
+        parent
+    }
+
+    /// A pattern as join sharing compares it: the template and its tests, with variables named
+    /// by where they were bound (CLIPS's joins test positions, not names). Records the pattern's
+    /// bindings.
+    fn pattern_key(&mut self, p: &IrPattern) -> String {
+        self.key_patterns += 1;
+        let pos = self.key_patterns;
+        let mut tests = Vec::new();
+        for c in &p.constraints {
+            match c {
+                IrConstraint::Bind { slot, var, .. } => {
+                    self.key_locations.insert(*var, format!("p{pos}s{}", slot.0));
+                }
+                IrConstraint::Compare { slot, op, rhs, .. } => {
+                    tests.push(format!("{}{}{}", slot.0, op.symbol(), self.located(rhs)))
+                }
+            }
+        }
+        format!("{}[{}]", p.template.0, tests.join(","))
+    }
+
+    fn located<T: std::fmt::Debug>(&self, e: &T) -> String {
+        let mut text = format!("{e:?}");
+        for (var, loc) in &self.key_locations {
+            text = text.replace(&format!("Var(VarId({}))", var.0), loc);
+        }
+        text
+    }
+
+    /// Lowers one conditional element into `out`; false if it had errors.
+    fn ce(&mut self, ce: &Ce, vars: &mut Vars, out: &mut Vec<Condition>) -> bool {
+        match ce {
+            Ce::Pattern { binding, pattern, span } => {
+                self.pattern(binding.as_ref(), pattern, *span, vars, out)
+            }
+            Ce::And(items, _) | Ce::Logical(items, _) => items.iter().all(|c| self.ce(c, vars, out)),
+            Ce::Not(inner, span) => {
+                let mut group = Vec::new();
+                let saved = vars.bound.clone();
+                let ok = self.ce(inner, vars, &mut group);
+                restore(vars, saved);
+                out.push(Condition::Not(group, *span));
+                ok
+            }
+            Ce::Exists(items, span) => {
+                let mut group = Vec::new();
+                let saved = vars.bound.clone();
+                let ok = items.iter().all(|c| self.ce(c, vars, &mut group));
+                restore(vars, saved);
+                out.push(Condition::Exists(group, *span));
+                ok
+            }
+            Ce::Forall(items, span) => {
+                // (forall A B...) is (not (and A (not (and B...)))).
+                let saved = vars.bound.clone();
+                let mut group = Vec::new();
+                let mut ok = self.ce(&items[0], vars, &mut group);
+                let mut inner = Vec::new();
+                let saved_inner = vars.bound.clone();
+                for c in &items[1..] {
+                    ok &= self.ce(c, vars, &mut inner);
+                }
+                restore(vars, saved_inner);
+                group.push(Condition::Not(inner, *span));
+                restore(vars, saved);
+                out.push(Condition::Not(group, *span));
+                ok
+            }
+            Ce::Or(_, span) => {
+                self.error("P0705", *span, "`or` here is not supported yet", "here");
+                false
+            }
+            Ce::Test(e, span) => {
+                let mut pre = Vec::new();
+                let Some(expr) = self.value(e, vars, &mut pre) else { return false };
+                if !pre.is_empty() {
+                    self.error(
+                        "P0705",
+                        *span,
+                        "a test that calls a deffunction is not supported yet",
+                        "here",
+                    );
+                    return false;
+                }
+                out.push(Condition::Test(truth(expr), *span));
+                true
+            }
+        }
+    }
+
+    fn pattern(
+        &mut self,
+        binding: Option<&Name>,
+        pattern: &Pattern,
+        span: Span,
+        vars: &mut Vars,
+        out: &mut Vec<Condition>,
+    ) -> bool {
+        let (relation, template) = match pattern {
+            Pattern::Template { relation, .. } | Pattern::Ordered { relation, .. } => {
+                (relation, self.template_of(relation))
+            }
+        };
+        let fact_var = binding.map(|b| {
+            let v = vars.id(&b.text, None, b.span);
+            vars.bound[v.index()] = true;
+            vars.fact_templates.insert(v, template);
+            v
+        });
+        let mut p = PatternOut { constraints: Vec::new(), tests: Vec::new() };
+        let mut ok = true;
+        match pattern {
+            Pattern::Template { slots, .. } if !self.info.ordered[template.index()] => {
+                for (name, constraints) in slots {
+                    let t = self.program.template(template);
+                    let Some(slot) = t.slot_by_name(&name.text) else {
+                        let message = format!("template `{}` has no slot `{}`", relation.text, name.text);
+                        self.error("P0708", name.span, message, "no such slot");
+                        ok = false;
+                        continue;
+                    };
+                    if t.slots[slot.index()].ty == Type::Multi {
+                        ok &= self.sequence(template, slot, constraints, vars, &mut p);
+                    } else if let [c] = constraints.as_slice() {
+                        ok &= self.field(template, slot, c, vars, &mut p);
+                    } else {
+                        self.error(
+                            "P0708",
+                            name.span,
+                            format!("slot `{}` holds one value", name.text),
+                            "a single-field slot",
+                        );
+                        ok = false;
+                    }
+                }
+            }
+            Pattern::Template { slots, .. } => {
+                // `(point (x 1))` on an ordered relation: CLIPS reads it as fields.
+                let _ = slots;
+                self.error(
+                    "P0708",
+                    relation.span,
+                    format!("`{}` has no slots: it is an ordered fact", relation.text),
+                    "ordered",
+                );
+                ok = false;
+            }
+            Pattern::Ordered { fields, .. } if self.program.template(template).slots.is_empty() => {
+                if !fields.is_empty() {
+                    self.error("P0708", relation.span, format!("`{}` has no fields", relation.text), "here");
+                    ok = false;
+                }
+            }
+            Pattern::Ordered { fields, .. } => {
+                if self.info.ordered[template.index()] {
+                    ok &= self.sequence(template, SlotId(0), fields, vars, &mut p);
+                } else if !fields.is_empty() {
+                    let message = format!(
+                        "`{}` is a deftemplate: name its slots, like `({} (slot value))`",
+                        relation.text, relation.text
+                    );
+                    self.error("P0708", relation.span, message, "slots expected");
+                    ok = false;
+                }
+            }
+        }
+        out.push(Condition::Pattern(IrPattern { template, fact_var, constraints: p.constraints, span }));
+        out.extend(p.tests);
+        ok
+    }
+
+    /// Constraints on the fields of a multifield slot.
+    fn sequence(
+        &mut self,
+        template: TemplateId,
+        slot: SlotId,
+        fields: &[Constraint],
+        vars: &mut Vars,
+        p: &mut PatternOut,
+    ) -> bool {
+        let multi: Vec<usize> =
+            fields.iter().enumerate().filter(|(_, c)| is_multi(c)).map(|(i, _)| i).collect();
+        let n = fields.len() as u32;
+        let span = fields.first().map_or(Span::default(), |c| c.span);
+        let length = self.view(template, slot, Part::Length);
+        match multi.as_slice() {
+            [] => p.constraints.push(IrConstraint::Compare {
+                slot: length,
+                op: CmpOp::Eq,
+                rhs: Expr::Const(Value::Int(n as i64)),
+                span,
+            }),
+            [_] => {
+                if n > 1 {
+                    p.constraints.push(IrConstraint::Compare {
+                        slot: length,
+                        op: CmpOp::Ge,
+                        rhs: Expr::Const(Value::Int(n as i64 - 1)),
+                        span,
+                    });
+                }
+            }
+            _ => {
+                self.error(
+                    "P0705",
+                    fields[multi[1]].span,
+                    "two multifield variables or wildcards in one slot are not supported yet",
+                    "the second one",
+                );
+                return false;
+            }
+        }
+        let mut ok = true;
+        let k = multi.first().copied();
+        for (i, c) in fields.iter().enumerate() {
+            let i32_ = i as u32;
+            let part = match k {
+                Some(k) if i == k => Part::Range { from: i32_, to_end: n - 1 - i32_ },
+                Some(k) if i > k => Part::NthFromEnd(n - 1 - i32_),
+                _ => Part::Nth(i32_),
+            };
+            if matches!(part, Part::Range { .. }) && only_wildcard(c) {
+                continue;
+            }
+            let addr = self.view(template, slot, part);
+            ok &= self.field(template, addr, c, vars, p);
+        }
+        ok
+    }
+
+    /// The slot id of a view of a multifield slot (added to the template once).
+    fn view(&mut self, template: TemplateId, slot: SlotId, part: Part) -> SlotId {
+        let t = &mut self.program.templates[template.index()];
+        let view = SlotView { slot, part };
+        let i = match t.views.iter().position(|v| *v == view) {
+            Some(i) => i,
+            None => {
+                t.views.push(view);
+                t.views.len() - 1
+            }
+        };
+        SlotId((t.slots.len() + i) as u32)
+    }
+
+    /// One field's constraint: terms joined by `&` and `|` (`|` binding looser).
+    fn field(
+        &mut self,
+        template: TemplateId,
+        slot: SlotId,
+        c: &Constraint,
+        vars: &mut Vars,
+        p: &mut PatternOut,
+    ) -> bool {
+        let ty = self.program.template(template).slot_type(slot);
+        let ty = if ty == Some(Type::Multi) { Type::Multi } else { Type::Any };
+        // Split into alternatives of conjunctions.
+        let mut alternatives: Vec<Vec<&Term>> = vec![Vec::new()];
+        for (i, term) in c.terms.iter().enumerate() {
+            if i > 0 && c.connectives[i - 1] == Connective::Or {
+                alternatives.push(Vec::new());
+            }
+            alternatives.last_mut().expect("one at least").push(term);
+        }
+        // A leading variable binds the whole field (`?x&red|blue`).
+        let mut field_var = None;
+        if let Some(first) = alternatives[0].first()
+            && !first.negated
+            && let TermKind::Variable(name) | TermKind::MultiVariable(name) = &first.kind
+            && (alternatives.len() == 1 || alternatives[0].len() > 1)
+        {
+            let v = vars.id(name, Some(ty), first.span);
+            if vars.is_bound(v) {
+                if alternatives.len() == 1 {
+                    // An ordinary join or intra-pattern equality; handled with the rest below.
+                } else {
+                    p.constraints.push(IrConstraint::Compare {
+                        slot,
+                        op: CmpOp::Eq,
+                        rhs: Expr::Var(v),
+                        span: first.span,
+                    });
+                    field_var = Some(v);
+                    alternatives[0].remove(0);
+                }
+            } else {
+                p.constraints.push(IrConstraint::Bind { slot, var: v, span: first.span });
+                vars.bound[v.index()] = true;
+                field_var = Some(v);
+                alternatives[0].remove(0);
+            }
+        }
+        if alternatives.len() == 1 {
+            let mut ok = true;
+            for term in alternatives[0].clone() {
+                ok &= self.term(slot, ty, term, vars, p, &mut field_var);
+            }
+            return ok;
+        }
+        // A disjunction: a test on the field's value, bound to a variable.
+        let v = match field_var {
+            Some(v) => v,
+            None => {
+                let v = vars.hidden(Some(ty), c.span);
+                p.constraints.push(IrConstraint::Bind { slot, var: v, span: c.span });
+                vars.bound[v.index()] = true;
+                v
+            }
+        };
+        let mut any = Vec::new();
+        for alt in &alternatives {
+            let mut all = Vec::new();
+            for term in alt {
+                match self.term_test(v, term, vars) {
+                    Some(e) => all.push(e),
+                    None => return false,
+                }
+            }
+            any.push(Expr::Fn(Func::And, all));
+        }
+        p.tests.push(Condition::Test(truth(Expr::Fn(Func::Or, any)), c.span));
+        true
+    }
+
+    /// One term of a conjunction on `slot`.
+    fn term(
+        &mut self,
+        slot: SlotId,
+        ty: Type,
+        term: &Term,
+        vars: &mut Vars,
+        p: &mut PatternOut,
+        field_var: &mut Option<VarId>,
+    ) -> bool {
+        let op = if term.negated { CmpOp::Ne } else { CmpOp::Eq };
+        let span = term.span;
+        match &term.kind {
+            TermKind::SingleWildcard | TermKind::MultiWildcard => {
+                if term.negated {
+                    self.error("P0701", span, "a wildcard cannot be negated", "here");
+                    return false;
+                }
+            }
+            TermKind::Constant(a) => {
+                let value = self.atom_value(a);
+                p.constraints.push(IrConstraint::Compare { slot, op, rhs: Expr::Const(value), span });
+            }
+            TermKind::Variable(name) | TermKind::MultiVariable(name) => {
+                let v = vars.id(name, Some(ty), span);
+                if vars.is_bound(v) {
+                    p.constraints.push(IrConstraint::Compare { slot, op, rhs: Expr::Var(v), span });
+                } else if term.negated {
+                    self.error(
+                        "P0709",
+                        span,
+                        format!("`?{name}` is negated before it is bound"),
+                        "not bound yet",
+                    );
+                    return false;
+                } else {
+                    p.constraints.push(IrConstraint::Bind { slot, var: v, span });
+                    vars.bound[v.index()] = true;
+                    field_var.get_or_insert(v);
+                }
+            }
+            TermKind::ReturnValue(e) => {
+                let mut pre = Vec::new();
+                let Some(rhs) = self.value(e, vars, &mut pre) else { return false };
+                if !pre.is_empty() {
+                    self.error(
+                        "P0705",
+                        span,
+                        "a constraint that calls a deffunction is not supported yet",
+                        "here",
+                    );
+                    return false;
+                }
+                p.constraints.push(IrConstraint::Compare { slot, op, rhs, span });
+            }
+            TermKind::Predicate(_) => {
+                let v = match field_var {
+                    Some(v) => *v,
+                    None => {
+                        let v = vars.hidden(Some(ty), span);
+                        p.constraints.push(IrConstraint::Bind { slot, var: v, span });
+                        vars.bound[v.index()] = true;
+                        *field_var = Some(v);
+                        v
+                    }
+                };
+                let Some(test) = self.term_test(v, term, vars) else { return false };
+                // `?x&:(< ?x ?y)`: a comparison of the field with something else is a test of
+                // the pattern's own join (or an alpha test), not a test after it.
+                match field_comparison(&test, v) {
+                    Some((op, rhs)) => p.constraints.push(IrConstraint::Compare { slot, op, rhs, span }),
+                    None => p.tests.push(Condition::Test(truth(test), span)),
+                }
+            }
+        }
+        true
+    }
+
+    /// A term as a CLIPS boolean expression over the field's variable `v`.
+    fn term_test(&mut self, v: VarId, term: &Term, vars: &mut Vars) -> Option<Expr> {
+        let field = Expr::Var(v);
+        let test = match &term.kind {
+            TermKind::SingleWildcard | TermKind::MultiWildcard => {
+                Expr::Const(Value::Symbol(self.program.symbols.truth(true)))
+            }
+            TermKind::Constant(a) => Expr::Fn(Func::Eq, vec![field, Expr::Const(self.atom_value(a))]),
+            TermKind::Variable(name) | TermKind::MultiVariable(name) => {
+                let Some(&w) = vars.by_name.get(name).filter(|&&w| vars.is_bound(w)) else {
+                    self.error(
+                        "P0709",
+                        term.span,
+                        format!("`?{name}` is used in `|` before it is bound"),
+                        "bind it earlier",
+                    );
+                    return None;
+                };
+                Expr::Fn(Func::Eq, vec![field, Expr::Var(w)])
+            }
+            TermKind::Predicate(e) | TermKind::ReturnValue(e) => {
+                let mut pre = Vec::new();
+                let inner = self.value(e, vars, &mut pre)?;
+                if !pre.is_empty() {
+                    self.error(
+                        "P0705",
+                        term.span,
+                        "a constraint that calls a deffunction is not supported yet",
+                        "here",
+                    );
+                    return None;
+                }
+                if matches!(term.kind, TermKind::Predicate(_)) {
+                    inner
+                } else {
+                    Expr::Fn(Func::Eq, vec![field, inner])
+                }
+            }
+        };
+        Some(if term.negated { Expr::Fn(Func::Not, vec![test]) } else { test })
+    }
+
+    fn atom_value(&mut self, a: &Atom) -> Value {
+        match a {
+            Atom::Int(i) => Value::Int(*i),
+            Atom::Float(f) => Value::Float(*f),
+            Atom::Str(s) => Value::Str(Arc::from(s.as_str())),
+            Atom::Symbol(s) => Value::Symbol(self.program.symbols.intern(s)),
+            _ => self.nil(),
+        }
+    }
+
+    // ------------------------------------------------------------ right-hand sides
+
+    /// Lowers a body; with `tail`, the last expression's value is returned (deffunctions).
+    fn body(&mut self, body: &[Sexpr], vars: &mut Vars, out: &mut Vec<Action>, tail: Option<Tail>) {
+        for (i, e) in body.iter().enumerate() {
+            if let (Some(t), true) = (tail, i + 1 == body.len()) {
+                self.tail(e, vars, out, t);
+            } else {
+                self.action(e, vars, out);
+            }
+        }
+    }
+
+    /// The last expression of a body whose value is wanted: returned from a deffunction, or
+    /// assigned (an `if` used as a value).
+    fn tail(&mut self, e: &Sexpr, vars: &mut Vars, out: &mut Vec<Action>, tail: Tail) {
+        if let Sexpr::Call(call) = e {
+            match call.function.text.as_str() {
+                "if" => return self.if_action(call, vars, out, Some(tail)),
+                "progn" => return self.body(&call.args, vars, out, Some(tail)),
+                "printout" | "while" | "loop-for-count" | "progn$" | "foreach" | "return" | "halt"
+                | "retract" | "break" => return self.action(e, vars, out),
+                _ => {}
+            }
+        }
+        let mut pre = Vec::new();
+        if let Some(v) = self.value(e, vars, &mut pre) {
+            out.extend(pre);
+            out.push(match tail {
+                Tail::Return => Action::Return(Some(v)),
+                Tail::Assign(var) => Action::Bind { var, value: v },
+            });
+        }
+    }
+
+    /// One expression evaluated for its effect.
+    fn action(&mut self, e: &Sexpr, vars: &mut Vars, out: &mut Vec<Action>) {
+        let Sexpr::Call(call) = e else {
+            return; // a bare constant or variable does nothing
+        };
+        let args = &call.args;
+        let span = call.span;
+        match call.function.text.as_str() {
+            "assert" => {
+                for f in args {
+                    let mut pre = Vec::new();
+                    if let Some((template, slots)) = self.fact_exprs(f, vars, &mut pre) {
+                        out.extend(pre);
+                        out.push(Action::Insert { template, slots, logical: false });
+                    }
+                }
+            }
+            "retract" => {
+                for a in args {
+                    if let Some(v) = self.fact_var(a, vars) {
+                        out.push(Action::Retract { fact: v });
+                    }
+                }
+            }
+            "modify" | "duplicate" => {
+                let Some(v) = args.first().and_then(|a| self.fact_var(a, vars)) else { return };
+                let mut pre = Vec::new();
+                let Some(slots) = self.slot_changes(v, &args[1..], vars, &mut pre) else { return };
+                out.extend(pre);
+                out.push(if call.function.text == "modify" {
+                    Action::Modify { fact: v, slots }
+                } else {
+                    Action::Duplicate { fact: v, slots }
+                });
+            }
+            "printout" => {
+                let Some(router) = args.first() else {
+                    return self.error("P0710", span, "`printout` needs a logical name, like `t`", "here");
+                };
+                let router = match router {
+                    Sexpr::Atom(Atom::Symbol(s), _) | Sexpr::Atom(Atom::Str(s), _) => s.clone(),
+                    other => {
+                        return self.error(
+                            "P0710",
+                            other.span(),
+                            "the logical name must be a symbol",
+                            "here",
+                        );
+                    }
+                };
+                // CLIPS prints each argument as it evaluates it: a part whose evaluation has
+                // effects (a deffunction that prints) comes after the parts before it.
+                let mut parts = Vec::new();
+                for a in &args[1..] {
+                    let mut pre = Vec::new();
+                    let part = match a {
+                        Sexpr::Atom(Atom::Symbol(s), _) if s == "crlf" => {
+                            Expr::Const(Value::Str(Arc::from("\n")))
+                        }
+                        Sexpr::Atom(Atom::Symbol(s), _) if s == "tab" => {
+                            Expr::Const(Value::Str(Arc::from("\t")))
+                        }
+                        Sexpr::Atom(Atom::Symbol(s), _) if s == "vtab" => {
+                            Expr::Const(Value::Str(Arc::from("\x0B")))
+                        }
+                        Sexpr::Atom(Atom::Symbol(s), _) if s == "ff" => {
+                            Expr::Const(Value::Str(Arc::from("\x0C")))
+                        }
+                        a => match self.value(a, vars, &mut pre) {
+                            Some(e) => e,
+                            None => return,
+                        },
+                    };
+                    if !pre.is_empty() && !parts.is_empty() {
+                        out.push(Action::Write { router: router.clone(), parts: std::mem::take(&mut parts) });
+                    }
+                    out.extend(pre);
+                    parts.push(part);
+                }
+                out.push(Action::Write { router, parts });
+            }
+            "bind" => {
+                let mut pre = Vec::new();
+                if let Some(a) = self.bind(call, vars, &mut pre) {
+                    out.extend(pre);
+                    out.push(a);
+                }
+            }
+            "if" => self.if_action(call, vars, out, None),
+            "while" => {
+                let Some(cond) = args.first() else {
+                    return self.error("P0710", span, "`while` needs a condition", "here");
+                };
+                let mut pre = Vec::new();
+                let Some(cond) = self.value(cond, vars, &mut pre) else { return };
+                let body = strip_keyword(&args[1..], "do");
+                let mut actions = Vec::new();
+                self.body(body, vars, &mut actions, None);
+                out.push(Action::While { pre, cond: truth(cond), body: actions });
+            }
+            "loop-for-count" => self.loop_for_count(call, vars, out),
+            "progn$" | "foreach" => self.foreach(call, vars, out),
+            "progn" => self.body(args, vars, out, None),
+            "return" => {
+                let mut pre = Vec::new();
+                let value = match args.first() {
+                    Some(a) => match self.value(a, vars, &mut pre) {
+                        Some(v) => Some(v),
+                        None => return,
+                    },
+                    None => None,
+                };
+                out.extend(pre);
+                out.push(Action::Return(value));
+            }
+            "break" => out.push(Action::Break),
+            "halt" => out.push(Action::Halt),
+            "focus" | "pop-focus" | "set-current-module" => self.error(
+                "P0705",
+                span,
+                format!("`{}` needs modules, which are not supported yet", call.function.text),
+                "here",
+            ),
+            _ => {
+                // A function called for its effect (a deffunction) or for nothing.
+                let mut pre = Vec::new();
+                if let Some(value) = self.value(e, vars, &mut pre) {
+                    out.extend(pre);
+                    if !matches!(value, Expr::Var(_) | Expr::Const(_)) {
+                        let t = vars.hidden(Some(Type::Any), span);
+                        out.push(Action::Bind { var: t, value });
+                    }
+                }
+            }
+        }
+    }
+
+    fn bind(&mut self, call: &Call, vars: &mut Vars, pre: &mut Vec<Action>) -> Option<Action> {
+        let args = &call.args;
+        let value = match args.len() {
+            0 => {
+                self.error("P0710", call.span, "`bind` needs a variable", "here");
+                return None;
+            }
+            1 => Expr::Const(Value::Symbol(self.program.symbols.truth(false))),
+            2 => self.value(&args[1], vars, pre)?,
+            // (bind ?x a b c) binds a multifield.
+            _ => {
+                let items = args[1..].iter().map(|a| self.value(a, vars, pre)).collect::<Option<Vec<_>>>()?;
+                Expr::Fn(Func::Create, items)
+            }
+        };
+        match &args[0] {
+            Sexpr::Atom(Atom::Variable(name) | Atom::MultiVariable(name), span) => {
+                let v = vars.id(name, Some(Type::Any), *span);
+                vars.bound[v.index()] = true;
+                Some(Action::Bind { var: v, value })
+            }
+            Sexpr::Atom(Atom::Global(name), span) => match self.globals.get(name) {
+                Some(&g) => Some(Action::SetGlobal { global: g, value }),
+                None => {
+                    self.error(
+                        "P0709",
+                        *span,
+                        format!("global `?*{name}*` is not defined"),
+                        "no defglobal defines it",
+                    );
+                    None
+                }
+            },
+            other => {
+                self.error("P0710", other.span(), "`bind` assigns a variable", "not a variable");
+                None
+            }
+        }
+    }
+
+    fn if_action(&mut self, call: &Call, vars: &mut Vars, out: &mut Vec<Action>, tail: Option<Tail>) {
+        let args = &call.args;
+        let Some(cond) = args.first() else {
+            return self.error("P0710", call.span, "`if` needs a condition", "here");
+        };
+        let mut pre = Vec::new();
+        let Some(cond) = self.value(cond, vars, &mut pre) else { return };
+        let rest = strip_keyword(&args[1..], "then");
+        let split = rest.iter().position(|a| matches!(a, Sexpr::Atom(Atom::Symbol(s), _) if s == "else"));
+        let (then_part, else_part) = match split {
+            Some(i) => (&rest[..i], &rest[i + 1..]),
+            None => (rest, &[][..]),
+        };
+        let mut then = Vec::new();
+        self.body(then_part, vars, &mut then, tail);
+        let mut otherwise = Vec::new();
+        self.body(else_part, vars, &mut otherwise, tail);
+        out.extend(pre);
+        out.push(Action::If { cond: truth(cond), then, otherwise });
+    }
+
+    /// `(loop-for-count N ...)`, `(loop-for-count (?i N) ...)`, `(loop-for-count (?i a b) ...)`:
+    /// the bounds are evaluated once.
+    fn loop_for_count(&mut self, call: &Call, vars: &mut Vars, out: &mut Vec<Action>) {
+        let args = &call.args;
+        let Some(spec) = args.first() else {
+            return self.error("P0710", call.span, "`loop-for-count` needs a count", "here");
+        };
+        let mut pre = Vec::new();
+        let (var, from, to) = match spec {
+            Sexpr::Call(c) if c.args.is_empty() || c.function.text.starts_with('?') => {
+                // `(?i 1 10)` parses as a call whose "function" is the variable.
+                let name = c.function.text.trim_start_matches('?').to_string();
+                let v = vars.id(&name, Some(Type::Any), c.function.span);
+                let (from, to) = match c.args.as_slice() {
+                    [to] => (Expr::Const(Value::Int(1)), self.value(to, vars, &mut pre)),
+                    [from, to] => (
+                        self.value(from, vars, &mut pre).unwrap_or(Expr::Const(Value::Int(1))),
+                        self.value(to, vars, &mut pre),
+                    ),
+                    _ => (Expr::Const(Value::Int(1)), None),
+                };
+                let Some(to) = to else {
+                    return self.error(
+                        "P0710",
+                        c.span,
+                        "expected `(?var end)` or `(?var start end)`",
+                        "here",
+                    );
+                };
+                (v, from, to)
+            }
+            other => {
+                let Some(to) = self.value(other, vars, &mut pre) else { return };
+                (vars.hidden(Some(Type::Any), call.span), Expr::Const(Value::Int(1)), to)
+            }
+        };
+        let end = vars.hidden(Some(Type::Any), call.span);
+        vars.bound[var.index()] = true;
+        vars.bound[end.index()] = true;
+        out.extend(pre);
+        out.push(Action::Bind { var, value: from });
+        out.push(Action::Bind { var: end, value: to });
+        let mut body = Vec::new();
+        self.body(strip_keyword(&args[1..], "do"), vars, &mut body, None);
+        body.push(Action::Bind {
+            var,
+            value: Expr::Fn(Func::Add, vec![Expr::Var(var), Expr::Const(Value::Int(1))]),
+        });
+        let cond = truth(Expr::Fn(Func::Le, vec![Expr::Var(var), Expr::Var(end)]));
+        out.push(Action::While { pre: Vec::new(), cond, body });
+    }
+
+    /// `(progn$ (?x list) ...)` and `(foreach ?x list ...)`; `?x-index` is the position.
+    fn foreach(&mut self, call: &Call, vars: &mut Vars, out: &mut Vec<Action>) {
+        let args = &call.args;
+        let mut pre = Vec::new();
+        let (name, list, body) = match (call.function.text.as_str(), args.first()) {
+            ("progn$", Some(Sexpr::Call(c))) if c.function.text.starts_with('?') && c.args.len() == 1 => {
+                (c.function.text.trim_start_matches('?').to_string(), &c.args[0], &args[1..])
+            }
+            ("foreach", Some(Sexpr::Atom(Atom::Variable(n), _))) if args.len() >= 2 => {
+                (n.clone(), &args[1], &args[2..])
+            }
+            _ => {
+                return self.error(
+                    "P0710",
+                    call.span,
+                    format!("expected `({} (?var list) ...)`", call.function.text),
+                    "here",
+                );
+            }
+        };
+        let Some(list) = self.value(list, vars, &mut pre) else { return };
+        let var = vars.id(&name, Some(Type::Any), call.span);
+        let index = vars.id(&format!("{name}-index"), Some(Type::Any), call.span);
+        vars.bound[var.index()] = true;
+        vars.bound[index.index()] = true;
+        let mut actions = Vec::new();
+        self.body(strip_keyword(body, "do"), vars, &mut actions, None);
+        out.extend(pre);
+        out.push(Action::ForEach { var, index: Some(index), list, body: actions });
+    }
+
+    fn fact_var(&mut self, a: &Sexpr, vars: &mut Vars) -> Option<VarId> {
+        match a {
+            Sexpr::Atom(Atom::Variable(name), span) => match vars.by_name.get(name) {
+                Some(&v) if vars.defs[v.index()].ty.is_none() => Some(v),
+                _ => {
+                    self.error(
+                        "P0709",
+                        *span,
+                        format!("`?{name}` is not bound to a fact"),
+                        "bind it with `?f <- (pattern)`",
+                    );
+                    None
+                }
+            },
+            other => {
+                self.error(
+                    "P0705",
+                    other.span(),
+                    "only fact-address variables are supported here yet",
+                    "here",
+                );
+                None
+            }
+        }
+    }
+
+    /// `(slot value...)` changes of `modify` / `duplicate`, on the fact bound to `fact`.
+    fn slot_changes(
+        &mut self,
+        fact: VarId,
+        changes: &[Sexpr],
+        vars: &mut Vars,
+        pre: &mut Vec<Action>,
+    ) -> Option<Vec<(SlotId, Expr)>> {
+        let template = *vars.fact_templates.get(&fact)?;
+        let mut out = Vec::new();
+        for c in changes {
+            let Sexpr::Call(change) = c else {
+                self.error("P0710", c.span(), "expected `(slot value)`", "here");
+                return None;
+            };
+            out.push(self.slot_value(template, change, vars, pre)?);
+        }
+        Some(out)
+    }
+
+    fn slot_value(
+        &mut self,
+        template: TemplateId,
+        change: &Call,
+        vars: &mut Vars,
+        pre: &mut Vec<Action>,
+    ) -> Option<(SlotId, Expr)> {
+        let t = self.program.template(template);
+        let Some(slot) = t.slot_by_name(&change.function.text) else {
+            let message = format!("template `{}` has no slot `{}`", t.name, change.function.text);
+            self.error("P0708", change.function.span, message, "no such slot");
+            return None;
+        };
+        let multi = t.slots[slot.index()].ty == Type::Multi;
+        let items = change.args.iter().map(|a| self.value(a, vars, pre)).collect::<Option<Vec<_>>>()?;
+        let value = if multi {
+            Expr::Fn(Func::Create, items)
+        } else {
+            match <[Expr; 1]>::try_from(items) {
+                Ok([e]) => e,
+                Err(_) => {
+                    self.error(
+                        "P0708",
+                        change.span,
+                        format!("slot `{}` holds one value", change.function.text),
+                        "a single-field slot",
+                    );
+                    return None;
+                }
+            }
+        };
+        Some((slot, value))
+    }
+
+    /// A fact as in `assert` and `deffacts`: the template and the slot expressions.
+    fn fact_exprs(
+        &mut self,
+        f: &Sexpr,
+        vars: &mut Vars,
+        pre: &mut Vec<Action>,
+    ) -> Option<(TemplateId, Vec<(SlotId, Expr)>)> {
+        let Sexpr::Call(call) = f else {
+            self.error("P0710", f.span(), "expected a fact, like `(point 1 2)`", "here");
+            return None;
+        };
+        let template = self.template_of(&call.function);
+        if self.info.ordered[template.index()] {
+            let items = call.args.iter().map(|a| self.value(a, vars, pre)).collect::<Option<Vec<_>>>()?;
+            return Some((template, vec![(SlotId(0), Expr::Fn(Func::Create, items))]));
+        }
+        let mut slots = Vec::new();
+        for a in &call.args {
+            let Sexpr::Call(change) = a else {
+                self.error(
+                    "P0710",
+                    a.span(),
+                    format!("`{}` is a deftemplate: expected `(slot value)`", call.function.text),
+                    "here",
+                );
+                return None;
+            };
+            slots.push(self.slot_value(template, change, vars, pre)?);
+        }
+        Some((template, slots))
+    }
+
+    /// An expression's value; calls with effects go into `pre`, their values into temporaries.
+    fn value(&mut self, e: &Sexpr, vars: &mut Vars, pre: &mut Vec<Action>) -> Option<Expr> {
+        match e {
+            Sexpr::Atom(Atom::Variable(name) | Atom::MultiVariable(name), span) => {
+                match vars.by_name.get(name) {
+                    Some(&v) if vars.is_bound(v) => {
+                        if vars.defs[v.index()].ty.is_none() {
+                            self.error(
+                                "P0705",
+                                *span,
+                                "fact addresses as values are not supported yet",
+                                "a fact variable",
+                            );
+                            return None;
+                        }
+                        Some(Expr::Var(v))
+                    }
+                    _ => {
+                        self.error("P0709", *span, format!("`?{name}` is not bound"), "unbound variable");
+                        None
+                    }
+                }
+            }
+            Sexpr::Atom(Atom::Global(name), span) => match self.globals.get(name) {
+                Some(&g) => Some(Expr::Global(g)),
+                None => {
+                    self.error(
+                        "P0709",
+                        *span,
+                        format!("global `?*{name}*` is not defined"),
+                        "no defglobal defines it",
+                    );
+                    None
+                }
+            },
+            Sexpr::Atom(Atom::SingleWildcard | Atom::MultiWildcard, span) => {
+                self.error("P0710", *span, "a wildcard is not a value", "here");
+                None
+            }
+            Sexpr::Atom(a, _) => Some(Expr::Const(self.atom_value(a))),
+            Sexpr::Call(call) => self.call_value(call, vars, pre),
+        }
+    }
+
+    fn call_value(&mut self, call: &Call, vars: &mut Vars, pre: &mut Vec<Action>) -> Option<Expr> {
+        let name = call.function.text.as_str();
+        if let Some(&proc) = self.procs.get(name) {
+            let args = self.args(&call.args, vars, pre)?;
+            if let Some(body) = self.inline.get(&proc)
+                && args.len() == self.program.procedures[proc.index()].params as usize
+            {
+                return Some(substitute(body, &args));
+            }
+            let p = &self.program.procedures[proc.index()];
+            let (n, rest) = (p.params as usize, p.rest.is_some());
+            if args.len() < n || (!rest && args.len() > n) {
+                let message = format!(
+                    "`{name}` takes {}{n} argument(s), {} given",
+                    if rest { "at least " } else { "" },
+                    args.len()
+                );
+                self.error("P0710", call.span, message, "here");
+                return None;
+            }
+            let t = vars.hidden(Some(Type::Any), call.span);
+            vars.bound[t.index()] = true;
+            pre.push(Action::CallProc { proc, args, result: Some(t) });
+            return Some(Expr::Var(t));
+        }
+        if name == "if" || name == "progn" {
+            let t = vars.hidden(Some(Type::Any), call.span);
+            vars.bound[t.index()] = true;
+            pre.push(Action::Bind {
+                var: t,
+                value: Expr::Const(Value::Symbol(self.program.symbols.truth(false))),
+            });
+            if name == "if" {
+                self.if_action(call, vars, pre, Some(Tail::Assign(t)));
+            } else {
+                self.body(&call.args, vars, pre, Some(Tail::Assign(t)));
+            }
+            return Some(Expr::Var(t));
+        }
+        if name == "bind" {
+            let action = self.bind(call, vars, pre)?;
+            let target = match &action {
+                Action::Bind { var, .. } => Expr::Var(*var),
+                Action::SetGlobal { global, .. } => Expr::Global(*global),
+                _ => unreachable!("bind lowers to a binding"),
+            };
+            pre.push(action);
+            return Some(target);
+        }
+        if name == "and" || name == "or" {
+            return self.and_or(name == "and", &call.args, vars, pre);
+        }
+        if let Some(f) = Func::by_name(name) {
+            let args = self.args(&call.args, vars, pre)?;
+            let (min, max) = f.arity();
+            if args.len() < min || max.is_some_and(|m| args.len() > m) {
+                self.error(
+                    "P0710",
+                    call.span,
+                    format!("`{name}` cannot take {} argument(s)", args.len()),
+                    "wrong number of arguments",
+                );
+                return None;
+            }
+            return Some(Expr::Fn(f, args));
+        }
+        let known_action = [
+            "assert",
+            "retract",
+            "modify",
+            "duplicate",
+            "printout",
+            "if",
+            "while",
+            "loop-for-count",
+            "progn$",
+            "foreach",
+            "progn",
+            "return",
+            "break",
+            "halt",
+            "focus",
+            "pop-focus",
+        ];
+        if known_action.contains(&name) {
+            self.error(
+                "P0705",
+                call.span,
+                format!("the value of `({name} ...)` is not supported yet"),
+                "use it as an action",
+            );
+        } else {
+            self.error(
+                "P0711",
+                call.function.span,
+                format!("unknown function `{name}`"),
+                "not a CLIPS function prodc knows, nor a deffunction defined before",
+            );
+        }
+        None
+    }
+
+    /// `and` / `or`: an expression while no argument has effects; otherwise nested `if`s, so
+    /// that the arguments after the deciding one are not evaluated (their effects not done).
+    fn and_or(
+        &mut self,
+        is_and: bool,
+        args: &[Sexpr],
+        vars: &mut Vars,
+        pre: &mut Vec<Action>,
+    ) -> Option<Expr> {
+        let func = if is_and { Func::And } else { Func::Or };
+        let mut lowered = Vec::new();
+        for a in args {
+            let mut own = Vec::new();
+            let e = self.value(a, vars, &mut own)?;
+            lowered.push((own, e));
+        }
+        if lowered.iter().all(|(own, _)| own.is_empty()) {
+            return Some(Expr::Fn(func, lowered.into_iter().map(|(_, e)| e).collect()));
+        }
+        let symbols = &self.program.symbols;
+        let (decided, undecided) =
+            (Value::Symbol(symbols.truth(!is_and)), Value::Symbol(symbols.truth(is_and)));
+        let t = vars.hidden(Some(Type::Any), args.first().map_or(Span::default(), Sexpr::span));
+        vars.bound[t.index()] = true;
+        // From the last argument back: each test either decides (`and`: FALSE) or goes on.
+        let mut rest = vec![Action::Bind { var: t, value: Expr::Const(undecided) }];
+        for (own, e) in lowered.into_iter().rev() {
+            let stop = vec![Action::Bind { var: t, value: Expr::Const(decided.clone()) }];
+            let cond = truth(e);
+            let (then, otherwise) = if is_and { (rest, stop) } else { (stop, rest) };
+            let mut step = own;
+            step.push(Action::If { cond, then, otherwise });
+            rest = step;
+        }
+        pre.extend(rest);
+        Some(Expr::Var(t))
+    }
+
+    /// Arguments left to right: once one has effects, the earlier ones are evaluated into
+    /// temporaries first, so that CLIPS's order of evaluation holds.
+    fn args(&mut self, args: &[Sexpr], vars: &mut Vars, pre: &mut Vec<Action>) -> Option<Vec<Expr>> {
+        let mut out = Vec::new();
+        for a in args {
+            let before = pre.len();
+            let e = self.value(a, vars, pre)?;
+            if pre.len() > before {
+                let mut hoisted = Vec::new();
+                for earlier in out.iter_mut() {
+                    if !matches!(earlier, Expr::Const(_)) {
+                        let t = vars.hidden(Some(Type::Any), a.span());
+                        vars.bound[t.index()] = true;
+                        hoisted
+                            .push(Action::Bind { var: t, value: std::mem::replace(earlier, Expr::Var(t)) });
+                    }
+                }
+                pre.splice(before..before, hoisted);
+            }
+            out.push(e);
+        }
+        Some(out)
+    }
+}
+
+/// Where the value of a body's last expression goes.
+#[derive(Clone, Copy)]
+enum Tail {
+    Return,
+    Assign(VarId),
+}
+
+struct PatternOut {
+    constraints: Vec<IrConstraint>,
+    /// Tests that follow the pattern (disjunctions, predicates).
+    tests: Vec<Condition>,
+}
+
+/// `(< ?field e)`, `(> e ?field)`, `(eq ?field e)`...: the comparison of the field with an
+/// expression that does not read the field, as (op, e) with the field on the left. Numeric `=`
+/// and `<>` stay tests (slot equality is by identity).
+fn field_comparison(test: &Expr, field: VarId) -> Option<(CmpOp, Expr)> {
+    let Expr::Fn(f, args) = test else { return None };
+    let [a, b] = args.as_slice() else { return None };
+    let (op, flipped) = match f {
+        Func::Lt => (CmpOp::Lt, CmpOp::Gt),
+        Func::Le => (CmpOp::Le, CmpOp::Ge),
+        Func::Gt => (CmpOp::Gt, CmpOp::Lt),
+        Func::Ge => (CmpOp::Ge, CmpOp::Le),
+        Func::Eq => (CmpOp::Eq, CmpOp::Eq),
+        Func::Neq => (CmpOp::Ne, CmpOp::Ne),
+        _ => return None,
+    };
+    let reads_field = |e: &Expr| format!("{e:?}").contains(&format!("Var(VarId({}))", field.0));
+    match (a, b) {
+        (Expr::Var(v), other) if *v == field && !reads_field(other) => Some((op, other.clone())),
+        (other, Expr::Var(v)) if *v == field && !reads_field(other) => Some((flipped, other.clone())),
+        _ => None,
+    }
+}
+
+/// An inlined function's body with its parameters (variables 0, 1, ...) replaced by the
+/// arguments.
+fn substitute(body: &Expr, args: &[Expr]) -> Expr {
+    let sub = |e: &Expr| Box::new(substitute(e, args));
+    match body {
+        Expr::Var(v) => args.get(v.index()).cloned().unwrap_or_else(|| body.clone()),
+        Expr::Const(_) | Expr::TaskVar(_) | Expr::Data(_) | Expr::Global(_) => body.clone(),
+        Expr::Component(e, i) => Expr::Component(sub(e), *i),
+        Expr::Unary(op, e) => Expr::Unary(*op, sub(e)),
+        Expr::Binary(op, a, b) => Expr::Binary(*op, sub(a), sub(b)),
+        Expr::Builtin(f, xs) => Expr::Builtin(*f, xs.iter().map(|x| substitute(x, args)).collect()),
+        Expr::Call(f, xs) => Expr::Call(*f, xs.iter().map(|x| substitute(x, args)).collect()),
+        Expr::Fn(f, xs) => Expr::Fn(*f, xs.iter().map(|x| substitute(x, args)).collect()),
+    }
+}
+
+fn truth(e: Expr) -> Expr {
+    Expr::Fn(Func::Truth, vec![e])
+}
+
+fn restore(vars: &mut Vars, saved: Vec<bool>) {
+    let n = vars.bound.len();
+    vars.bound = saved;
+    vars.bound.resize(n, false);
+}
+
+fn is_multi(c: &Constraint) -> bool {
+    c.terms.iter().any(|t| matches!(t.kind, TermKind::MultiVariable(_) | TermKind::MultiWildcard))
+}
+
+fn only_wildcard(c: &Constraint) -> bool {
+    matches!(c.terms.as_slice(), [Term { negated: false, kind: TermKind::MultiWildcard, .. }])
+}
+
+fn strip_keyword<'a>(args: &'a [Sexpr], keyword: &str) -> &'a [Sexpr] {
+    match args.first() {
+        Some(Sexpr::Atom(Atom::Symbol(s), _)) if s == keyword => &args[1..],
+        _ => args,
+    }
+}
+
+/// Every `assert` of a rule with `logical` elements is supported by its activation.
+fn make_logical(actions: &mut [Action]) {
+    for a in actions {
+        match a {
+            Action::Insert { logical, .. } => *logical = true,
+            Action::If { then, otherwise, .. } => {
+                make_logical(then);
+                make_logical(otherwise);
+            }
+            Action::While { pre, body, .. } => {
+                make_logical(pre);
+                make_logical(body);
+            }
+            Action::ForEach { body, .. } => make_logical(body),
+            _ => {}
+        }
+    }
+}
+
+/// The alternatives of a left-hand side with `or`s: CLIPS makes one rule of each.
+fn expand_or(ces: &[Ce]) -> Result<Vec<Vec<Ce>>, Span> {
+    let mut alts: Vec<Vec<Ce>> = vec![Vec::new()];
+    for ce in ces {
+        let options: Vec<Vec<Ce>> = match ce {
+            Ce::Or(items, _) => {
+                let mut all = Vec::new();
+                for item in items {
+                    all.extend(expand_or(std::slice::from_ref(item))?);
+                }
+                all
+            }
+            Ce::And(items, _) => expand_or(items)?,
+            Ce::Not(inner, span) if contains_or(inner) => {
+                return Err(*span);
+            }
+            Ce::Exists(items, span) | Ce::Forall(items, span) | Ce::Logical(items, span)
+                if items.iter().any(contains_or) =>
+            {
+                return Err(*span);
+            }
+            other => vec![vec![other.clone()]],
+        };
+        let mut next = Vec::new();
+        for a in &alts {
+            for o in &options {
+                let mut v = a.clone();
+                v.extend(o.iter().cloned());
+                next.push(v);
+            }
+        }
+        alts = next;
+    }
+    Ok(alts)
+}
+
+fn contains_or(ce: &Ce) -> bool {
+    match ce {
+        Ce::Or(..) => true,
+        Ce::Not(inner, _) => contains_or(inner),
+        Ce::And(items, _) | Ce::Exists(items, _) | Ce::Forall(items, _) | Ce::Logical(items, _) => {
+            items.iter().any(contains_or)
+        }
+        _ => false,
+    }
+}
+
+/// The values of a constant fact, `(relation a b)` or `(template (slot v) ...)`, as `assert` at
+/// the top level and `load-facts` read it. Symbols are interned into the program's table.
+pub fn fact_values(program: &Program, call: &Call) -> Result<(TemplateId, Vec<Value>), String> {
+    let name = call.function.text.as_str();
+    let template =
+        program.template_by_name(name).ok_or_else(|| format!("no template or relation `{name}`"))?;
+    let t = program.template(template);
+    let atom = |e: &Sexpr| match e {
+        Sexpr::Atom(Atom::Int(i), _) => Ok(Value::Int(*i)),
+        Sexpr::Atom(Atom::Float(f), _) => Ok(Value::Float(*f)),
+        Sexpr::Atom(Atom::Str(s), _) => Ok(Value::Str(Arc::from(s.as_str()))),
+        Sexpr::Atom(Atom::Symbol(s), _) => Ok(Value::Symbol(program.symbols.intern(s))),
+        _ => Err(format!("only constants are allowed in a fact here (in `{name}`)")),
+    };
+    let ordered = matches!(t.slots.as_slice(), [s] if s.name == IMPLIED_SLOT && s.ty == Type::Multi);
+    if ordered || t.slots.is_empty() {
+        let items = call.args.iter().map(atom).collect::<Result<Vec<_>, _>>()?;
+        if t.slots.is_empty() {
+            return if items.is_empty() {
+                Ok((template, Vec::new()))
+            } else {
+                Err(format!("`{name}` has no fields"))
+            };
+        }
+        return Ok((template, vec![Value::Multi(items.into())]));
+    }
+    let mut values: Vec<Value> = t.slots.iter().map(|s| s.default.clone()).collect();
+    for a in &call.args {
+        let Sexpr::Call(change) = a else {
+            return Err(format!("`{name}` is a deftemplate: expected `(slot value)`"));
+        };
+        let slot = t
+            .slot_by_name(&change.function.text)
+            .ok_or_else(|| format!("template `{name}` has no slot `{}`", change.function.text))?;
+        let items = change.args.iter().map(atom).collect::<Result<Vec<_>, _>>()?;
+        values[slot.index()] = if t.slots[slot.index()].ty == Type::Multi {
+            Value::Multi(items.into())
+        } else {
+            match <[Value; 1]>::try_from(items) {
+                Ok([v]) => v,
+                Err(_) => return Err(format!("slot `{}` holds one value", change.function.text)),
+            }
+        };
+    }
+    Ok((template, values))
+}

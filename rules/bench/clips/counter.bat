@@ -1,0 +1,6 @@
+(load "counter.clp")
+(watch statistics)
+(reset)
+(assert (counter (n 0) (sum 0)))
+(run)
+(exit)

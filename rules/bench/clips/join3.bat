@@ -1,0 +1,6 @@
+(load "join3.clp")
+(watch statistics)
+(reset)
+(assert (generate 0))
+(run)
+(exit)

@@ -1,0 +1,6 @@
+(load "negation.clp")
+(watch statistics)
+(reset)
+(assert (make 0))
+(run)
+(exit)

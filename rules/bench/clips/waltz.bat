@@ -1,0 +1,5 @@
+(load "waltz.clp")
+(watch statistics)
+(reset)
+(run)
+(exit)

@@ -1,0 +1,813 @@
+//! `prodc batch FILE.bat` and `prodc run FILE.clp`: a CLIPS 6.30 shell over the CLIPS front end
+//! and the engine. It keeps the environment's constructs, lowers them into one program when a
+//! command needs it, and prints what CLIPS prints (`-f2` batch mode: no echo of commands, no
+//! return values): `printout` to `t`, listings, watch output, statistics, `Defining` lines on
+//! `load`.
+//!
+//! Fact indices are CLIPS's: `f-0` is `initial-fact`, asserted first, so an index is the
+//! engine's time tag minus one (a modify makes a new index, as in CLIPS 6.30).
+
+use std::collections::HashMap;
+use std::fmt::Write as _;
+use std::path::{Path, PathBuf};
+use std::sync::Arc;
+
+use prodc_compiler::clips::ast::{Atom, Call, Form, FormKind, Sexpr};
+use prodc_compiler::clips::{self, ClipsInfo, FileKind};
+use prodc_engine::{EngineError, Host, Session, StopReason, Strategy, TraceEvent, Watch};
+use prodc_ir::eval::Effect;
+use prodc_ir::funcs::write_value;
+use prodc_ir::{Program, Symbols, TemplateId, Value};
+
+use crate::diagnostics::{self, Sources};
+
+/// What `(watch ...)` turns on.
+#[derive(Clone, Copy, Debug)]
+struct Watching {
+    facts: bool,
+    rules: bool,
+    activations: bool,
+    statistics: bool,
+    compilations: bool,
+}
+
+/// The lowered environment and its session.
+struct Built {
+    session: Session,
+    program: Arc<Program>,
+    info: ClipsInfo,
+    /// Rule name -> (salience, shape of its activations).
+    rules: HashMap<String, (i32, Vec<bool>)>,
+}
+
+pub struct Shell {
+    sources: Sources,
+    forms: Vec<Form>,
+    implied: Vec<String>,
+    built: Option<Built>,
+    dirty: bool,
+    watch: Watching,
+    strategy: Strategy,
+    /// Standard output so far (the caller prints it).
+    pub out: String,
+    /// Diagnostics and run-time errors, for standard error.
+    pub err: String,
+    pub failed: bool,
+    exited: bool,
+    /// Where relative paths in `load` and `load-facts` start.
+    dir: PathBuf,
+    gensym_and_symbols: Symbols,
+}
+
+/// Where rule firings send their effects: `printout` goes to the output (routers `t` and
+/// `stdout`, and CLIPS's own display routers); other logical names discard, like `nil`.
+struct Output<'a> {
+    out: &'a mut String,
+    symbols: &'a Symbols,
+}
+
+fn printable_router(router: &str) -> bool {
+    matches!(router, "t" | "stdout" | "wdisplay" | "wdialog" | "werror" | "wwarning" | "wtrace" | "wprompt")
+}
+
+fn write_parts(out: &mut String, parts: &[Value], symbols: &Symbols) {
+    for v in parts {
+        write_value(out, v, symbols, false);
+    }
+}
+
+impl Host for Output<'_> {
+    fn effect(&mut self, effect: Effect) -> Result<(), String> {
+        if let Effect::Write { router, parts } = effect
+            && printable_router(&router)
+        {
+            write_parts(self.out, &parts, self.symbols);
+        }
+        Ok(())
+    }
+}
+
+/// With watch output on, effects are printed from the trace, in order with the rest.
+struct Silent;
+
+impl Host for Silent {
+    fn effect(&mut self, _: Effect) -> Result<(), String> {
+        Ok(())
+    }
+}
+
+impl Shell {
+    pub fn new(dir: PathBuf) -> Shell {
+        Shell {
+            sources: Sources::default(),
+            forms: Vec::new(),
+            implied: Vec::new(),
+            built: None,
+            dirty: true,
+            watch: Watching {
+                facts: false,
+                rules: false,
+                activations: false,
+                statistics: false,
+                compilations: true,
+            },
+            strategy: Strategy::Depth,
+            out: String::new(),
+            err: String::new(),
+            failed: false,
+            exited: false,
+            dir,
+            gensym_and_symbols: Symbols::default(),
+        }
+    }
+
+    fn path(&self, name: &str) -> PathBuf {
+        let p = Path::new(name);
+        if p.is_absolute() { p.to_path_buf() } else { self.dir.join(p) }
+    }
+
+    /// Reads and parses a file, reporting its diagnostics; `None` if it cannot be read.
+    fn parse_file(&mut self, path: &Path, kind: FileKind) -> Option<Vec<Form>> {
+        let text = match std::fs::read_to_string(path) {
+            Ok(t) => t,
+            Err(e) => {
+                self.error(format!("cannot read {}: {e}", path.display()));
+                return None;
+            }
+        };
+        let file = self.sources.add(path.display().to_string(), text);
+        let parsed = clips::parse(file, self.sources.text(file), kind);
+        for d in &parsed.diagnostics {
+            self.err.push_str(&diagnostics::human(&self.sources, d));
+            self.failed |= d.is_error();
+        }
+        Some(parsed.forms)
+    }
+
+    fn error(&mut self, message: impl std::fmt::Display) {
+        let _ = writeln!(self.err, "error: {message}");
+        self.failed = true;
+    }
+
+    /// Executes a batch file: constructs are defined, commands run, until `(exit)`.
+    pub fn batch(&mut self, path: &Path) {
+        let Some(forms) = self.parse_file(path, FileKind::Batch) else { return };
+        for form in forms {
+            if self.exited {
+                break;
+            }
+            match &form.kind {
+                FormKind::Command(call) => {
+                    let call = call.clone();
+                    self.command(&call);
+                }
+                FormKind::Unsupported { .. } => {}
+                _ => self.define(form),
+            }
+        }
+    }
+
+    /// `(load FILE)`, `(reset)`, `(run)`: what `prodc run FILE.clp` does.
+    pub fn run_program(&mut self, path: &Path, watch_rules: bool) {
+        self.watch.compilations = false;
+        self.watch.rules = watch_rules;
+        self.load(path);
+        if !self.failed {
+            self.reset();
+            self.run(None);
+        }
+    }
+
+    fn define(&mut self, form: Form) {
+        self.forms.push(form);
+        self.dirty = true;
+    }
+
+    fn load(&mut self, path: &Path) {
+        let Some(forms) = self.parse_file(path, FileKind::Program) else { return };
+        let before = self.built_defined();
+        for form in forms {
+            if !matches!(form.kind, FormKind::Command(_) | FormKind::Unsupported { .. }) {
+                self.define(form);
+            }
+        }
+        if self.watch.compilations && self.ensure_built() {
+            let defined = self.built.as_ref().map_or(&[][..], |b| &b.info.defined[before..]);
+            for (kind, name, joins) in defined {
+                let _ = writeln!(
+                    self.out,
+                    "Defining {kind}: {name}{}",
+                    if joins.is_empty() { String::new() } else { format!(" {joins}") }
+                );
+            }
+        }
+    }
+
+    fn built_defined(&mut self) -> usize {
+        if self.forms.is_empty() {
+            return 0;
+        }
+        if self.ensure_built() { self.built.as_ref().map_or(0, |b| b.info.defined.len()) } else { 0 }
+    }
+
+    /// Lowers the environment into a new session if a construct changed; facts carry over.
+    fn ensure_built(&mut self) -> bool {
+        if !self.dirty && self.built.is_some() {
+            return true;
+        }
+        let forms: Vec<&Form> = self.forms.iter().collect();
+        let symbols = match &self.built {
+            Some(b) => b.program.symbols.clone(),
+            None => self.gensym_and_symbols.clone(),
+        };
+        let lowered = clips::lower(&forms, &self.implied, symbols);
+        for d in &lowered.diagnostics {
+            self.err.push_str(&diagnostics::human(&self.sources, d));
+            self.failed |= d.is_error();
+        }
+        let program = Arc::new(lowered.program);
+        let mut session = match Session::new(program.clone()) {
+            Ok(s) => s,
+            Err(e) => {
+                self.error(e);
+                return false;
+            }
+        };
+        session.set_strategy(self.strategy);
+        if let Some(b) = &self.built {
+            session.take_state_from(&b.session);
+        }
+        // The facts of the old session, in order (at the start: `initial-fact` alone).
+        let old: Vec<(String, Vec<Value>)> = match &self.built {
+            Some(b) => b
+                .session
+                .facts()
+                .map(|(_, f)| (b.program.template(f.template).name.clone(), f.slots.clone()))
+                .collect(),
+            None => vec![(clips::INITIAL_FACT.to_string(), Vec::new())],
+        };
+        for (name, slots) in old {
+            if let Some(t) = program.template_by_name(&name) {
+                let _ = session.insert(t, slots);
+            }
+        }
+        let mut rules = HashMap::new();
+        for (rule, shape) in program.rules.iter().zip(&lowered.info.shapes) {
+            rules.entry(rule.name.clone()).or_insert((rule.salience, shape.clone()));
+        }
+        self.built = Some(Built { session, program, info: lowered.info, rules });
+        self.dirty = false;
+        true
+    }
+
+    fn command(&mut self, call: &Call) {
+        let name = call.function.text.as_str();
+        let arg_text = |i: usize| match call.args.get(i) {
+            Some(Sexpr::Atom(Atom::Str(s) | Atom::Symbol(s), _)) => Some(s.clone()),
+            _ => None,
+        };
+        match name {
+            "exit" => self.exited = true,
+            "clear" => {
+                self.forms.clear();
+                self.implied.clear();
+                self.built = None;
+                self.dirty = true;
+            }
+            "load" | "load*" | "batch" | "batch*" => match arg_text(0) {
+                Some(file) => {
+                    let path = self.path(&file);
+                    if name.starts_with("batch") {
+                        let dir = std::mem::replace(
+                            &mut self.dir,
+                            path.parent().map(Path::to_path_buf).unwrap_or_default(),
+                        );
+                        self.batch(&path);
+                        self.dir = dir;
+                    } else {
+                        let compilations = self.watch.compilations;
+                        self.watch.compilations &= name == "load";
+                        self.load(&path);
+                        self.watch.compilations = compilations;
+                    }
+                }
+                None => self.error(format!("`({name})` needs a file name")),
+            },
+            "load-facts" => match arg_text(0) {
+                Some(file) => self.load_facts(&self.path(&file)),
+                None => self.error("`(load-facts)` needs a file name"),
+            },
+            "reset" => self.reset(),
+            "run" => {
+                let limit = match call.args.first() {
+                    None => None,
+                    Some(Sexpr::Atom(Atom::Int(n), _)) if *n < 0 => None,
+                    Some(Sexpr::Atom(Atom::Int(n), _)) => Some(*n as u64),
+                    Some(_) => return self.error("`(run)` takes a number of rules"),
+                };
+                self.run(limit);
+            }
+            "facts" => {
+                let numbers: Vec<i64> = call
+                    .args
+                    .iter()
+                    .filter_map(|a| match a {
+                        Sexpr::Atom(Atom::Int(n), _) => Some(*n),
+                        _ => None,
+                    })
+                    .collect();
+                self.list_facts(&numbers);
+            }
+            "retract"
+                if call.args.iter().all(|a| matches!(a, Sexpr::Atom(Atom::Int(_), _)) || is_star(a)) =>
+            {
+                self.retract_indices(&call.args);
+            }
+            "agenda" => self.list_agenda(),
+            "watch" | "unwatch" => {
+                let on = name == "watch";
+                for a in &call.args {
+                    let Sexpr::Atom(Atom::Symbol(item), _) = a else { continue };
+                    let w = &mut self.watch;
+                    match item.as_str() {
+                        "facts" => w.facts = on,
+                        "rules" => w.rules = on,
+                        "activations" => w.activations = on,
+                        "statistics" => w.statistics = on,
+                        "compilations" => w.compilations = on,
+                        "all" => {
+                            *w = Watching {
+                                facts: on,
+                                rules: on,
+                                activations: on,
+                                statistics: on,
+                                compilations: on,
+                            }
+                        }
+                        _ => {}
+                    }
+                }
+            }
+            "set-strategy" => match arg_text(0).as_deref() {
+                Some(s @ ("depth" | "breadth" | "lex" | "mea")) => {
+                    self.strategy = match s {
+                        "depth" => Strategy::Depth,
+                        "breadth" => Strategy::Breadth,
+                        "lex" => Strategy::Lex,
+                        _ => Strategy::Mea,
+                    };
+                    if let Some(b) = &mut self.built {
+                        b.session.set_strategy(self.strategy);
+                    }
+                }
+                other => self.error(format!(
+                    "strategy {} is not supported (depth, breadth, lex, mea are)",
+                    other.unwrap_or_default()
+                )),
+            },
+            "assert" => {
+                if !self.ensure_built() {
+                    return;
+                }
+                for f in &call.args {
+                    let Sexpr::Call(fact) = f else { continue };
+                    self.assert_constant(fact);
+                }
+            }
+            _ => self.top_level(call),
+        }
+    }
+
+    /// Asserts a constant fact from a command or a facts file; a relation no construct named
+    /// gets its implied template (the environment is lowered again).
+    fn assert_constant(&mut self, fact: &Call) {
+        let known =
+            self.built.as_ref().is_some_and(|b| b.program.template_by_name(&fact.function.text).is_some());
+        if !known {
+            self.implied.push(fact.function.text.clone());
+            self.dirty = true;
+            if !self.ensure_built() {
+                return;
+            }
+        }
+        let b = self.built.as_mut().expect("built");
+        match clips::fact_values(&b.program, fact) {
+            Ok((template, slots)) => {
+                b.session.set_watch(watch_of(self.watch));
+                if let Err(e) = b.session.insert(template, slots) {
+                    self.error(e);
+                }
+                self.flush_trace();
+            }
+            Err(e) => self.error(e),
+        }
+    }
+
+    fn load_facts(&mut self, path: &Path) {
+        let Some(forms) = self.parse_file(path, FileKind::Batch) else { return };
+        if !self.ensure_built() {
+            return;
+        }
+        for form in forms {
+            if let FormKind::Command(call) = &form.kind {
+                self.assert_constant(call);
+            }
+        }
+    }
+
+    /// Any other call at the top level (`printout`, `bind`, a deffunction, a loop): lowered as
+    /// the body of a function of its own and run outside the rules.
+    fn top_level(&mut self, call: &Call) {
+        if !self.ensure_built() {
+            return;
+        }
+        let name = prodc_compiler::clips::ast::Name { text: "<top-level>".into(), span: call.span };
+        let wrapper = Form {
+            kind: FormKind::Deffunction { name, params: Vec::new(), body: vec![Sexpr::Call(call.clone())] },
+            span: call.span,
+        };
+        let symbols = self.built.as_ref().expect("built").program.symbols.clone();
+        let mut forms: Vec<&Form> = self.forms.iter().collect();
+        forms.push(&wrapper);
+        let lowered = clips::lower(&forms, &self.implied, symbols);
+        let errors: Vec<_> = lowered.diagnostics.iter().filter(|d| d.is_error()).collect();
+        if !errors.is_empty() {
+            for d in errors {
+                self.err.push_str(&diagnostics::human(&self.sources, d));
+            }
+            self.failed = true;
+            return;
+        }
+        let b = self.built.as_mut().expect("built");
+        if lowered.program.templates.len() != b.program.templates.len() {
+            // It names a relation no construct did: lower the environment with it and retry.
+            for t in &lowered.program.templates[b.program.templates.len()..] {
+                self.implied.push(t.name.clone());
+            }
+            self.dirty = true;
+            if self.ensure_built() {
+                self.top_level(call);
+            }
+            return;
+        }
+        // Symbols the command named, into the session's table (same order: same ids).
+        for i in b.program.symbols.len()..lowered.program.symbols.len() {
+            b.program.symbols.intern(lowered.program.symbols.name(prodc_ir::Symbol(i as u32)));
+        }
+        let body = lowered.program.procedures.last().expect("the wrapper");
+        b.session.set_watch(watch_of(self.watch));
+        let symbols = b.program.clone();
+        let result = if any_watch(self.watch) {
+            b.session.exec_actions(&body.body, &body.vars, &mut Silent)
+        } else {
+            b.session.exec_actions(
+                &body.body,
+                &body.vars,
+                &mut Output { out: &mut self.out, symbols: &symbols.symbols },
+            )
+        };
+        self.flush_trace();
+        if let Err(e) = result {
+            self.run_error(e);
+        }
+    }
+
+    fn run_error(&mut self, e: EngineError) {
+        let _ = writeln!(self.out, "[PRODC] {e}");
+        self.failed = true;
+    }
+
+    /// `(reset)`: every fact retracted (with watch output), then `initial-fact` and the deffacts
+    /// asserted, globals reset.
+    fn reset(&mut self) {
+        if !self.ensure_built() {
+            return;
+        }
+        let b = self.built.as_mut().expect("built");
+        b.session.set_watch(watch_of(self.watch));
+        let ids: Vec<_> = b.session.facts().map(|(id, _)| id).collect();
+        for id in ids {
+            let _ = b.session.retract(id);
+        }
+        if let Err(e) = b.session.reset() {
+            self.run_error(e);
+        }
+        self.flush_trace();
+    }
+
+    fn run(&mut self, limit: Option<u64>) {
+        if !self.ensure_built() {
+            return;
+        }
+        let watch = self.watch;
+        let mut fired = 0u64;
+        let (mut sum_facts, mut max_facts, mut sum_acts, mut max_acts) = (0usize, 0usize, 0usize, 0usize);
+        {
+            let b = self.built.as_mut().expect("built");
+            b.session.set_watch(watch_of(watch));
+        }
+        let mut cycle = 0;
+        loop {
+            if limit.is_some_and(|l| fired >= l) {
+                break;
+            }
+            let b = self.built.as_mut().expect("built");
+            // CLIPS counts the activations before a firing (the one to fire included) and the
+            // facts after it.
+            let activations = b.session.agenda_len();
+            let program = b.program.clone();
+            let outcome = if any_watch(watch) {
+                b.session.run(Some(1), &mut Silent)
+            } else {
+                b.session.run(Some(1), &mut Output { out: &mut self.out, symbols: &program.symbols })
+            };
+            let outcome = match outcome {
+                Ok(o) => o,
+                Err(e) => {
+                    self.flush_trace();
+                    self.run_error(e);
+                    break;
+                }
+            };
+            if outcome.fired == 0 {
+                break;
+            }
+            fired += 1;
+            if watch.statistics {
+                let (f, a) = (self.built.as_ref().expect("built").session.fact_count(), activations);
+                sum_facts += f;
+                max_facts = max_facts.max(f);
+                sum_acts += a;
+                max_acts = max_acts.max(a);
+            }
+            if any_watch(watch) {
+                cycle = self.flush_trace_from(cycle);
+            }
+            if outcome.reason == StopReason::Halt {
+                break;
+            }
+        }
+        if watch.statistics {
+            let b = self.built.as_ref().expect("built");
+            if fired == 0 {
+                (sum_facts, max_facts, sum_acts, max_acts) = (
+                    b.session.fact_count(),
+                    b.session.fact_count(),
+                    b.session.agenda_len(),
+                    b.session.agenda_len(),
+                );
+            }
+            let n = fired.max(1) as usize;
+            let mean = |sum: usize| sum / n;
+            let _ = writeln!(self.out, "{fired} rules fired");
+            let _ = writeln!(self.out, "{} mean number of facts ({max_facts} maximum).", mean(sum_facts));
+            let _ = writeln!(self.out, "1 mean number of instances (1 maximum).");
+            let _ = writeln!(self.out, "{} mean number of activations ({max_acts} maximum).", mean(sum_acts));
+        }
+    }
+
+    fn flush_trace(&mut self) {
+        self.flush_trace_from(0);
+    }
+
+    /// Prints the session's trace CLIPS's way; returns the last FIRE number printed.
+    fn flush_trace_from(&mut self, mut cycle: u64) -> u64 {
+        let Some(b) = self.built.as_mut() else { return cycle };
+        let events = b.session.take_trace();
+        let w = self.watch;
+        let program = &b.program;
+        let out = &mut self.out;
+        let activation = |out: &mut String, added: bool, rule: &str, tags: &[u64]| {
+            let (salience, shape) = b.rules.get(rule).cloned().unwrap_or_default();
+            let _ = writeln!(
+                out,
+                "{} Activation {salience:<6} {rule}: {}",
+                if added { "==>" } else { "<==" },
+                basis(&shape, tags)
+            );
+        };
+        let mut i = 0;
+        while i < events.len() {
+            match &events[i] {
+                TraceEvent::Fire { rule, facts, .. } if w.rules => {
+                    cycle += 1;
+                    let tags: Vec<u64> = facts.iter().map(|f| f.tag).collect();
+                    let shape = b.rules.get(rule).map(|r| r.1.clone()).unwrap_or_default();
+                    let _ = writeln!(out, "FIRE {cycle:>4} {rule}: {}", basis(&shape, &tags));
+                }
+                TraceEvent::Assert { fact, .. } if w.facts => {
+                    let _ = writeln!(
+                        out,
+                        "==> {:<7} {}",
+                        index(fact.tag),
+                        show_fact(program, &b.info, fact.template, &fact.slots)
+                    );
+                }
+                TraceEvent::Retract { fact, .. } if w.facts => {
+                    let _ = writeln!(
+                        out,
+                        "<== {:<7} {}",
+                        index(fact.tag),
+                        show_fact(program, &b.info, fact.template, &fact.slots)
+                    );
+                }
+                TraceEvent::Modify { fact, old_tag, old_slots, .. } => {
+                    // CLIPS 6.30 retracts and asserts: the old fact goes (and its activations),
+                    // then the new one comes (and its activations).
+                    if w.facts {
+                        let _ = writeln!(
+                            out,
+                            "<== {:<7} {}",
+                            index(*old_tag),
+                            show_fact(program, &b.info, fact.template, old_slots)
+                        );
+                    }
+                    while let Some(TraceEvent::Deactivate { rule, tags, .. }) = events.get(i + 1) {
+                        if w.activations {
+                            activation(out, false, rule, tags);
+                        }
+                        i += 1;
+                    }
+                    if w.facts {
+                        let _ = writeln!(
+                            out,
+                            "==> {:<7} {}",
+                            index(fact.tag),
+                            show_fact(program, &b.info, fact.template, &fact.slots)
+                        );
+                    }
+                }
+                TraceEvent::Activate { rule, tags, .. } if w.activations => activation(out, true, rule, tags),
+                TraceEvent::Deactivate { rule, tags, .. } if w.activations => {
+                    activation(out, false, rule, tags)
+                }
+                TraceEvent::Effect { effect: Effect::Write { router, parts } }
+                    if printable_router(router) =>
+                {
+                    write_parts(out, parts, &program.symbols);
+                }
+                _ => {}
+            }
+            i += 1;
+        }
+        cycle
+    }
+
+    /// `(retract 3 5)` and `(retract *)` at the top level: facts by index.
+    fn retract_indices(&mut self, args: &[Sexpr]) {
+        if !self.ensure_built() {
+            return;
+        }
+        let b = self.built.as_mut().expect("built");
+        b.session.set_watch(watch_of(self.watch));
+        let all = args.iter().any(is_star);
+        let wanted: Vec<u64> = args
+            .iter()
+            .filter_map(|a| match a {
+                Sexpr::Atom(Atom::Int(n), _) if *n >= 0 => Some(*n as u64 + 1),
+                _ => None,
+            })
+            .collect();
+        let ids: Vec<_> = b
+            .session
+            .facts()
+            .filter(|(_, f)| all || wanted.contains(&f.time_tag))
+            .map(|(id, _)| id)
+            .collect();
+        for id in ids {
+            let _ = b.session.retract(id);
+        }
+        self.flush_trace();
+    }
+
+    /// `(facts)`, `(facts START)`, `(facts START END)`, `(facts START END MAX)`.
+    fn list_facts(&mut self, numbers: &[i64]) {
+        if !self.ensure_built() {
+            return;
+        }
+        let b = self.built.as_ref().expect("built");
+        let start = numbers.first().copied().unwrap_or(0).max(0) as u64;
+        let end = numbers.get(1).copied().filter(|&e| e >= 0).map_or(u64::MAX, |e| e as u64);
+        let max = numbers.get(2).copied().filter(|&m| m >= 0).map_or(usize::MAX, |m| m as usize);
+        let mut n = 0;
+        for (_, f) in b.session.facts() {
+            let i = f.time_tag.saturating_sub(1);
+            if i < start || i > end || n >= max {
+                continue;
+            }
+            let _ = writeln!(
+                self.out,
+                "{:<7} {}",
+                index(f.time_tag),
+                show_fact(&b.program, &b.info, f.template, &f.slots)
+            );
+            n += 1;
+        }
+        match n {
+            0 => {}
+            1 => self.out.push_str("For a total of 1 fact.\n"),
+            n => {
+                let _ = writeln!(self.out, "For a total of {n} facts.");
+            }
+        }
+    }
+
+    fn list_agenda(&mut self) {
+        if !self.ensure_built() {
+            return;
+        }
+        let b = self.built.as_ref().expect("built");
+        let agenda = b.session.agenda();
+        for a in &agenda {
+            let shape = b.rules.get(&a.name).map(|r| r.1.clone()).unwrap_or_default();
+            let _ = writeln!(self.out, "{:<6} {}: {}", a.salience, a.name, basis(&shape, &a.tags));
+        }
+        match agenda.len() {
+            0 => {}
+            1 => self.out.push_str("For a total of 1 activation.\n"),
+            n => {
+                let _ = writeln!(self.out, "For a total of {n} activations.");
+            }
+        }
+    }
+}
+
+fn is_star(a: &Sexpr) -> bool {
+    matches!(a, Sexpr::Atom(Atom::Symbol(s), _) if s == "*")
+}
+
+fn any_watch(w: Watching) -> bool {
+    w.facts || w.rules || w.activations
+}
+
+/// The engine traces everything the shell may print once any watch is on (effects included,
+/// so that output keeps its order).
+fn watch_of(w: Watching) -> Watch {
+    let on = any_watch(w);
+    Watch { facts: w.facts, rules: on, activations: w.activations }
+}
+
+/// `f-N`: CLIPS's fact index is the engine's time tag minus one (`initial-fact` is f-0).
+fn index(tag: u64) -> String {
+    format!("f-{}", tag.saturating_sub(1))
+}
+
+/// An activation's facts as CLIPS lists them: `f-1,*,f-3` (`*` for a `not` or `exists`).
+fn basis(shape: &[bool], tags: &[u64]) -> String {
+    let mut parts = Vec::new();
+    let mut tags = tags.iter();
+    for &is_fact in shape {
+        parts.push(if is_fact {
+            tags.next().map_or("*".to_string(), |&t| index(t))
+        } else {
+            "*".to_string()
+        });
+    }
+    for &t in tags {
+        parts.push(index(t));
+    }
+    parts.join(",")
+}
+
+/// A fact as CLIPS prints it: `(point 1 2)` or `(person (name Bob) (kids a b))`.
+fn show_fact(program: &Program, info: &ClipsInfo, template: TemplateId, slots: &[Value]) -> String {
+    let t = program.template(template);
+    let mut out = format!("({}", t.name);
+    let ordered = info.ordered.get(template.index()).copied().unwrap_or(false);
+    for (def, v) in t.slots.iter().zip(slots) {
+        out.push(' ');
+        if ordered {
+            if let Value::Multi(items) = v {
+                let mut first = true;
+                for item in items.iter() {
+                    if !first {
+                        out.push(' ');
+                    }
+                    first = false;
+                    write_value(&mut out, item, &program.symbols, true);
+                }
+                if items.is_empty() {
+                    out.pop();
+                }
+            }
+            continue;
+        }
+        out.push('(');
+        out.push_str(&def.name);
+        match v {
+            Value::Multi(items) => {
+                for item in items.iter() {
+                    out.push(' ');
+                    write_value(&mut out, item, &program.symbols, true);
+                }
+            }
+            v => {
+                out.push(' ');
+                write_value(&mut out, v, &program.symbols, true);
+            }
+        }
+        out.push(')');
+    }
+    out.push(')');
+    out
+}

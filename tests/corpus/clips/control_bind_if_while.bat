@@ -1,0 +1,31 @@
+; bind, if/then/else (nested, without else), while with a counter, in a deffunction and a rule RHS
+(deffunction classify (?n)
+   (if (< ?n 0) then neg
+    else (if (= ?n 0) then zero else (if (< ?n 10) then small else big))))
+(deffunction collatz (?n)
+   (bind ?steps 0)
+   (while (> ?n 1) do
+      (if (evenp ?n) then (bind ?n (div ?n 2)) else (bind ?n (+ (* 3 ?n) 1)))
+      (bind ?steps (+ ?steps 1)))
+   ?steps)
+(deffunction digits (?n)
+   (bind ?out (create$))
+   (while (> ?n 0)
+      (bind ?out (create$ (mod ?n 10) ?out))
+      (bind ?n (div ?n 10)))
+   ?out)
+(printout t (classify -5) " " (classify 0) " " (classify 7) " " (classify 70) crlf)
+(printout t "collatz 27: " (collatz 27) " steps, collatz 1: " (collatz 1) crlf)
+(printout t (digits 90210) crlf)
+(defrule r
+   (n ?n)
+   =>
+   (bind ?x (* ?n 2))
+   (if (> ?x 5) then (printout t ?n " doubled is big: " ?x crlf))
+   (if (<= ?x 5) then (printout t ?n " doubled is small" crlf) else (bind ?x 0))
+   (printout t "x now " ?x crlf))
+(reset)
+(assert (n 1) (n 4))
+(run)
+(printout t (if TRUE then yes else no) " " (if FALSE then yes) crlf)
+(exit)

@@ -1,0 +1,13 @@
+; run-time errors from builtin functions: division by zero (/ and div), nth$ out of range (returns nil, no error), wrong argument count and type
+(deffunction safe (?a ?b) (/ ?a ?b))
+(printout t "1: " (safe 1 0) crlf)
+(printout t "2: " (div 5 0) crlf)
+(printout t "3: " (nth$ 5 (create$ a b)) crlf)
+(printout t "4: " (sub-string 1 2) crlf)
+(printout t "5: " (str-length 12) crlf)
+(defrule r (n ?x) => (printout t "r " (/ 10 ?x) crlf))
+(reset)
+(assert (n 2) (n 0) (n 5))
+(run)
+(printout t "done" crlf)
+(exit)

@@ -1,0 +1,11 @@
+; calling an undefined function at the top level and inside a deffunction / rule definition
+(printout t "start" crlf)
+(printout t (no-such-function 1 2) crlf)
+(deffunction f (?x) (undefined-helper ?x))
+(defrule r (go) => (also-undefined))
+(printout t "after errors" crlf)
+(reset)
+(assert (go))
+(run)
+(printout t "end" crlf)
+(exit)

@@ -1,0 +1,6 @@
+(load "../../../rules/bench/manners.clp")
+(watch statistics)
+(reset)
+(load-facts "../../../../shared/bench-data/manners/manners128.fct")
+(run)
+(exit)

@@ -1,0 +1,23 @@
+; multifield functions: create$, nth$, length$, member$, explode$, implode$, subseq$, rest$, first$, insert$, delete$, replace$
+(defglobal ?*m* = (create$ a b c d e))
+(printout t ?*m* " " (length$ ?*m*) " " (length$ (create$)) crlf)
+(printout t (nth$ 1 ?*m*) " " (nth$ 5 ?*m*) " " (nth$ 3 (create$ 1 2.5 "s")) crlf)
+(printout t (member$ c ?*m*) " " (member$ z ?*m*) " " (member$ (create$ b c) ?*m*) crlf)
+(printout t (create$ 1 (create$ 2 3) (create$) 4) crlf)
+(printout t (explode$ "a b 1 2.5 \"str ing\"") " " (length$ (explode$ "  x   y ")) crlf)
+(printout t (implode$ (create$ a "b" 1 2.5)) "|" (implode$ (create$)) "|" crlf)
+(printout t (subseq$ ?*m* 2 4) " " (subseq$ ?*m* 4 2) " " (subseq$ ?*m* 4 10) crlf)
+(printout t (rest$ ?*m*) " " (rest$ (create$ x)) " " (first$ ?*m*) " " (first$ (create$)) crlf)
+(printout t (insert$ ?*m* 2 X Y) " " (delete$ ?*m* 2 3) " " (replace$ ?*m* 1 2 Z) crlf)
+(printout t (subsetp (create$ a c) ?*m*) " " (subsetp (create$ a z) ?*m*) crlf)
+(printout t (multifieldp ?*m*) " " (multifieldp a) crlf)
+(defrule mf
+   (data $?d)
+   =>
+   (printout t "data " ?d " length " (length$ ?d) " second " (nth$ 2 ?d) " rest " (rest$ ?d) crlf)
+   (assert (copy (rest$ ?d) end)))
+(reset)
+(assert (data 10 20 30))
+(run)
+(facts)
+(exit)

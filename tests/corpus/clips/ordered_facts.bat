@@ -1,0 +1,13 @@
+; ordered (implied) facts: assert, fields of every type, match by position, retract by index
+(deffacts d (point 1 2) (name "John Smith") (mixed sym "str" 7 -2.5) (flag))
+(defrule point (point ?x ?y) => (printout t "point x=" ?x " y=" ?y " sum=" (+ ?x ?y) crlf))
+(defrule flag (flag) => (printout t "flag is set" crlf))
+(defrule mixed (mixed ?s ?str ?i ?f) => (printout t ?s "|" ?str "|" ?i "|" ?f crlf))
+(reset)
+(assert (point 3 4) (point 5 6 7))
+(assert (a b c))
+(facts)
+(run)
+(retract 1 2)
+(facts)
+(exit)

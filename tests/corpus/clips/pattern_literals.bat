@@ -1,0 +1,18 @@
+; literal constraints in ordered and template patterns: symbols, strings, integers, floats
+(deftemplate obj (slot kind) (slot n) (slot label))
+(deffacts d
+   (color red) (color "red") (color 1) (color 1.0) (color red green)
+   (obj (kind box) (n 1) (label "one"))
+   (obj (kind box) (n 2) (label "two"))
+   (obj (kind ball) (n 1) (label "one")))
+(defrule sym (color red) => (printout t "symbol red" crlf))
+(defrule str (color "red") => (printout t "string red" crlf))
+(defrule int (color 1) => (printout t "integer 1" crlf))
+(defrule flt (color 1.0) => (printout t "float 1.0" crlf))
+(defrule two (color red green) => (printout t "two fields" crlf))
+(defrule box1 (obj (kind box) (n 1)) => (printout t "box number 1" crlf))
+(defrule one (obj (label "one") (kind ?k)) => (printout t "label one on " ?k crlf))
+(defrule none (obj (kind cube)) => (printout t "never" crlf))
+(reset)
+(run)
+(exit)

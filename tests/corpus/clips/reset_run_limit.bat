@@ -1,0 +1,22 @@
+; reset and run: (run 3) fires at most 3 rules, (run) continues, (run -1) means no limit, statistics per run
+(watch statistics)
+(defrule step
+   ?f <- (n ?n&:(< ?n 10))
+   =>
+   (retract ?f)
+   (assert (n (+ ?n 1)))
+   (printout t "step " ?n crlf))
+(deffacts start (n 0))
+(reset)
+(run 3)
+(printout t "-- after (run 3)" crlf)
+(facts)
+(run 2)
+(printout t "-- after (run 2)" crlf)
+(run -1)
+(printout t "-- (reset) restarts" crlf)
+(reset)
+(run 1)
+(run)
+(run)
+(exit)

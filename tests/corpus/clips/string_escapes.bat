@@ -1,0 +1,13 @@
+; string escapes: \" and \\ inside strings, as printed by printout, (facts), and inside multifields
+(printout t "say \"hi\"" crlf)
+(printout t "back\\slash" crlf)
+(printout t "a\tb has no tab escape" crlf)
+(printout t (str-length "\"") " " (str-length "\\") crlf)
+(printout t (create$ "q\"uote" "b\\s") crlf)
+(printout t (str-cat "x" "\"" "y") crlf)
+(assert (s "say \"hi\"") (s "back\\slash") (s "plain") (s ""))
+(facts)
+(defrule show (s ?x) => (printout t "[" ?x "] len " (str-length ?x) crlf))
+(run)
+(printout t (sym-cat "a" "b") " " (str-cat "line1" crlf "line2") crlf)
+(exit)
