@@ -140,6 +140,10 @@ pub fn eval(expr: &Expr, env: &dyn Env) -> Result<Value, EvalError> {
             }
             Ok(Value::Symbol(symbols.truth(!want)))
         }
+        Expr::Fn(Func::If, args) if args.len() == 3 => {
+            let branch = if env.symbols()?.truthy(&eval(&args[0], env)?) { &args[1] } else { &args[2] };
+            eval(branch, env)
+        }
         Expr::Fn(f, args) => {
             let args = args.iter().map(|a| eval(a, env)).collect::<Result<Vec<_>, _>>()?;
             funcs::call(*f, &args, env)

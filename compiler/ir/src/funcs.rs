@@ -56,6 +56,8 @@ pub enum Func {
     Not,
     /// The IR's bool of a CLIPS truth value: `FALSE` is false, everything else true.
     Truth,
+    /// `(if c then a else b)` as a value: evaluates only the branch taken.
+    If,
     // type predicates
     NumberP,
     IntegerP,
@@ -196,6 +198,7 @@ impl Func {
             SubString | Subseq | DeleteRange => (3, Some(3)),
             InsertAt | ReplaceRange => (3, None),
             Gensym | GensymStar | Pi => (0, Some(0)),
+            If => (3, Some(3)),
             Pow => (2, Some(2)),
             Random => (0, Some(2)),
             _ => (1, Some(1)),
@@ -416,6 +419,7 @@ pub fn call(f: Func, args: &[Value], env: &dyn Env) -> Res {
             truth(!t, env)
         }
         Truth => Ok(Value::Bool(env.symbols()?.truthy(arg(0)))),
+        If => Ok(if env.symbols()?.truthy(arg(0)) { arg(1).clone() } else { arg(2).clone() }),
         NumberP => truth(matches!(arg(0), Value::Int(_) | Value::Float(_)), env),
         IntegerP => truth(matches!(arg(0), Value::Int(_)), env),
         FloatP => truth(matches!(arg(0), Value::Float(_)), env),

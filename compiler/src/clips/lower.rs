@@ -1017,7 +1017,9 @@ impl Lowerer {
     fn tail(&mut self, e: &Sexpr, vars: &mut Vars, out: &mut Vec<Action>, tail: Tail) {
         if let Sexpr::Call(call) = e {
             match call.function.text.as_str() {
-                "if" => return self.if_action(call, vars, out, Some(tail)),
+                "if" if self.pure_if(call, vars).is_none() => {
+                    return self.if_action(call, vars, out, Some(tail));
+                }
                 "progn" => return self.body(&call.args, vars, out, Some(tail)),
                 "printout" | "while" | "loop-for-count" | "progn$" | "foreach" | "return" | "halt"
                 | "retract" | "break" => return self.action(e, vars, out),
@@ -1230,6 +1232,36 @@ impl Lowerer {
         self.body(else_part, vars, &mut otherwise, tail);
         out.extend(pre);
         out.push(Action::If { cond: truth(cond), then, otherwise });
+    }
+
+    /// `(if c then a else b)` with one expression per branch and no effects anywhere: an
+    /// expression (`Func::If`), so that it may be inlined and used in patterns. Reports nothing:
+    /// `None` sends the caller to the general form, which reports.
+    fn pure_if(&mut self, call: &Call, vars: &mut Vars) -> Option<Expr> {
+        let args = &call.args;
+        let rest = strip_keyword(args.get(1..)?, "then");
+        let (a, b) = match rest {
+            [a] => (a, None),
+            [a, Sexpr::Atom(Atom::Symbol(e), _), b] if e == "else" => (a, Some(b)),
+            _ => return None,
+        };
+        let (diags, bound) = (self.diagnostics.len(), vars.bound.clone());
+        let n_vars = vars.defs.len();
+        let mut pre = Vec::new();
+        let parts = [Some(&args[0]), Some(a), b].map(|p| p.map(|p| self.value(p, vars, &mut pre)));
+        let pure = pre.is_empty() && vars.defs.len() == n_vars && self.diagnostics.len() == diags;
+        self.diagnostics.truncate(diags);
+        if !pure {
+            vars.bound = bound;
+            return None;
+        }
+        let [Some(Some(c)), Some(Some(a)), b] = parts else { return None };
+        let b = match b {
+            Some(Some(b)) => b,
+            Some(None) => return None,
+            None => Expr::Const(Value::Symbol(self.program.symbols.truth(false))),
+        };
+        Some(Expr::Fn(Func::If, vec![c, a, b]))
     }
 
     /// `(loop-for-count N ...)`, `(loop-for-count (?i N) ...)`, `(loop-for-count (?i a b) ...)`:
@@ -1495,6 +1527,11 @@ impl Lowerer {
             vars.bound[t.index()] = true;
             pre.push(Action::CallProc { proc, args, result: Some(t) });
             return Some(Expr::Var(t));
+        }
+        if name == "if"
+            && let Some(e) = self.pure_if(call, vars)
+        {
+            return Some(e);
         }
         if name == "if" || name == "progn" {
             let t = vars.hidden(Some(Type::Any), call.span);
