@@ -204,55 +204,53 @@ impl<T: Hash + Eq + Clone> Bag<T> {
 
 /// A hash index whose buckets live in a vector: a lookup gives a bucket's id, and a reader that
 /// holds the id reads the bucket in place, with no second lookup and no copy. Keys are found by
-/// a hash and an equality test the caller computes in place (a join key is read from a token or
-/// a fact without being built); the key itself is built once, when its bucket is created. An
-/// emptied bucket leaves the index and its slot is reused (keeping its buffer).
+/// a hash and an equality test the caller computes in place, and no key is stored: a bucket is
+/// never empty, and its first item stands for its key (the caller's test reads the key from
+/// that item, as it reads the probe's from a token or a fact). So making a bucket builds and
+/// clones nothing. An emptied bucket leaves the index and its slot is reused (keeping its
+/// buffer).
 #[derive(Clone, Debug)]
-pub struct Buckets<K, T: Hash + Eq + Clone> {
+pub struct Buckets<T: Hash + Eq + Clone> {
     /// Key hash -> ids of the buckets with that hash (one, unless hashes collide).
     by_hash: FxMap<u64, SmallVec<[u32; 1]>>,
-    /// A bucket's key (`None` while the slot is free) beside its items and its key's hash: one
-    /// memory access reaches all three; the hash lets an emptied bucket leave by its id.
-    slots: Vec<(Option<K>, Bag<T>, u64)>,
+    /// A bucket's items (empty while the slot is free) beside its key's hash: the hash lets an
+    /// emptied bucket leave by its id.
+    slots: Vec<(Bag<T>, u64)>,
     free: Vec<u32>,
 }
 
-impl<K, T: Hash + Eq + Clone> Default for Buckets<K, T> {
+impl<T: Hash + Eq + Clone> Default for Buckets<T> {
     fn default() -> Self {
         Buckets { by_hash: FxMap::default(), slots: Vec::new(), free: Vec::new() }
     }
 }
 
-impl<K, T: Hash + Eq + Clone> Buckets<K, T> {
-    /// The id of the bucket whose key has hash `hash` and satisfies `is_key`, if it has items.
-    pub fn find(&self, hash: u64, is_key: impl Fn(&K) -> bool) -> Option<u32> {
+impl<T: Hash + Eq + Clone> Buckets<T> {
+    /// The bucket among `ids` whose representative (first item) satisfies `is_key`.
+    fn among(slots: &[(Bag<T>, u64)], ids: &[u32], is_key: impl Fn(&T) -> bool) -> Option<usize> {
+        ids.iter().position(|&id| slots[id as usize].0.as_slice().first().is_some_and(&is_key))
+    }
+    /// The id of the bucket whose key has hash `hash` and whose first item satisfies `is_key`.
+    pub fn find(&self, hash: u64, is_key: impl Fn(&T) -> bool) -> Option<u32> {
         let ids = self.by_hash.get(&hash)?;
-        ids.iter().copied().find(|&id| self.slots[id as usize].0.as_ref().is_some_and(&is_key))
+        Self::among(&self.slots, ids, is_key).map(|k| ids[k])
     }
     /// Returns the id of the bucket the item went into (it keeps that id while it has items).
     /// One map lookup: the entry for `hash` is found (or made) once and kept while the bucket
     /// is found or created.
-    pub fn insert(
-        &mut self,
-        hash: u64,
-        is_key: impl Fn(&K) -> bool,
-        make_key: impl FnOnce() -> K,
-        item: T,
-    ) -> u32 {
+    pub fn insert(&mut self, hash: u64, is_key: impl Fn(&T) -> bool, item: T) -> u32 {
         let ids = self.by_hash.entry(hash).or_default();
         let slots = &mut self.slots;
-        let found = ids.iter().copied().find(|&id| slots[id as usize].0.as_ref().is_some_and(&is_key));
-        let id = match found {
-            Some(id) => id,
+        let id = match Self::among(slots, ids, is_key) {
+            Some(k) => ids[k],
             None => {
                 let id = match self.free.pop() {
                     Some(id) => {
-                        slots[id as usize].0 = Some(make_key());
-                        slots[id as usize].2 = hash;
+                        slots[id as usize].1 = hash;
                         id
                     }
                     None => {
-                        slots.push((Some(make_key()), Bag::default(), hash));
+                        slots.push((Bag::default(), hash));
                         (slots.len() - 1) as u32
                     }
                 };
@@ -260,27 +258,24 @@ impl<K, T: Hash + Eq + Clone> Buckets<K, T> {
                 id
             }
         };
-        slots[id as usize].1.push(item);
+        slots[id as usize].0.push(item);
         id
     }
     /// One map lookup, as `insert`; an emptied bucket leaves through the same entry.
-    pub fn remove<Q: ?Sized + Hash + Eq>(&mut self, hash: u64, is_key: impl Fn(&K) -> bool, item: &Q)
+    pub fn remove<Q: ?Sized + Hash + Eq>(&mut self, hash: u64, is_key: impl Fn(&T) -> bool, item: &Q)
     where
         T: Borrow<Q>,
     {
         let Entry::Occupied(mut entry) = self.by_hash.entry(hash) else { return };
         let ids = entry.get_mut();
         let slots = &mut self.slots;
-        let Some(k) = ids.iter().position(|&id| slots[id as usize].0.as_ref().is_some_and(&is_key)) else {
-            return;
-        };
+        let Some(k) = Self::among(slots, ids, is_key) else { return };
         let id = ids[k];
-        let (key, bag, _) = &mut slots[id as usize];
+        let bag = &mut slots[id as usize].0;
         bag.remove(item);
         if !bag.is_empty() {
             return;
         }
-        *key = None;
         self.free.push(id);
         ids.swap_remove(k);
         if ids.is_empty() {
@@ -288,7 +283,7 @@ impl<K, T: Hash + Eq + Clone> Buckets<K, T> {
         }
     }
     pub fn bucket(&self, id: u32) -> &[T] {
-        self.slots.get(id as usize).map_or(&[], |(_, bag, _)| bag.as_slice())
+        self.slots.get(id as usize).map_or(&[], |(bag, _)| bag.as_slice())
     }
     /// Removes an item from the bucket `insert` put it in, by that id: no key is hashed or
     /// compared (the stored hash finds the map entry if the bucket empties).
@@ -296,11 +291,10 @@ impl<K, T: Hash + Eq + Clone> Buckets<K, T> {
     where
         T: Borrow<Q>,
     {
-        let Some((key, bag, hash)) = self.slots.get_mut(id as usize) else { return };
-        if key.is_none() || !bag.remove(item) || !bag.is_empty() {
+        let Some((bag, hash)) = self.slots.get_mut(id as usize) else { return };
+        if !bag.remove(item) || !bag.is_empty() {
             return;
         }
-        *key = None;
         self.free.push(id);
         if let Entry::Occupied(mut entry) = self.by_hash.entry(*hash) {
             let ids = entry.get_mut();
@@ -370,32 +364,35 @@ mod tests {
 
     #[test]
     fn buckets_reuse_emptied_slots_and_tell_colliding_keys_apart() {
-        let mut b: Buckets<u32, u32> = Buckets::default();
-        // Keys 1 and 2 share hash 7: the equality test tells them apart.
-        b.insert(7, |k| *k == 1, || 1, 10);
-        b.insert(7, |k| *k == 2, || 2, 20);
-        b.insert(7, |k| *k == 1, || 1, 11);
-        let one = b.find(7, |k| *k == 1).expect("bucket 1");
+        // An item's key is its value / 10; keys 1 and 2 share hash 7: the equality test on the
+        // representative item tells them apart.
+        let key = |k: u32| move |x: &u32| *x / 10 == k;
+        let mut b: Buckets<u32> = Buckets::default();
+        b.insert(7, key(1), 10);
+        b.insert(7, key(2), 20);
+        b.insert(7, key(1), 11);
+        let one = b.find(7, key(1)).expect("bucket 1");
         assert_eq!(b.bucket(one), [10, 11]);
-        assert_eq!(b.bucket(b.find(7, |k| *k == 2).expect("bucket 2")), [20]);
-        b.remove(7, |k| *k == 2, &20);
-        assert_eq!(b.find(7, |k| *k == 2), None);
-        b.insert(9, |k| *k == 3, || 3, 30);
-        assert_eq!(b.find(7, |k| *k == 1), Some(one), "other buckets keep their ids");
-        assert_eq!(b.bucket(b.find(9, |k| *k == 3).expect("bucket 3")), [30]);
-        b.remove(7, |k| *k == 1, &10);
-        b.remove(7, |k| *k == 1, &11);
-        b.remove(9, |k| *k == 3, &30);
+        assert_eq!(b.bucket(b.find(7, key(2)).expect("bucket 2")), [20]);
+        b.remove(7, key(2), &20);
+        assert_eq!(b.find(7, key(2)), None);
+        b.insert(9, key(3), 30);
+        assert_eq!(b.find(7, key(1)), Some(one), "other buckets keep their ids");
+        assert_eq!(b.bucket(b.find(9, key(3)).expect("bucket 3")), [30]);
+        b.remove(7, key(1), &10);
+        assert_eq!(b.find(7, key(1)), Some(one), "the next item stands for the key");
+        b.remove(7, key(1), &11);
+        b.remove(9, key(3), &30);
         assert!(b.is_empty());
         // By id: the same bucket, and an emptied one leaves the hash map.
-        let one = b.insert(7, |k| *k == 1, || 1, 10);
-        assert_eq!(b.insert(7, |k| *k == 1, || 1, 11), one);
-        let two = b.insert(7, |k| *k == 2, || 2, 20);
+        let one = b.insert(7, key(1), 10);
+        assert_eq!(b.insert(7, key(1), 11), one);
+        let two = b.insert(7, key(2), 20);
         b.remove_from(one, &10);
         assert_eq!(b.bucket(one), [11]);
         b.remove_from(two, &20);
-        assert_eq!(b.find(7, |k| *k == 2), None);
-        assert_eq!(b.find(7, |k| *k == 1), Some(one));
+        assert_eq!(b.find(7, key(2)), None);
+        assert_eq!(b.find(7, key(1)), Some(one));
         b.remove_from(one, &11);
         b.remove_from(one, &11);
         assert!(b.is_empty());

@@ -82,17 +82,6 @@ pub(crate) struct Loc {
     pub slot: Option<SlotId>,
 }
 
-/// One component of a hash key.
-#[derive(Clone, Debug, PartialEq, Eq, Hash)]
-enum Atom {
-    V(Value),
-    F(FactId),
-}
-
-/// Join keys are up to four values almost always (Manners' `chosen` joins on three): kept
-/// inline, no allocation per bucket.
-type Key = SmallVec<[Atom; 4]>;
-
 /// A join's candidates on the other side, read in place by position: a whole memory (of an
 /// alpha memory or a node), or one bucket (memory, index number, bucket id). Reading in place
 /// (instead of copying the candidates out) is sound because the memory on the other side of a
@@ -116,7 +105,7 @@ enum KeyPart {
 
 struct Index<T: std::hash::Hash + Eq + Clone, S> {
     spec: S,
-    map: Buckets<Key, T>,
+    map: Buckets<T>,
     /// Nodes reading it; an index nobody reads is not maintained.
     refs: u32,
     /// False for an empty spec: every item has the same (empty) key, so the bucket would be the
@@ -641,25 +630,25 @@ impl<'a> Probe<'a> {
         h.finish()
     }
 
-    fn matches(&self, key: &Key) -> bool {
-        key.len() == self.len()
-            && key.iter().enumerate().all(|(i, k)| match (self.atom(i), k) {
-                (AtomRef::V(a), Atom::V(b)) => a == b,
-                (AtomRef::F(a), Atom::F(b)) => a == *b,
+    /// Whether two keys read in place are equal (a probe against a bucket's first item).
+    fn same(&self, other: &Probe) -> bool {
+        self.len() == other.len()
+            && (0..self.len()).all(|i| match (self.atom(i), other.atom(i)) {
+                (AtomRef::V(a), AtomRef::V(b)) => a == b,
+                (AtomRef::F(a), AtomRef::F(b)) => a == b,
                 _ => false,
             })
     }
+}
 
-    fn to_key(self) -> Key {
-        let mut key = Key::new();
-        for i in 0..self.len() {
-            key.push(match self.atom(i) {
-                AtomRef::V(v) => Atom::V(v.clone()),
-                AtomRef::F(f) => Atom::F(f),
-            });
-        }
-        key
-    }
+/// Whether beta index `spec`'s key of token `rep` equals `probe`.
+fn tok_has_key(probe: &Probe, spec: &[KeyPart], toks: &Arena, facts: &FactStore, rep: TokenId) -> bool {
+    probe.same(&Probe::Tok(spec, &toks.get(rep).facts, facts))
+}
+
+/// Whether alpha index `spec`'s key of fact `rep` equals `probe`.
+fn fact_has_key(probe: &Probe, spec: &[SlotId], facts: &FactStore, rep: FactId) -> bool {
+    facts.fact(rep).is_some_and(|f| probe.same(&Probe::Fact(spec, f)))
 }
 
 /// Records in a token that it is in bucket `b` of index `i`.
@@ -670,23 +659,33 @@ fn set_bucket(buckets: &mut SmallVec<[u32; 2]>, i: usize, b: u32) {
     buckets[i] = b;
 }
 
-/// Returns the bucket's id (tokens keep it, to leave the bucket without hashing).
-fn index_insert<T: Hash + Eq + Clone>(map: &mut Buckets<Key, T>, probe: Probe, item: T) -> u32 {
-    map.insert(probe.hash(), |k| probe.matches(k), || probe.to_key(), item)
+/// Files token `t` in a beta index under its key (hashed as `hash`); returns the bucket's id
+/// (tokens keep it, to leave the bucket without hashing).
+fn beta_index_insert(
+    idx: &mut Index<TokenId, Vec<KeyPart>>,
+    hash: u64,
+    t: TokenId,
+    toks: &Arena,
+    facts: &FactStore,
+) -> u32 {
+    let Index { spec, map, .. } = idx;
+    let probe = Probe::Tok(spec, &toks.get(t).facts, facts);
+    map.insert(hash, |&rep| tok_has_key(&probe, spec, toks, facts, rep), t)
 }
 
-fn index_remove<T: Hash + Eq + Clone + std::borrow::Borrow<Q>, Q: ?Sized + Hash + Eq>(
-    map: &mut Buckets<Key, T>,
-    probe: Probe,
-    item: &Q,
-) {
-    map.remove(probe.hash(), |k| probe.matches(k), item);
+/// The hashes of fact `fact`'s keys in alpha memory `mem`'s indices (`None` where an index is
+/// not maintained): computed once per insert or remove, for the memory's indices and for its
+/// successors' lookups, which probe their parents' indices with the same key.
+fn alpha_hashes(mem: &AlphaMem, fact: &Fact) -> Hashes {
+    mem.indices.iter().map(|idx| idx.maintained().then(|| Probe::Fact(&idx.spec, fact).hash())).collect()
 }
 
-impl<T: Hash + Eq + Clone, S> Index<T, S> {
-    fn find(&self, probe: Probe) -> Option<u32> {
-        self.map.find(probe.hash(), |k| probe.matches(k))
-    }
+/// Per index of a memory, the hash of one item's key (`None`: not maintained, or not known).
+type Hashes = SmallVec<[Option<u64>; 4]>;
+
+/// The hint for index `i` among `hashes`, else `probe`'s hash computed.
+fn hash_of(hashes: &[Option<u64>], i: usize, probe: &Probe) -> u64 {
+    hashes.get(i).copied().flatten().unwrap_or_else(|| probe.hash())
 }
 
 fn collect_vars(e: &Expr, out: &mut Vec<VarId>) {
@@ -1121,9 +1120,11 @@ impl Network {
             let Some(mem) = self.alphas[a].as_mut() else { continue };
             for idx in &mut mem.indices {
                 if idx.maintained() && idx.map.is_empty() {
+                    let Index { spec, map, .. } = idx;
                     for &f in mem.facts.as_slice() {
                         if let Some(fact) = facts.fact(f) {
-                            index_insert(&mut idx.map, Probe::Fact(&idx.spec, fact), f);
+                            let probe = Probe::Fact(spec, fact);
+                            map.insert(probe.hash(), |&rep| fact_has_key(&probe, spec, facts, rep), f);
                         }
                     }
                 }
@@ -1134,9 +1135,9 @@ impl Network {
             for (i, idx) in node.memory.indices.iter_mut().enumerate() {
                 if idx.maintained() && idx.map.is_empty() {
                     for &t in &node.memory.tokens {
-                        let tok = self.toks.get_mut(t);
-                        let b = index_insert(&mut idx.map, Probe::Tok(&idx.spec, &tok.facts, facts), t);
-                        set_bucket(&mut tok.buckets, i, b);
+                        let hash = Probe::Tok(&idx.spec, &self.toks.get(t).facts, facts).hash();
+                        let b = beta_index_insert(idx, hash, t, &self.toks, facts);
+                        set_bucket(&mut self.toks.get_mut(t).buckets, i, b);
                     }
                 }
             }
@@ -1230,7 +1231,7 @@ impl Network {
             }
             let toks = self.node(parent).memory.tokens.as_slice().to_vec();
             for t in toks {
-                self.left_activate(n, t, ctx);
+                self.left_activate(n, t, &[], ctx);
             }
         }
     }
@@ -1354,7 +1355,7 @@ impl Network {
         self.relink_right(ROOT, true);
         let children = Nodes::from_slice(&self.node(ROOT).children.0);
         for c in children {
-            self.left_activate(c, ROOT_TOKEN, ctx);
+            self.left_activate(c, ROOT_TOKEN, &[], ctx);
         }
     }
 
@@ -1409,12 +1410,15 @@ impl Network {
     }
 
     fn alpha_insert(&mut self, a: AlphaId, id: FactId, fact: &Fact, ctx: &Ctx) {
+        let hashes = alpha_hashes(self.alpha(a), fact);
         let mem = self.alpha_mut(a);
         let was_empty = mem.facts.is_empty();
         mem.facts.insert(id);
-        for idx in &mut mem.indices {
-            if idx.maintained() {
-                index_insert(&mut idx.map, Probe::Fact(&idx.spec, fact), id);
+        for (idx, h) in mem.indices.iter_mut().zip(&hashes) {
+            if let Some(h) = *h {
+                let Index { spec, map, .. } = idx;
+                let probe = Probe::Fact(spec, fact);
+                map.insert(h, |&rep| fact_has_key(&probe, spec, ctx.facts, rep), id);
             }
         }
         if was_empty {
@@ -1422,7 +1426,7 @@ impl Network {
         }
         let succ: Nodes = self.alpha(a).linked.0.iter().map(|&(_, n)| n).collect();
         for n in succ {
-            self.right_activate(n, id, fact, ctx);
+            self.right_activate(n, id, fact, &hashes, ctx);
         }
     }
 
@@ -1468,6 +1472,7 @@ impl Network {
         let Some(fact) = ctx.facts.fact(id) else { return };
         let mems = self.fact_alphas.take(id);
         for a in mems {
+            let hashes = alpha_hashes(self.alpha(a), fact);
             // Shallowest first, the fact still in the memory: a join's tokens ending with the
             // fact go (with their subtrees) before deeper nodes are told, and a `not` / `exists`
             // below counts the fact until its turn. The set is walked with a cursor, not
@@ -1476,13 +1481,15 @@ impl Network {
             let mut cursor: Option<(Reverse<u32>, NodeId)> = None;
             while let Some(next) = self.alpha(a).linked.last_below(cursor) {
                 cursor = Some(next);
-                self.right_remove(next.1, id, fact, ctx);
+                self.right_remove(next.1, id, fact, &hashes, ctx);
             }
             let mem = self.alpha_mut(a);
             mem.facts.remove(&id);
-            for idx in &mut mem.indices {
-                if idx.maintained() {
-                    index_remove(&mut idx.map, Probe::Fact(&idx.spec, fact), &id);
+            for (idx, h) in mem.indices.iter_mut().zip(&hashes) {
+                if let Some(h) = *h {
+                    let Index { spec, map, .. } = idx;
+                    let probe = Probe::Fact(spec, fact);
+                    map.remove(h, |&rep| fact_has_key(&probe, spec, ctx.facts, rep), &id);
                 }
             }
             if mem.facts.is_empty() {
@@ -1525,8 +1532,9 @@ impl Network {
         }
     }
 
-    /// The tokens of `n`'s parent that share `fact`'s join key.
-    fn left_bucket(&self, n: NodeId, fact: &Fact) -> Candidates<NodeId> {
+    /// The tokens of `n`'s parent that share `fact`'s join key (`hashes`: the fact's keys'
+    /// hashes in the alpha memory's indices, if known).
+    fn left_bucket(&self, n: NodeId, fact: &Fact, hashes: &[Option<u64>], ctx: &Ctx) -> Candidates<NodeId> {
         let node = self.node(n);
         let Some(j) = self.join_data(n) else { return Candidates::None };
         let parent_id = node.parent.expect("join has a parent");
@@ -1535,14 +1543,23 @@ impl Network {
             return Candidates::Whole(parent_id);
         }
         let right_spec = &self.alpha(j.alpha).indices[j.right_index].spec;
-        match left.find(Probe::Fact(right_spec, fact)) {
+        let probe = Probe::Fact(right_spec, fact);
+        let hash = hash_of(hashes, j.right_index, &probe);
+        match left.map.find(hash, |&rep| tok_has_key(&probe, &left.spec, &self.toks, ctx.facts, rep)) {
             Some(b) => Candidates::Bucket(parent_id, j.left_index, b),
             None => Candidates::None,
         }
     }
 
-    /// The facts of `n`'s alpha memory that share `tok`'s join key.
-    fn right_bucket(&self, n: NodeId, tok: &[FactId], ctx: &Ctx) -> Candidates<AlphaId> {
+    /// The facts of `n`'s alpha memory that share `tok`'s join key (`hashes`: the token's keys'
+    /// hashes in its memory's indices, if known).
+    fn right_bucket(
+        &self,
+        n: NodeId,
+        tok: &[FactId],
+        hashes: &[Option<u64>],
+        ctx: &Ctx,
+    ) -> Candidates<AlphaId> {
         let node = self.node(n);
         let Some(j) = self.join_data(n) else { return Candidates::None };
         let parent = self.node(node.parent.expect("join has a parent"));
@@ -1550,7 +1567,9 @@ impl Network {
         if !right.keyed {
             return Candidates::Whole(j.alpha);
         }
-        match right.find(Probe::Tok(&parent.memory.indices[j.left_index].spec, tok, ctx.facts)) {
+        let probe = Probe::Tok(&parent.memory.indices[j.left_index].spec, tok, ctx.facts);
+        let hash = hash_of(hashes, j.left_index, &probe);
+        match right.map.find(hash, |&rep| fact_has_key(&probe, &right.spec, ctx.facts, rep)) {
             Some(b) => Candidates::Bucket(j.alpha, j.right_index, b),
             None => Candidates::None,
         }
@@ -1573,9 +1592,9 @@ impl Network {
         }
     }
 
-    fn right_activate(&mut self, n: NodeId, id: FactId, fact: &Fact, ctx: &Ctx) {
+    fn right_activate(&mut self, n: NodeId, id: FactId, fact: &Fact, hashes: &[Option<u64>], ctx: &Ctx) {
         self.visits += 1;
-        let toks = self.left_bucket(n, fact);
+        let toks = self.left_bucket(n, fact, hashes, ctx);
         let is_join = matches!(self.node(n).kind, Kind::Join(_));
         let mut i = 0;
         while let Some(t) = self.tok_at(&toks, i) {
@@ -1593,7 +1612,7 @@ impl Network {
         }
     }
 
-    fn right_remove(&mut self, n: NodeId, id: FactId, fact: &Fact, ctx: &Ctx) {
+    fn right_remove(&mut self, n: NodeId, id: FactId, fact: &Fact, hashes: &[Option<u64>], ctx: &Ctx) {
         if matches!(self.node(n).kind, Kind::Join(_)) {
             // The fact's own tokens at this join, each with its subtree: no token recomputed.
             while let Some(t) = self.fact_token_at(id, n) {
@@ -1601,7 +1620,7 @@ impl Network {
             }
             return;
         }
-        let toks = self.left_bucket(n, fact);
+        let toks = self.left_bucket(n, fact, hashes, ctx);
         let mut i = 0;
         while let Some(t) = self.tok_at(&toks, i) {
             i += 1;
@@ -1660,7 +1679,8 @@ impl Network {
         }
     }
 
-    fn left_activate(&mut self, n: NodeId, t: TokenId, ctx: &Ctx) {
+    /// `hashes`: token `t`'s keys' hashes in its memory's indices, where known.
+    fn left_activate(&mut self, n: NodeId, t: TokenId, hashes: &[Option<u64>], ctx: &Ctx) {
         self.visits += 1;
         enum Step {
             Nothing,
@@ -1684,7 +1704,10 @@ impl Network {
                 let partner_mem = &self.node(*partner).memory;
                 let pm = &partner_mem.indices[*partner_index];
                 let count = if pm.keyed {
-                    pm.find(Probe::Tok(&pm.spec, &tok.facts, ctx.facts)).map_or(0, |b| pm.map.bucket(b).len())
+                    let probe = Probe::Tok(&pm.spec, &tok.facts, ctx.facts);
+                    pm.map
+                        .find(probe.hash(), |&rep| tok_has_key(&probe, &pm.spec, &self.toks, ctx.facts, rep))
+                        .map_or(0, |b| pm.map.bucket(b).len())
                 } else {
                     partner_mem.tokens.len()
                 };
@@ -1698,7 +1721,7 @@ impl Network {
         match step {
             Step::Nothing => {}
             Step::Join => {
-                let facts = self.right_bucket(n, &self.toks.get(t).facts, ctx);
+                let facts = self.right_bucket(n, &self.toks.get(t).facts, hashes, ctx);
                 let mut i = 0;
                 while let Some(f) = self.fact_at(&facts, i) {
                     i += 1;
@@ -1710,7 +1733,7 @@ impl Network {
             }
             Step::Neg(exists) => {
                 let mut count = 0;
-                let facts = self.right_bucket(n, &self.toks.get(t).facts, ctx);
+                let facts = self.right_bucket(n, &self.toks.get(t).facts, hashes, ctx);
                 let mut i = 0;
                 while let Some(f) = self.fact_at(&facts, i) {
                     i += 1;
@@ -1810,17 +1833,26 @@ impl Network {
     /// Puts token `t` (of node `n`) into `n`'s memory and indices and passes it to the children.
     fn insert_mem(&mut self, n: NodeId, t: TokenId, ctx: &Ctx) {
         let node = self.nodes[n.0 as usize].as_mut().expect("live node id");
-        let tok = self.toks.get_mut(t);
-        if tok.mem_pos != NIL {
+        if self.toks.get(t).mem_pos != NIL {
             return;
         }
-        tok.mem_pos = node.memory.tokens.len() as u32;
+        self.toks.get_mut(t).mem_pos = node.memory.tokens.len() as u32;
         node.memory.tokens.push(t);
+        // Each key hashed once: for the index, and for the children's lookups by it.
+        let mut hashes = Hashes::new();
+        let mut buckets = SmallVec::<[u32; 2]>::new();
         for (i, idx) in node.memory.indices.iter_mut().enumerate() {
             if idx.maintained() {
-                let b = index_insert(&mut idx.map, Probe::Tok(&idx.spec, &tok.facts, ctx.facts), t);
-                set_bucket(&mut tok.buckets, i, b);
+                let hash = Probe::Tok(&idx.spec, &self.toks.get(t).facts, ctx.facts).hash();
+                let b = beta_index_insert(idx, hash, t, &self.toks, ctx.facts);
+                set_bucket(&mut buckets, i, b);
+                hashes.push(Some(hash));
+            } else {
+                hashes.push(None);
             }
+        }
+        if !buckets.is_empty() {
+            self.toks.get_mut(t).buckets = buckets;
         }
         let became_nonempty = node.memory.tokens.len() == 1;
         let children = Nodes::from_slice(&node.children.0);
@@ -1832,7 +1864,7 @@ impl Network {
             if self.is_partner_of(c, n) {
                 self.ncc_partner_added(c, t, ctx);
             } else {
-                self.left_activate(c, t, ctx);
+                self.left_activate(c, t, &hashes, ctx);
             }
         }
     }
