@@ -21,9 +21,7 @@
 //! - `Lex`: recency, then newest stamp first (CLIPS's `lex` order).
 //! - `Mea`: the time tag of the first pattern's fact first (newest first), then as `Lex`.
 
-use std::cmp::Reverse;
-use std::collections::BinaryHeap;
-use std::rc::Rc;
+use std::collections::BTreeMap;
 
 use prodc_ir::RuleId;
 use smallvec::SmallVec;
@@ -45,19 +43,11 @@ pub enum Strategy {
 /// salience (reversed), the strategy's order, the rule id, the tags. The packing keeps the
 /// field-by-field order because the strategy part is prefix-free (every variant ends with a
 /// terminator that cannot occur earlier in it, or has a fixed length after one), so one
-/// component never runs into the next. The first [`HEAD`] words are kept inline, the rest shared
-/// (`Rc`): most comparisons in the agenda's B-tree are decided by salience and the change's
-/// stamp without following the pointer, and the terminal keeps a copy of the key for removal
-/// without another allocation. Every key has more than `HEAD` words (salience, at least two
-/// of the strategy's, the rule id), so comparing (head, rest) field by field is comparing the
-/// whole sequence.
+/// component never runs into the next. Every key has more than [`GROUP`] words (salience, at
+/// least two of the strategy's, the rule id). Built on the stack: the agenda copies the words it
+/// keeps into its own buffers.
 #[derive(Clone, Debug, PartialEq, Eq, PartialOrd, Ord)]
-pub(crate) struct AgendaKey {
-    head: [u64; HEAD],
-    rest: Rc<[u64]>,
-}
-
-const HEAD: usize = 3;
+pub(crate) struct AgendaKey(SmallVec<[u64; 24]>);
 
 /// Encodes "newest first, longer wins" as an ascending sequence.
 fn recency(sorted_desc: &[u64], out: &mut SmallVec<[u64; 24]>) {
@@ -103,89 +93,177 @@ pub(crate) fn agenda_key(
     }
     order.push(rule.0 as u64);
     order.extend_from_slice(tags);
-    debug_assert!(order.len() > HEAD);
-    let mut head = [0; HEAD];
-    head.copy_from_slice(&order[..HEAD]);
-    AgendaKey { head, rest: Rc::from(&order[HEAD..]) }
+    debug_assert!(order.len() > GROUP);
+    AgendaKey(order)
 }
 
-/// The agenda: a binary heap of (key, activation) with lazy deletion. Removing an activation
-/// only counts it out (its id leaves the caller's live set); dead entries are skipped when they
-/// reach the top and dropped wholesale when they outnumber the live ones. Insert is one heap
-/// push, removal O(1), pop O(log n); the order is the keys' total order, so it is the same as
-/// a sorted map's.
+/// How many leading key words make an agenda group: salience and the strategy's first word
+/// (with depth and breadth, the change's stamp).
+const GROUP: usize = 2;
+
+/// The agenda: activations grouped by their keys' first [`GROUP`] words, in a B-tree of groups;
+/// within a group, entries in arrival order until the group is first taken from, then sorted.
+/// With depth and breadth a group is one working-memory change's activations at one salience:
+/// all arrive while that change propagates, before anything is taken, so adding an
+/// activation is an append (no comparison, no allocation once the buffers have grown) and each
+/// group is sorted at most once, only if it reaches the top alive. Many groups die unsorted
+/// (Manners' `count` modify makes a change's worth of activations that the next modify removes).
+///
+/// Lazy deletion: removing an activation only counts it out (its id leaves the caller's live
+/// set); dead entries are skipped when they reach the top, dropped before a group is sorted, and
+/// dropped wholesale when they outnumber the live ones. The order is the keys' total order, so it
+/// is the same as a sorted map's.
 pub(crate) struct Agenda<T> {
-    heap: BinaryHeap<Reverse<Entry<T>>>,
+    groups: BTreeMap<[u64; GROUP], Group<T>>,
     live: usize,
+    entries: usize,
 }
 
-/// A heap entry: the key decides; the id only breaks ties between a dead entry and a live one
-/// with an equal key (an activation removed and made again by the same change).
-#[derive(Clone, Debug, PartialEq, Eq, PartialOrd, Ord)]
+/// One group's entries and the rest of their keys (the words after the group's), all entries'
+/// words in one buffer.
+struct Group<T> {
+    entries: Vec<Entry<T>>,
+    words: Vec<u64>,
+    /// Entries are sorted best last (popped from the end); false once one arrives unsorted.
+    sorted: bool,
+}
+
+impl<T> Default for Group<T> {
+    fn default() -> Self {
+        Group { entries: Vec::new(), words: Vec::new(), sorted: true }
+    }
+}
+
+/// An entry: its key words are `words[start..start + len]` of its group; the id breaks ties
+/// between a dead entry and a live one with an equal key (an activation removed and made again
+/// by the same change).
+#[derive(Clone, Copy, Debug)]
 struct Entry<T> {
-    key: AgendaKey,
+    start: u32,
+    len: u32,
     id: T,
+}
+
+impl<T: Ord + Copy> Group<T> {
+    fn key(&self, e: &Entry<T>) -> &[u64] {
+        &self.words[e.start as usize..(e.start + e.len) as usize]
+    }
+
+    fn push(&mut self, rest: &[u64], id: T) {
+        let start = self.words.len() as u32;
+        self.words.extend_from_slice(rest);
+        self.entries.push(Entry { start, len: rest.len() as u32, id });
+        self.sorted = self.entries.len() == 1;
+    }
+
+    /// Keeps the live entries (and their words only); returns how many were dropped.
+    fn retain(&mut self, is_live: &impl Fn(T) -> bool) -> usize {
+        let before = self.entries.len();
+        let mut words = Vec::with_capacity(self.words.len());
+        let mut entries = Vec::with_capacity(self.entries.len());
+        for e in self.entries.iter().filter(|e| is_live(e.id)) {
+            let start = words.len() as u32;
+            words.extend_from_slice(self.key(e));
+            entries.push(Entry { start, ..*e });
+        }
+        self.words = words;
+        self.entries = entries;
+        before - self.entries.len()
+    }
+
+    /// Sorts the entries best last: by key (ascending is better), then id.
+    fn sort(&mut self) {
+        let mut entries = std::mem::take(&mut self.entries);
+        entries.sort_unstable_by(|a, b| (self.key(b), b.id).cmp(&(self.key(a), a.id)));
+        self.entries = entries;
+        self.sorted = true;
+    }
 }
 
 impl<T: Ord + Copy> Default for Agenda<T> {
     fn default() -> Self {
-        Agenda { heap: BinaryHeap::new(), live: 0 }
+        Agenda { groups: BTreeMap::new(), live: 0, entries: 0 }
     }
 }
 
 impl<T: Ord + Copy> Agenda<T> {
-    pub fn insert(&mut self, key: AgendaKey, id: T) {
-        self.heap.push(Reverse(Entry { key, id }));
+    pub fn insert(&mut self, key: &AgendaKey, id: T) {
+        let mut group = [0; GROUP];
+        group.copy_from_slice(&key.0[..GROUP]);
+        self.groups.entry(group).or_default().push(&key.0[GROUP..], id);
         self.live += 1;
+        self.entries += 1;
     }
 
     /// Counts one live entry out: the caller no longer reports `id` as live. Compacts when
-    /// dead entries are more than half the heap.
+    /// dead entries are more than half the agenda.
     pub fn remove(&mut self, is_live: impl Fn(T) -> bool) {
         self.live = self.live.saturating_sub(1);
-        if self.heap.len() > 2 * self.live + 64 {
+        if self.entries > 2 * self.live + 64 {
             self.retain(is_live);
         }
     }
 
     /// The first live entry, taken off (`is_live` tells live ids from dead ones).
     pub fn pop(&mut self, is_live: impl Fn(T) -> bool) -> Option<T> {
-        while let Some(Reverse(e)) = self.heap.pop() {
-            if is_live(e.id) {
-                self.live = self.live.saturating_sub(1);
-                return Some(e.id);
+        while let Some(mut first) = self.groups.first_entry() {
+            let group = first.get_mut();
+            if !group.sorted {
+                self.entries -= group.retain(&is_live);
+                group.sort();
             }
+            while let Some(e) = group.entries.pop() {
+                self.entries -= 1;
+                if is_live(e.id) {
+                    self.live = self.live.saturating_sub(1);
+                    if group.entries.is_empty() {
+                        first.remove();
+                    }
+                    return Some(e.id);
+                }
+            }
+            first.remove();
         }
         None
     }
 
     /// The live entries in order.
     pub fn sorted(&self, is_live: impl Fn(T) -> bool) -> Vec<T> {
-        let mut live: Vec<&Entry<T>> =
-            self.heap.iter().map(|Reverse(e)| e).filter(|e| is_live(e.id)).collect();
-        live.sort_unstable();
-        live.into_iter().map(|e| e.id).collect()
+        let mut out = Vec::new();
+        for group in self.groups.values() {
+            let mut live: Vec<&Entry<T>> = group.entries.iter().filter(|e| is_live(e.id)).collect();
+            live.sort_unstable_by(|a, b| (group.key(a), a.id).cmp(&(group.key(b), b.id)));
+            out.extend(live.into_iter().map(|e| e.id));
+        }
+        out
     }
 
-    /// Rebuilds the heap from its live entries with new keys.
+    /// Rebuilds the agenda from its live entries with new keys.
     pub fn rekey(&mut self, mut key: impl FnMut(T) -> Option<AgendaKey>) {
-        let old = std::mem::take(&mut self.heap);
+        let old = std::mem::take(&mut self.groups);
         self.live = 0;
-        for Reverse(e) in old {
-            if let Some(k) = key(e.id) {
-                self.insert(k, e.id);
+        self.entries = 0;
+        for group in old.into_values() {
+            for e in group.entries {
+                if let Some(k) = key(e.id) {
+                    self.insert(&k, e.id);
+                }
             }
         }
     }
 
     fn retain(&mut self, is_live: impl Fn(T) -> bool) {
-        self.heap.retain(|Reverse(e)| is_live(e.id));
-        self.live = self.heap.len();
+        for group in self.groups.values_mut() {
+            self.entries -= group.retain(&is_live);
+        }
+        self.groups.retain(|_, g| !g.entries.is_empty());
+        self.live = self.entries;
     }
 
     pub fn clear(&mut self) {
-        self.heap.clear();
+        self.groups.clear();
         self.live = 0;
+        self.entries = 0;
     }
 }
 
@@ -243,7 +321,7 @@ mod tests {
         let mut agenda: Agenda<u32> = Agenda::default();
         let mut live = std::collections::BTreeSet::new();
         for i in 0..200u32 {
-            agenda.insert(key(Strategy::Depth, u64::from(i % 7), &[u64::from(i)]), i);
+            agenda.insert(&key(Strategy::Depth, u64::from(i % 7), &[u64::from(i)]), i);
             live.insert(i);
         }
         for i in (0..200u32).filter(|i| i % 3 != 0) {

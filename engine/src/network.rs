@@ -1981,7 +1981,7 @@ impl Network {
         tok.queued = true;
         tok.mem_pos = memory.tokens.len() as u32;
         memory.tokens.push(a);
-        self.agenda.insert(key, (a, self.next_serial));
+        self.agenda.insert(&key, (a, self.next_serial));
     }
 
     /// The activation of terminal token `t` leaves the agenda (if still on it) and stops
