@@ -404,6 +404,9 @@ struct Node {
     /// Children that receive left activations: all but joins whose alpha memory is empty (left
     /// unlinking).
     children: SortedSet<NodeId>,
+    /// How many NCC nodes have this node as their subnetwork's bottom: only then does a token
+    /// that goes need to tell its children apart.
+    ncc_partners: u32,
     share_key: Option<String>,
     refs: u32,
     rule: RuleId,
@@ -525,8 +528,9 @@ struct MatchEnv<'a> {
     locs: &'a [Loc],
 }
 
-impl Env for MatchEnv<'_> {
-    fn var(&self, var: VarId) -> Result<Value, EvalError> {
+impl<'a> MatchEnv<'a> {
+    /// A variable's value, borrowed from its fact's slot.
+    fn var_ref(&self, var: VarId) -> Result<&'a Value, EvalError> {
         let loc = self.locs.get(var.index()).ok_or(EvalError::Unavailable("unlocated variables"))?;
         let fact = match self.tok.get(loc.pos as usize) {
             Some(&f) => f,
@@ -534,7 +538,13 @@ impl Env for MatchEnv<'_> {
         };
         let slot = loc.slot.ok_or(EvalError::Unavailable("values of fact variables"))?;
         let fact = self.ctx.facts.fact(fact).ok_or(EvalError::Unavailable("retracted facts"))?;
-        fact.slots.get(slot.index()).cloned().ok_or(EvalError::Type("slot out of range"))
+        fact.slots.get(slot.index()).ok_or(EvalError::Type("slot out of range"))
+    }
+}
+
+impl Env for MatchEnv<'_> {
+    fn var(&self, var: VarId) -> Result<Value, EvalError> {
+        self.var_ref(var).cloned()
     }
     fn call(&self, func: FnId, args: &[Value]) -> Result<Value, EvalError> {
         self.ctx.fns.call(func, args)
@@ -563,8 +573,12 @@ fn run_beta_tests(j: &JoinData, tok: &[FactId], fact: FactId, ctx: &Ctx) -> Resu
     let env = MatchEnv { ctx, tok, extra: Some(fact), locs: &j.locs };
     for t in &j.tests {
         let Some(lhs) = f.slots.get(t.slot.index()) else { return Ok(false) };
-        let rhs = eval::eval(&t.rhs, &env)?;
-        if !eval::compare(t.op, lhs, &rhs)? {
+        // A variable (`sex != ?s1`) is compared in place: no evaluation, no clone.
+        let pass = match &t.rhs {
+            Expr::Var(v) => eval::compare(t.op, lhs, env.var_ref(*v)?)?,
+            rhs => eval::compare(t.op, lhs, &eval::eval(rhs, &env)?)?,
+        };
+        if !pass {
             return Ok(false);
         }
     }
@@ -772,6 +786,7 @@ impl Network {
             memory: new_memory(),
             all_children: Vec::new(),
             children: SortedSet::default(),
+            ncc_partners: 0,
             share_key: None,
             refs: 1,
             rule: RuleId(0),
@@ -1185,6 +1200,7 @@ impl Network {
             memory: new_memory(),
             all_children: Vec::new(),
             children: SortedSet::default(),
+            ncc_partners: 0,
             share_key: share_key.clone(),
             refs: 1,
             rule,
@@ -1210,6 +1226,7 @@ impl Network {
             let pn = self.node_mut(partner);
             pn.all_children.push(id);
             pn.children.insert(id);
+            pn.ncc_partners += 1;
         }
         if let Some(key) = share_key {
             self.share.insert(key, id);
@@ -1284,6 +1301,7 @@ impl Network {
                     if let Some(pn) = self.nodes[partner.0 as usize].as_mut() {
                         pn.all_children.retain(|&c| c != n);
                         pn.children.remove(&n);
+                        pn.ncc_partners -= 1;
                     }
                     if self.nodes[partner.0 as usize].is_some() {
                         self.release_beta_index(*partner, *partner_index);
@@ -1895,9 +1913,10 @@ impl Network {
             }
         }
         let now_empty = node.memory.tokens.is_empty();
+        let partners = if node.ncc_partners > 0 { node.children.0.len() } else { 0 };
         // By index, newest first: links change only when an alpha memory does, never while a
         // token goes.
-        for i in (0..node.children.0.len()).rev() {
+        for i in (0..partners).rev() {
             let Some(&c) = self.node(n).children.0.get(i) else { continue };
             if self.is_partner_of(c, n) {
                 self.ncc_partner_removed(c, t, ctx);
