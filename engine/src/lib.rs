@@ -421,10 +421,15 @@ impl Session {
         let old_tag = entry.fact.time_tag;
         self.net.stamp += 1;
         let ctx = Ctx { facts: &self.facts, fns: &self.fns };
-        self.net.remove_fact(id, &ctx);
-        self.facts.update(id, slots);
-        let ctx = Ctx { facts: &self.facts, fns: &self.fns };
-        self.net.add_fact(id, &ctx);
+        if self.net.modify_in_place(id, &slots, &ctx) {
+            self.facts.update(id, slots);
+            self.net.reissue_activations(id, &Ctx { facts: &self.facts, fns: &self.fns });
+        } else {
+            self.net.remove_fact(id, &ctx);
+            self.facts.update(id, slots);
+            let ctx = Ctx { facts: &self.facts, fns: &self.fns };
+            self.net.add_fact(id, &ctx);
+        }
         if self.watch.facts || (self.watch.rules && self.in_firing) {
             let fact = self.view(id).expect("live");
             self.trace.push(TraceEvent::Modify { fact, old_tag, in_firing: self.in_firing });

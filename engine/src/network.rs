@@ -1400,8 +1400,9 @@ impl Network {
         }
     }
 
-    pub fn add_fact(&mut self, id: FactId, ctx: &Ctx) {
-        let Some(fact) = ctx.facts.fact(id) else { return };
+    /// The alpha memories `fact` belongs in, and the candidates whose tests it failed (where
+    /// an evaluation error is to be reported).
+    fn alpha_memberships(&self, fact: &Fact, ctx: &Ctx) -> (AlphaList, AlphaList) {
         let mut candidates = AlphaList::new();
         if let Some(d) = self.dispatch.get(&fact.template) {
             candidates.extend_from_slice(&d.unindexed);
@@ -1411,13 +1412,22 @@ impl Network {
                 }
             }
         }
-        let mut mems = AlphaList::new();
+        let (mut mems, mut failed) = (AlphaList::new(), AlphaList::new());
         for a in candidates {
             if self.alpha_tests_pass(self.alpha(a), fact, ctx) {
                 mems.push(a);
             } else {
-                self.alpha_errors(a, fact, ctx);
+                failed.push(a);
             }
+        }
+        (mems, failed)
+    }
+
+    pub fn add_fact(&mut self, id: FactId, ctx: &Ctx) {
+        let Some(fact) = ctx.facts.fact(id) else { return };
+        let (mems, failed) = self.alpha_memberships(fact, ctx);
+        for a in failed {
+            self.alpha_errors(a, fact, ctx);
         }
         // One alpha memory at a time, each one's successors deepest first: a node is right-
         // activated before the fact can reach it from the left, so no match is made twice.
@@ -1483,6 +1493,125 @@ impl Network {
                     mem.linked.remove(&(Reverse(depth), c));
                 }
             }
+        }
+    }
+
+    /// Whether modifying fact `id` to `slots` can skip rematching: true when the result is
+    /// exactly what retracting and asserting it would give, because nothing the network keeps
+    /// depends on the slots that change. Then the fact is in the same alpha memories with the
+    /// same index keys, every join that takes it has no tests and no node below reads those
+    /// slots, so the retract would delete tokens that the assert rebuilds the same, and only
+    /// its activations change (new serials, stamp and tags: refraction restarts). Not taken
+    /// when it could show: with `watch activations` (the log's order), logical support (the
+    /// order support goes), a `not` / `exists` or NCC on the way (records that would briefly
+    /// change), or tests below (errors they would report again). On true, the alpha tests'
+    /// errors are recorded as the assert would record them; the caller updates the store, then
+    /// calls [`Network::reissue_activations`].
+    pub fn modify_in_place(&mut self, id: FactId, slots: &[Value], ctx: &Ctx) -> bool {
+        if self.watch_activations || !self.supports.is_empty() {
+            return false;
+        }
+        let Some(old) = ctx.facts.fact(id) else { return false };
+        if old.slots.len() != slots.len() || slots.len() > 64 {
+            return false;
+        }
+        let changed = old.slots.iter().zip(slots).enumerate().filter(|(_, (a, b))| a != b);
+        let changed: u64 = changed.fold(0, |m, (i, _)| m | 1 << i);
+        let new = Fact { template: old.template, slots: slots.to_vec(), time_tag: old.time_tag };
+        let (mems, failed) = self.alpha_memberships(&new, ctx);
+        let current = self.fact_alphas.0.get(id.index() as usize);
+        if current.is_none_or(|c| *c != mems) {
+            return false;
+        }
+        for &a in &mems {
+            let mem = self.alpha(a);
+            let keyed =
+                mem.indices.iter().any(|idx| idx.spec.iter().any(|s| changed & (1 << s.index()) != 0));
+            if keyed {
+                return false;
+            }
+            for i in 0..self.alpha(a).successors.len() {
+                let j = self.alpha(a).successors[i];
+                if !matches!(self.node(j).kind, Kind::Join(_)) {
+                    return false;
+                }
+                let pos = self.node(j).len - 1;
+                if self.slots_read_below(j, pos).is_none_or(|reads| reads & changed != 0) {
+                    return false;
+                }
+            }
+        }
+        for a in failed {
+            self.alpha_errors(a, &new, ctx);
+        }
+        true
+    }
+
+    /// The slots of position `pos` of the tokens that node `n` and the nodes below it read
+    /// (a mask), or `None` if any of them tests anything beyond hashed keys, is a `not` /
+    /// `exists` over a group or belongs to one, or reads a slot past the 64th.
+    fn slots_read_below(&self, n: NodeId, pos: u32) -> Option<u64> {
+        let mut reads = 0u64;
+        let mut stack = vec![n];
+        while let Some(d) = stack.pop() {
+            let node = self.node(d);
+            if node.ncc_partners > 0 {
+                return None;
+            }
+            match &node.kind {
+                Kind::Join(j) | Kind::Neg { join: j, .. } => {
+                    if !j.tests.is_empty() {
+                        return None;
+                    }
+                    if d != n {
+                        let parent = self.node(node.parent?);
+                        for part in &parent.memory.indices[j.left_index].spec {
+                            match *part {
+                                KeyPart::Slot(p, s) if p == pos => {
+                                    reads |= 1u64.checked_shl(s.0)?;
+                                }
+                                KeyPart::Slot(..) => {}
+                                KeyPart::Fact(_) => return None,
+                            }
+                        }
+                    }
+                }
+                Kind::Terminal { .. } | Kind::Never => {}
+                Kind::Root | Kind::Ncc { .. } | Kind::Test { .. } => return None,
+            }
+            stack.extend(node.all_children.iter().copied());
+        }
+        Some(reads)
+    }
+
+    /// After an in-place modify of fact `id` (the store updated): every activation with the
+    /// fact is made again, as the rebuilt terminal tokens would be (new serial, this change's
+    /// stamp, the new time tag, on the agenda even if it had fired).
+    pub fn reissue_activations(&mut self, id: FactId, ctx: &Ctx) {
+        let mut stack: Vec<TokenId> = Vec::new();
+        let mut cur = self.toks.first_of_fact(id);
+        while let Some(t) = cur {
+            stack.push(t);
+            let next = self.toks.get(t).next_of_fact;
+            cur = (next != NIL).then_some(TokenId(next));
+        }
+        while let Some(t) = stack.pop() {
+            let mut child = self.toks.get(t).first_child;
+            while child != NIL {
+                stack.push(TokenId(child));
+                child = self.toks.get(TokenId(child)).next_sibling;
+            }
+            let node = self.toks.get(t).node;
+            let Kind::Terminal { rule, salience } = self.node(node).kind else { continue };
+            self.drop_activation(rule, t, ctx.facts);
+            let tags: ActTags = self.toks.get(t).facts.iter().map(|&f| ctx.facts.tag(f)).collect();
+            let key = agenda_key(self.strategy, salience, rule, self.stamp, &tags);
+            self.next_serial += 1;
+            let tok = self.toks.get_mut(t);
+            tok.serial = self.next_serial;
+            tok.stamp = self.stamp;
+            tok.queued = true;
+            self.agenda.insert(&key, (t, self.next_serial));
         }
     }
 

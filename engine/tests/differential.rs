@@ -302,3 +302,65 @@ proptest! {
         check(seed)?;
     }
 }
+
+/// A modify that skips rematching (nothing the network keeps reads the changed slots) must leave
+/// the agenda exactly as retracting and asserting would: same activations, same order, the same
+/// refraction. `watch activations` turns the shortcut off, so a watched session is the
+/// reference; both get the same random changes and fire one activation now and then.
+fn check_in_place_modify(seed: u64) -> Result<(), TestCaseError> {
+    let mut rng = Rng(seed | 1);
+    let mut pb = base_program();
+    for i in 0..1 + rng.below(4) {
+        let rule = random_rule(&mut rng, format!("r{i}"));
+        pb.program.rules.push(rule);
+    }
+    let program: Arc<Program> = pb.build();
+    let mut fast = Session::new(program.clone()).expect("random rules build");
+    let mut slow = Session::new(program).expect("random rules build");
+    slow.set_watch(prodc_engine::Watch { activations: true, ..Default::default() });
+    for step in 0..30 {
+        let live: Vec<FactId> = fast.facts().map(|(id, _)| id).collect();
+        let roll = rng.below(20);
+        let t = TemplateId(rng.below(TEMPLATES as u64) as u32);
+        let x = Value::Int(rng.below(VALUES as u64) as i64);
+        let y = Value::Int(rng.below(VALUES as u64) as i64);
+        let what = if roll < 8 || live.is_empty() {
+            fast.insert(t, vec![x.clone(), y.clone()]).expect("insert");
+            slow.insert(t, vec![x.clone(), y.clone()]).expect("insert");
+            format!("insert {t:?} {x:?} {y:?}")
+        } else if roll < 10 {
+            let f = live[rng.below(live.len() as u64) as usize];
+            fast.retract(f).expect("retract");
+            slow.retract(f).expect("retract");
+            format!("retract {f:?}")
+        } else if roll < 17 {
+            let f = live[rng.below(live.len() as u64) as usize];
+            let slot = SlotId(rng.below(SLOTS as u64) as u32);
+            fast.modify(f, &[(slot, x.clone())]).expect("modify");
+            slow.modify(f, &[(slot, x.clone())]).expect("modify");
+            format!("modify {f:?} {slot:?} {x:?}")
+        } else {
+            let a = fast.run(Some(1), &mut prodc_engine::NullHost).expect("runs").fired;
+            let b = slow.run(Some(1), &mut prodc_engine::NullHost).expect("runs").fired;
+            prop_assert_eq!(a, b);
+            "fire one".to_string()
+        };
+        prop_assert_eq!(fast.agenda(), slow.agenda(), "seed {} step {} after {}", seed, step, what);
+        prop_assert_eq!(fast.conflict_set(), slow.conflict_set());
+    }
+    Ok(())
+}
+
+proptest! {
+    #![proptest_config(ProptestConfig {
+        cases: std::env::var("DIFF_CASES").ok().and_then(|n| n.parse().ok())
+            .unwrap_or(if cfg!(debug_assertions) { 500 } else { 3000 }),
+        failure_persistence: None,
+        ..ProptestConfig::default()
+    })]
+
+    #[test]
+    fn in_place_modify_agrees_with_rematching(seed in any::<u64>()) {
+        check_in_place_modify(seed)?;
+    }
+}
