@@ -117,6 +117,9 @@ pub(crate) struct Agenda<T> {
     groups: BTreeMap<[u64; GROUP], Group<T>>,
     live: usize,
     entries: usize,
+    /// Emptied groups, kept for their buffers: a change's activations then cost no
+    /// reallocation as its group grows.
+    spare: Vec<Group<T>>,
 }
 
 /// One group's entries and the rest of their keys (the words after the group's), all entries'
@@ -156,33 +159,57 @@ impl<T: Ord + Copy> Group<T> {
         self.sorted = self.entries.len() == 1;
     }
 
-    /// Keeps the live entries (and their words only); returns how many were dropped.
+    /// Keeps the live entries and their words, in place (entries are in the order of their
+    /// words, so each moves only towards the front); returns how many were dropped.
     fn retain(&mut self, is_live: &impl Fn(T) -> bool) -> usize {
         let before = self.entries.len();
-        let mut words = Vec::with_capacity(self.words.len());
-        let mut entries = Vec::with_capacity(self.entries.len());
-        for e in self.entries.iter().filter(|e| is_live(e.id)) {
-            let start = words.len() as u32;
-            words.extend_from_slice(self.key(e));
-            entries.push(Entry { start, ..*e });
+        let (mut kept, mut end) = (0, 0);
+        for i in 0..self.entries.len() {
+            let e = self.entries[i];
+            if is_live(e.id) {
+                let from = e.start as usize;
+                self.words.copy_within(from..from + e.len as usize, end);
+                self.entries[kept] = Entry { start: end as u32, ..e };
+                kept += 1;
+                end += e.len as usize;
+            }
         }
-        self.words = words;
-        self.entries = entries;
-        before - self.entries.len()
+        self.entries.truncate(kept);
+        self.words.truncate(end);
+        before - kept
     }
 
-    /// Sorts the entries best last: by key (ascending is better), then id.
+    /// Sorts the entries best last: by key (ascending is better), then id; their words are
+    /// laid out again in that order.
     fn sort(&mut self) {
         let mut entries = std::mem::take(&mut self.entries);
         entries.sort_unstable_by(|a, b| (self.key(b), b.id).cmp(&(self.key(a), a.id)));
+        let mut words = Vec::with_capacity(self.words.len());
+        for e in &mut entries {
+            let start = words.len() as u32;
+            words.extend_from_slice(self.key(e));
+            e.start = start;
+        }
+        self.words = words;
         self.entries = entries;
         self.sorted = true;
     }
 }
 
+/// Keeps an emptied group's buffers for a later group (a few: they are as large as the largest
+/// groups were).
+fn keep_spare<T>(spare: &mut Vec<Group<T>>, mut group: Group<T>) {
+    if spare.len() < 8 {
+        group.entries.clear();
+        group.words.clear();
+        group.sorted = true;
+        spare.push(group);
+    }
+}
+
 impl<T: Ord + Copy> Default for Agenda<T> {
     fn default() -> Self {
-        Agenda { groups: BTreeMap::new(), live: 0, entries: 0 }
+        Agenda { groups: BTreeMap::new(), live: 0, entries: 0, spare: Vec::new() }
     }
 }
 
@@ -190,7 +217,8 @@ impl<T: Ord + Copy> Agenda<T> {
     pub fn insert(&mut self, key: &AgendaKey, id: T) {
         let mut group = [0; GROUP];
         group.copy_from_slice(&key.0[..GROUP]);
-        self.groups.entry(group).or_default().push(&key.0[GROUP..], id);
+        let spare = &mut self.spare;
+        self.groups.entry(group).or_insert_with(|| spare.pop().unwrap_or_default()).push(&key.0[GROUP..], id);
         self.live += 1;
         self.entries += 1;
     }
@@ -217,12 +245,12 @@ impl<T: Ord + Copy> Agenda<T> {
                 if is_live(e.id) {
                     self.live = self.live.saturating_sub(1);
                     if group.entries.is_empty() {
-                        first.remove();
+                        keep_spare(&mut self.spare, first.remove());
                     }
                     return Some(e.id);
                 }
             }
-            first.remove();
+            keep_spare(&mut self.spare, first.remove());
         }
         None
     }
@@ -256,7 +284,12 @@ impl<T: Ord + Copy> Agenda<T> {
         for group in self.groups.values_mut() {
             self.entries -= group.retain(&is_live);
         }
-        self.groups.retain(|_, g| !g.entries.is_empty());
+        let (kept, emptied) =
+            std::mem::take(&mut self.groups).into_iter().partition(|(_, g)| !g.entries.is_empty());
+        self.groups = kept;
+        for (_, group) in Vec::from_iter(emptied) {
+            keep_spare(&mut self.spare, group);
+        }
         self.live = self.entries;
     }
 
