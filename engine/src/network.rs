@@ -205,9 +205,10 @@ struct Token {
     prev_of_fact: u32,
     /// `not` / `exists` / NCC records: how many facts (or subnetwork results) match.
     count: u32,
-    /// While in the memory: the bucket of each of the memory's indices it is in, by index
-    /// number (`NIL` for an index not maintained), so that leaving costs no hashing.
-    buckets: SmallVec<[u32; 2]>,
+    /// While in the memory: the bucket it is in in each of the memory's first two indices
+    /// (`NIL` for an index not maintained), so that leaving costs no hashing. Memories with
+    /// more indices are rare: a token leaves the others by its key.
+    buckets: [u32; BUCKET_IDS],
     /// Set while the token is being deleted: an NCC whose owner is going does not react to the
     /// owner's subnetwork results going with it.
     dying: bool,
@@ -269,7 +270,7 @@ impl Arena {
             next_of_fact,
             prev_of_fact: NIL,
             count: 0,
-            buckets: SmallVec::new(),
+            buckets: [NIL; BUCKET_IDS],
             dying: false,
             serial: 0,
             stamp: 0,
@@ -666,12 +667,14 @@ fn fact_has_key(probe: &Probe, spec: &[SlotId], facts: &FactStore, rep: FactId) 
 }
 
 /// Records in a token that it is in bucket `b` of index `i`.
-fn set_bucket(buckets: &mut SmallVec<[u32; 2]>, i: usize, b: u32) {
-    if buckets.len() <= i {
-        buckets.resize(i + 1, NIL);
+fn set_bucket(buckets: &mut [u32; BUCKET_IDS], i: usize, b: u32) {
+    if let Some(slot) = buckets.get_mut(i) {
+        *slot = b;
     }
-    buckets[i] = b;
 }
+
+/// How many bucket ids a token keeps (see `Token::buckets`).
+const BUCKET_IDS: usize = 2;
 
 /// Files token `t` in a beta index under its key (hashed as `hash`); returns the bucket's id
 /// (tokens keep it, to leave the bucket without hashing).
@@ -1987,7 +1990,7 @@ impl Network {
         node.memory.tokens.push(t);
         // Each key hashed once: for the index, and for the children's lookups by it.
         let mut hashes = Hashes::new();
-        let mut buckets = SmallVec::<[u32; 2]>::new();
+        let mut buckets = [NIL; BUCKET_IDS];
         for (i, idx) in node.memory.indices.iter_mut().enumerate() {
             if idx.maintained() {
                 let hash = Probe::Tok(&idx.spec, &self.toks.get(t).facts, ctx.facts).hash();
@@ -1998,9 +2001,7 @@ impl Network {
                 hashes.push(None);
             }
         }
-        if !buckets.is_empty() {
-            self.toks.get_mut(t).buckets = buckets;
-        }
+        self.toks.get_mut(t).buckets = buckets;
         let became_nonempty = node.memory.tokens.len() == 1;
         let children = Nodes::from_slice(&node.children.0);
         if became_nonempty {
@@ -2034,11 +2035,21 @@ impl Network {
         let was_dying = std::mem::replace(&mut tok.dying, true);
         let tok = self.toks.get(t);
         for (i, idx) in node.memory.indices.iter_mut().enumerate() {
-            if idx.maintained()
-                && let Some(&b) = tok.buckets.get(i)
-                && b != NIL
-            {
-                idx.map.remove_from(b, &t);
+            if !idx.maintained() {
+                continue;
+            }
+            match tok.buckets.get(i) {
+                Some(&NIL) => {}
+                Some(&b) => idx.map.remove_from(b, &t),
+                None => {
+                    let Index { spec, map, .. } = idx;
+                    let probe = Probe::Tok(spec, &tok.facts, ctx.facts);
+                    map.remove(
+                        probe.hash(),
+                        |&rep| tok_has_key(&probe, spec, &self.toks, ctx.facts, rep),
+                        &t,
+                    );
+                }
             }
         }
         let now_empty = node.memory.tokens.is_empty();
