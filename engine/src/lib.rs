@@ -425,7 +425,7 @@ impl Session {
             self.facts.update(id, slots);
             self.net.reissue_activations(id, &Ctx { facts: &self.facts, fns: &self.fns });
         } else {
-            self.net.remove_fact(id, &ctx);
+            self.net.remove_for_modify(id, &ctx);
             self.facts.update(id, slots);
             let ctx = Ctx { facts: &self.facts, fns: &self.fns };
             self.net.add_fact(id, &ctx);

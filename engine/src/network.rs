@@ -172,6 +172,8 @@ struct BetaTest {
     slot: SlotId,
     op: CmpOp,
     rhs: Expr,
+    /// A comparison with a variable of the slot's own type: it cannot fail to evaluate.
+    infallible: bool,
 }
 
 struct JoinData {
@@ -212,6 +214,9 @@ struct Token {
     /// Set while the token is being deleted: an NCC whose owner is going does not react to the
     /// owner's subnetwork results going with it.
     dying: bool,
+    /// In a parked subtree (see `Network::park`): kept up to date, but invisible (no
+    /// activations, not in the conflict set or the partial matches).
+    parked: bool,
     /// Terminal tokens: the activation's identity (serial, 0 for other tokens), the change that
     /// made it, and whether it is on the agenda (false once fired: refraction).
     serial: u64,
@@ -245,9 +250,9 @@ impl Arena {
     /// A new token, linked first among its parent's children and, for a join token, first
     /// among its fact's tokens.
     fn alloc(&mut self, node: NodeId, parent: u32, facts: Tok, fact: Option<FactId>) -> TokenId {
-        let next_sibling = match parent {
-            NIL => NIL,
-            p => self.toks[p as usize].first_child,
+        let (next_sibling, parked) = match parent {
+            NIL => (NIL, false),
+            p => (self.toks[p as usize].first_child, self.toks[p as usize].parked),
         };
         let next_of_fact = match fact {
             Some(f) => {
@@ -272,6 +277,7 @@ impl Arena {
             count: 0,
             buckets: [NIL; BUCKET_IDS],
             dying: false,
+            parked,
             serial: 0,
             stamp: 0,
             queued: false,
@@ -518,6 +524,8 @@ pub(crate) struct Network {
     pub errors: Vec<(RuleId, EvalError)>,
     /// Node activations (left and right) so far: what unlinking saves shows here.
     pub visits: u64,
+    /// Parked join tokens (see `Network::park`), by node.
+    parked: Vec<(NodeId, TokenId)>,
 }
 
 const ROOT: NodeId = NodeId(0);
@@ -812,6 +820,7 @@ impl Network {
             activation_log: Vec::new(),
             errors: Vec::new(),
             visits: 0,
+            parked: Vec::new(),
         };
         net.toks.get_mut(ROOT_TOKEN).mem_pos = 0;
         net.node_mut(ROOT).memory.tokens.push(ROOT_TOKEN);
@@ -842,6 +851,7 @@ impl Network {
         program: &Program,
         ctx: &Ctx,
     ) -> Result<RuleNet, String> {
+        self.discard_parked(ctx);
         let mut b = Build::default();
         let mut scope = vec![None; rule.vars.len()];
         let mut top_nodes = Vec::new();
@@ -1009,8 +1019,11 @@ impl Network {
                     continue;
                 }
             }
+            let infallible = matches!(rhs, Expr::Var(v)
+                if rule.vars.get(v.index()).and_then(|d| d.ty) == Some(slot_def.ty)
+                    && scope[v.index()].is_some_and(|l| l.slot.is_some()));
             let rhs = localize(&rhs, scope, &mut locs, rule)?;
-            tests.push(BetaTest { slot, op, rhs });
+            tests.push(BetaTest { slot, op, rhs, infallible });
         }
         let slot_types: Vec<Type> = template.slots.iter().map(|s| s.ty).collect();
         let alpha = self.alpha_for(b, id, p.template, &slot_types, alpha_tests, ctx);
@@ -1365,6 +1378,7 @@ impl Network {
         }
         // Only the root token is left.
         self.toks = Arena::new();
+        self.parked.clear();
         self.toks.get_mut(ROOT_TOKEN).mem_pos = 0;
         self.node_mut(ROOT).memory.tokens.push(ROOT_TOKEN);
         self.agenda.clear();
@@ -1554,6 +1568,12 @@ impl Network {
     /// (a mask), or `None` if any of them tests anything beyond hashed keys, is a `not` /
     /// `exists` over a group or belongs to one, or reads a slot past the 64th.
     fn slots_read_below(&self, n: NodeId, pos: u32) -> Option<u64> {
+        self.reads_below(n, pos, false)
+    }
+
+    /// As [`Network::slots_read_below`]; with `infallible_tests`, the nodes below `n` may have
+    /// join tests that cannot fail to evaluate (their reads of `pos` count too).
+    fn reads_below(&self, n: NodeId, pos: u32, infallible_tests: bool) -> Option<u64> {
         let mut reads = 0u64;
         let mut stack = vec![n];
         while let Some(d) = stack.pop() {
@@ -1563,8 +1583,14 @@ impl Network {
             }
             match &node.kind {
                 Kind::Join(j) | Kind::Neg { join: j, .. } => {
-                    if !j.tests.is_empty() {
+                    if !j.tests.is_empty() && (d == n || !infallible_tests) {
                         return None;
+                    }
+                    if !j.tests.iter().all(|t| t.infallible) {
+                        return None;
+                    }
+                    for loc in j.locs.iter().filter(|l| l.pos == pos) {
+                        reads |= 1u64.checked_shl(loc.slot?.0)?;
                     }
                     if d != n {
                         let parent = self.node(node.parent?);
@@ -1589,17 +1615,32 @@ impl Network {
 
     /// After an in-place modify of fact `id` (the store updated): every activation with the
     /// fact is made again, as the rebuilt terminal tokens would be (new serial, this change's
-    /// stamp, the new time tag, on the agenda even if it had fired).
+    /// stamp, the new time tag, on the agenda even if it had fired). Parked subtrees stay as
+    /// they are.
     pub fn reissue_activations(&mut self, id: FactId, ctx: &Ctx) {
-        let mut stack: Vec<TokenId> = Vec::new();
+        let mut roots: Vec<TokenId> = Vec::new();
         let mut cur = self.toks.first_of_fact(id);
         while let Some(t) = cur {
-            stack.push(t);
+            if !self.toks.get(t).parked {
+                roots.push(t);
+            }
             let next = self.toks.get(t).next_of_fact;
             cur = (next != NIL).then_some(TokenId(next));
         }
+        for t in roots {
+            self.reissue_below(t, false, ctx);
+        }
+    }
+
+    /// Walks token `t`'s subtree, marking it `parked` (or not), and makes every activation in
+    /// it again (`parked` false: new serial, this change's stamp, current tags, on the agenda)
+    /// or withdraws it (`parked`: off the agenda, its support gone, no serial).
+    fn reissue_below(&mut self, t: TokenId, parked: bool, ctx: &Ctx) {
+        let mut stack = vec![t];
         while let Some(t) = stack.pop() {
-            let mut child = self.toks.get(t).first_child;
+            let tok = self.toks.get_mut(t);
+            tok.parked = parked;
+            let mut child = tok.first_child;
             while child != NIL {
                 stack.push(TokenId(child));
                 child = self.toks.get(TokenId(child)).next_sibling;
@@ -1607,6 +1648,10 @@ impl Network {
             let node = self.toks.get(t).node;
             let Kind::Terminal { rule, salience } = self.node(node).kind else { continue };
             self.drop_activation(rule, t, ctx.facts);
+            if parked {
+                self.toks.get_mut(t).serial = 0;
+                continue;
+            }
             let tags: ActTags = self.toks.get(t).facts.iter().map(|&f| ctx.facts.tag(f)).collect();
             let key = agenda_key(self.strategy, salience, rule, self.stamp, &tags);
             self.next_serial += 1;
@@ -1618,7 +1663,64 @@ impl Network {
         }
     }
 
+    /// Whether the tokens of join `j` may be parked when their fact leaves `j`'s alpha memory
+    /// in a modify, instead of being deleted with their subtrees: `j` joins from the root (one
+    /// parent token, never deleted) with no key and no tests, and nothing below reads the
+    /// fact's slots or tests anything that could fail to evaluate, so the subtree depends on
+    /// the fact's identity only and is exactly what asserting the fact into the memory again
+    /// would rebuild. Not with `watch activations` (the log's order) or logical support (the
+    /// order support goes).
+    ///
+    /// Miss Manners' `context` is this: each state change deleted and rebuilt all of
+    /// `find_seating`'s partial matches.
+    fn parkable(&self, j: NodeId) -> bool {
+        let node = self.node(j);
+        !self.watch_activations
+            && self.supports.is_empty()
+            && node.parent == Some(ROOT)
+            && matches!(&node.kind, Kind::Join(jd) if jd.tests.is_empty())
+            && self.reads_below(j, 0, true) == Some(0)
+    }
+
+    /// Parks join token `t` (its fact is leaving the join's alpha memory in a modify): the
+    /// subtree stays, maintained as facts come and go like any other, but its activations are
+    /// withdrawn and none are made in it until the fact comes back (`unpark`) or goes.
+    fn park(&mut self, n: NodeId, t: TokenId, ctx: &Ctx) {
+        self.reissue_below(t, true, ctx);
+        self.parked.push((n, t));
+    }
+
+    /// Join `n`'s parked token of fact `f`, taken off the parked list.
+    fn take_parked(&mut self, n: NodeId, f: FactId) -> Option<TokenId> {
+        let toks = &self.toks;
+        let i = self.parked.iter().position(|&(m, t)| {
+            let tok = toks.get(t);
+            m == n && tok.parked && tok.node == n && tok.facts.last() == Some(&f)
+        })?;
+        Some(self.parked.swap_remove(i).1)
+    }
+
+    /// Deletes every parked subtree (before the network changes shape: a rule added below a
+    /// parked token would be primed under it, maybe with tests that can fail).
+    fn discard_parked(&mut self, ctx: &Ctx) {
+        while let Some((n, t)) = self.parked.pop() {
+            let tok = self.toks.get(t);
+            if tok.parked && tok.node == n && tok.mem_pos != NIL {
+                self.delete_token(t, ctx);
+            }
+        }
+    }
+
     pub fn remove_fact(&mut self, id: FactId, ctx: &Ctx) {
+        self.remove_fact_as(id, ctx, false);
+    }
+
+    /// The retract half of a modify: tokens of joins that allow it are parked, not deleted.
+    pub fn remove_for_modify(&mut self, id: FactId, ctx: &Ctx) {
+        self.remove_fact_as(id, ctx, true);
+    }
+
+    fn remove_fact_as(&mut self, id: FactId, ctx: &Ctx, modifying: bool) {
         let Some(fact) = ctx.facts.fact(id) else { return };
         let mems = self.fact_alphas.take(id);
         for a in mems {
@@ -1631,7 +1733,7 @@ impl Network {
             let mut cursor: Option<(Reverse<u32>, NodeId)> = None;
             while let Some(next) = self.alpha(a).linked.last_below(cursor) {
                 cursor = Some(next);
-                self.right_remove(next.1, id, fact, &hashes, ctx);
+                self.right_remove(next.1, id, fact, &hashes, modifying, ctx);
             }
             let mem = self.alpha_mut(a);
             mem.facts.remove(&id);
@@ -1647,9 +1749,16 @@ impl Network {
             }
         }
         // Tokens a join made with the fact while unlinked from its memory's list (none are
-        // expected; the fact is out of every memory now, so nothing makes new ones).
-        while let Some(t) = self.toks.first_of_fact(id) {
-            self.delete_token(t, ctx);
+        // expected; the fact is out of every memory now, so nothing makes new ones), and on a
+        // retract, its parked tokens.
+        if !modifying {
+            while let Some(t) = self.toks.first_of_fact(id) {
+                self.delete_token(t, ctx);
+            }
+        } else {
+            while let Some(t) = self.fact_token_at(id, None) {
+                self.delete_token(t, ctx);
+            }
         }
     }
 
@@ -1744,6 +1853,17 @@ impl Network {
 
     fn right_activate(&mut self, n: NodeId, id: FactId, fact: &Fact, hashes: &[Option<u64>], ctx: &Ctx) {
         self.visits += 1;
+        // The fact is back in the memory it left in a modify: its parked token is what the
+        // join would make again (it joins the root token alone, with no key or test).
+        if !self.parked.is_empty()
+            && let Some(t) = self.take_parked(n, id)
+        {
+            if self.parkable(n) {
+                self.reissue_below(t, false, ctx);
+                return;
+            }
+            self.delete_token(t, ctx);
+        }
         let toks = self.left_bucket(n, fact, hashes, ctx);
         let is_join = matches!(self.node(n).kind, Kind::Join(_));
         let mut i = 0;
@@ -1762,10 +1882,24 @@ impl Network {
         }
     }
 
-    fn right_remove(&mut self, n: NodeId, id: FactId, fact: &Fact, hashes: &[Option<u64>], ctx: &Ctx) {
+    #[allow(clippy::too_many_arguments)]
+    fn right_remove(
+        &mut self,
+        n: NodeId,
+        id: FactId,
+        fact: &Fact,
+        hashes: &[Option<u64>],
+        modifying: bool,
+        ctx: &Ctx,
+    ) {
         if matches!(self.node(n).kind, Kind::Join(_)) {
             // The fact's own tokens at this join, each with its subtree: no token recomputed.
-            while let Some(t) = self.fact_token_at(id, n) {
+            if modifying && self.parkable(n) {
+                while let Some(t) = self.fact_token_at(id, Some(n)) {
+                    self.park(n, t, ctx);
+                }
+            }
+            while let Some(t) = self.fact_token_at(id, Some(n)) {
                 self.delete_token(t, ctx);
             }
             return;
@@ -1783,12 +1917,15 @@ impl Network {
         }
     }
 
-    /// The first token of join `n` that ends with fact `f`.
-    fn fact_token_at(&self, f: FactId, n: NodeId) -> Option<TokenId> {
+    /// The first token of join `n` (of any join with `None`) that ends with fact `f`, other
+    /// than the fact's parked tokens (a parked subtree's own tokens of `f` are found: they go
+    /// as any other).
+    fn fact_token_at(&self, f: FactId, n: Option<NodeId>) -> Option<TokenId> {
         let mut cur = self.toks.first_of_fact(f);
         while let Some(t) = cur {
             let tok = self.toks.get(t);
-            if tok.node == n {
+            let parked_here = tok.parked && tok.parent == ROOT_TOKEN.0;
+            if n.is_none_or(|n| tok.node == n) && !parked_here {
                 return Some(t);
             }
             cur = (tok.next_of_fact != NIL).then_some(TokenId(tok.next_of_fact));
@@ -2121,6 +2258,14 @@ impl Network {
     fn activate(&mut self, n: NodeId, t: TokenId, ctx: &Ctx) {
         let Kind::Terminal { rule, salience } = self.node(n).kind else { return };
         let facts = Tok::from_slice(&self.toks.get(t).facts);
+        if self.toks.get(t).parked {
+            // A match in a parked subtree: its activation is made when the subtree comes back.
+            let a = self.toks.alloc(n, t.0, facts, None);
+            let memory = &mut self.nodes[n.0 as usize].as_mut().expect("live node id").memory;
+            self.toks.get_mut(a).mem_pos = memory.tokens.len() as u32;
+            memory.tokens.push(a);
+            return;
+        }
         let tags: ActTags = facts.iter().map(|&f| ctx.facts.tag(f)).collect();
         let key = agenda_key(self.strategy, salience, rule, self.stamp, &tags);
         self.next_serial += 1;
@@ -2238,7 +2383,7 @@ impl Network {
                     .tokens
                     .iter()
                     .map(|&t| self.toks.get(t))
-                    .filter(|tok| keep(tok))
+                    .filter(|tok| !tok.parked && keep(tok))
                     .map(|tok| tok.facts.clone())
                     .collect()
             })
