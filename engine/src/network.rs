@@ -134,13 +134,14 @@ struct AlphaTest {
     rhs: AlphaRhs,
 }
 
-/// One alpha test on a fact: `None` if the fact lacks the slot, else the comparison's outcome.
-fn alpha_test(t: &AlphaTest, fact: &Fact, ctx: &Ctx) -> Option<Result<bool, EvalError>> {
-    let lhs = fact.slots.get(t.slot.index())?;
+/// One alpha test on a fact's slots: `None` if the fact lacks the slot, else the comparison's
+/// outcome.
+fn alpha_test(t: &AlphaTest, slots: &[Value], ctx: &Ctx) -> Option<Result<bool, EvalError>> {
+    let lhs = slots.get(t.slot.index())?;
     Some(match &t.rhs {
         AlphaRhs::Const(v) => eval::compare(t.op, lhs, v),
         AlphaRhs::Intra(e) => {
-            eval::eval(e, &FactEnv { ctx, fact }).and_then(|rhs| eval::compare(t.op, lhs, &rhs))
+            eval::eval(e, &FactEnv { ctx, slots }).and_then(|rhs| eval::compare(t.op, lhs, &rhs))
         }
     })
 }
@@ -414,6 +415,10 @@ struct Node {
     /// How many NCC nodes have this node as their subnetwork's bottom: only then does a token
     /// that goes need to tell its children apart.
     ncc_partners: u32,
+    /// Joins: the slots of their own fact that they and the nodes below read (`reads_below`
+    /// with no tests allowed, and with infallible tests allowed): what decides whether a modify
+    /// can skip rematching and whether the join's tokens can be parked.
+    reads: [Option<u64>; 2],
     share_key: Option<String>,
     refs: u32,
     rule: RuleId,
@@ -562,12 +567,12 @@ impl Env for MatchEnv<'_> {
 
 struct FactEnv<'a> {
     ctx: &'a Ctx<'a>,
-    fact: &'a Fact,
+    slots: &'a [Value],
 }
 
 impl Env for FactEnv<'_> {
     fn var(&self, var: VarId) -> Result<Value, EvalError> {
-        self.fact.slots.get(var.index()).cloned().ok_or(EvalError::Type("slot out of range"))
+        self.slots.get(var.index()).cloned().ok_or(EvalError::Type("slot out of range"))
     }
     fn call(&self, func: FnId, args: &[Value]) -> Result<Value, EvalError> {
         self.ctx.fns.call(func, args)
@@ -798,6 +803,7 @@ impl Network {
             all_children: Vec::new(),
             children: SortedSet::default(),
             ncc_partners: 0,
+            reads: [None; 2],
             share_key: None,
             refs: 1,
             rule: RuleId(0),
@@ -852,6 +858,19 @@ impl Network {
         ctx: &Ctx,
     ) -> Result<RuleNet, String> {
         self.discard_parked(ctx);
+        let built = self.build_rule(id, rule, program, ctx);
+        // Whatever was built, even on an error part of the way.
+        self.refresh_reads();
+        built
+    }
+
+    fn build_rule(
+        &mut self,
+        id: RuleId,
+        rule: &Rule,
+        program: &Program,
+        ctx: &Ctx,
+    ) -> Result<RuleNet, String> {
         let mut b = Build::default();
         let mut scope = vec![None; rule.vars.len()];
         let mut top_nodes = Vec::new();
@@ -1092,7 +1111,7 @@ impl Network {
         let existing: Vec<FactId> = ctx.facts.of_template(template).collect();
         for f in existing {
             if let Some(fact) = ctx.facts.fact(f)
-                && self.alpha_tests_pass(&mem, fact, ctx)
+                && self.alpha_tests_pass(&mem, &fact.slots, ctx)
             {
                 mem.facts.insert(f);
                 self.fact_alphas.slot(f).push(id);
@@ -1217,6 +1236,7 @@ impl Network {
             all_children: Vec::new(),
             children: SortedSet::default(),
             ncc_partners: 0,
+            reads: [None; 2],
             share_key: share_key.clone(),
             refs: 1,
             rule,
@@ -1348,6 +1368,7 @@ impl Network {
                 }
             }
         }
+        self.refresh_reads();
     }
 
     /// Empties every memory, then lets the root token flow again (rules without patterns
@@ -1396,15 +1417,15 @@ impl Network {
 
     // ---------------------------------------------------------------- alpha side
 
-    fn alpha_tests_pass(&self, mem: &AlphaMem, fact: &Fact, ctx: &Ctx) -> bool {
-        mem.tests.iter().all(|t| matches!(alpha_test(t, fact, ctx), Some(Ok(true))))
+    fn alpha_tests_pass(&self, mem: &AlphaMem, slots: &[Value], ctx: &Ctx) -> bool {
+        mem.tests.iter().all(|t| matches!(alpha_test(t, slots, ctx), Some(Ok(true))))
     }
 
-    fn alpha_errors(&mut self, a: AlphaId, fact: &Fact, ctx: &Ctx) {
+    fn alpha_errors(&mut self, a: AlphaId, slots: &[Value], ctx: &Ctx) {
         // Re-run the tests to report the first error (only on the slow path where one failed).
         let mem = self.alpha(a);
         for t in &mem.tests {
-            let Some(result) = alpha_test(t, fact, ctx) else { continue };
+            let Some(result) = alpha_test(t, slots, ctx) else { continue };
             match result {
                 Ok(true) => {}
                 Ok(false) => return,
@@ -1419,19 +1440,19 @@ impl Network {
 
     /// The alpha memories `fact` belongs in, and the candidates whose tests it failed (where
     /// an evaluation error is to be reported).
-    fn alpha_memberships(&self, fact: &Fact, ctx: &Ctx) -> (AlphaList, AlphaList) {
+    fn alpha_memberships(&self, template: TemplateId, slots: &[Value], ctx: &Ctx) -> (AlphaList, AlphaList) {
         let mut candidates = AlphaList::new();
-        if let Some(d) = self.dispatch.get(&fact.template) {
+        if let Some(d) = self.dispatch.get(&template) {
             candidates.extend_from_slice(&d.unindexed);
             for (slot, by_value) in &d.indexed {
-                if let Some(list) = fact.slots.get(slot.index()).and_then(|v| by_value.get(v)) {
+                if let Some(list) = slots.get(slot.index()).and_then(|v| by_value.get(v)) {
                     candidates.extend_from_slice(list);
                 }
             }
         }
         let (mut mems, mut failed) = (AlphaList::new(), AlphaList::new());
         for a in candidates {
-            if self.alpha_tests_pass(self.alpha(a), fact, ctx) {
+            if self.alpha_tests_pass(self.alpha(a), slots, ctx) {
                 mems.push(a);
             } else {
                 failed.push(a);
@@ -1442,9 +1463,9 @@ impl Network {
 
     pub fn add_fact(&mut self, id: FactId, ctx: &Ctx) {
         let Some(fact) = ctx.facts.fact(id) else { return };
-        let (mems, failed) = self.alpha_memberships(fact, ctx);
+        let (mems, failed) = self.alpha_memberships(fact.template, &fact.slots, ctx);
         for a in failed {
-            self.alpha_errors(a, fact, ctx);
+            self.alpha_errors(a, &fact.slots, ctx);
         }
         // One alpha memory at a time, each one's successors deepest first: a node is right-
         // activated before the fact can reach it from the left, so no match is made twice.
@@ -1534,8 +1555,7 @@ impl Network {
         }
         let changed = old.slots.iter().zip(slots).enumerate().filter(|(_, (a, b))| a != b);
         let changed: u64 = changed.fold(0, |m, (i, _)| m | 1 << i);
-        let new = Fact { template: old.template, slots: slots.to_vec(), time_tag: old.time_tag };
-        let (mems, failed) = self.alpha_memberships(&new, ctx);
+        let (mems, failed) = self.alpha_memberships(old.template, slots, ctx);
         let current = self.fact_alphas.0.get(id.index() as usize);
         if current.is_none_or(|c| *c != mems) {
             return false;
@@ -1552,30 +1572,39 @@ impl Network {
                 if !matches!(self.node(j).kind, Kind::Join(_)) {
                     return false;
                 }
-                let pos = self.node(j).len - 1;
-                if self.slots_read_below(j, pos).is_none_or(|reads| reads & changed != 0) {
+                if self.node(j).reads[0].is_none_or(|reads| reads & changed != 0) {
                     return false;
                 }
             }
         }
         for a in failed {
-            self.alpha_errors(a, &new, ctx);
+            self.alpha_errors(a, slots, ctx);
         }
         true
     }
 
-    /// The slots of position `pos` of the tokens that node `n` and the nodes below it read
-    /// (a mask), or `None` if any of them tests anything beyond hashed keys, is a `not` /
-    /// `exists` over a group or belongs to one, or reads a slot past the 64th.
-    fn slots_read_below(&self, n: NodeId, pos: u32) -> Option<u64> {
-        self.reads_below(n, pos, false)
+    /// Works out every join's `reads` (after the network changed shape).
+    fn refresh_reads(&mut self) {
+        for i in 0..self.nodes.len() {
+            let n = NodeId(i as u32);
+            let Some(node) = &self.nodes[i] else { continue };
+            if !matches!(node.kind, Kind::Join(_)) {
+                continue;
+            }
+            let pos = node.len - 1;
+            let reads = [self.reads_below(n, pos, false), self.reads_below(n, pos, true)];
+            self.node_mut(n).reads = reads;
+        }
     }
 
-    /// As [`Network::slots_read_below`]; with `infallible_tests`, the nodes below `n` may have
-    /// join tests that cannot fail to evaluate (their reads of `pos` count too).
+    /// The slots of position `pos` of the tokens that node `n` and the nodes below it read
+    /// (a mask), or `None` if any of them tests anything beyond hashed keys (with
+    /// `infallible_tests`: anything but join tests that cannot fail to evaluate, below `n`; their
+    /// reads of `pos` count too), is a `not` / `exists` over a group or belongs to one, or reads
+    /// a slot past the 64th.
     fn reads_below(&self, n: NodeId, pos: u32, infallible_tests: bool) -> Option<u64> {
         let mut reads = 0u64;
-        let mut stack = vec![n];
+        let mut stack: Nodes = smallvec::smallvec![n];
         while let Some(d) = stack.pop() {
             let node = self.node(d);
             if node.ncc_partners > 0 {
@@ -1636,7 +1665,7 @@ impl Network {
     /// it again (`parked` false: new serial, this change's stamp, current tags, on the agenda)
     /// or withdraws it (`parked`: off the agenda, its support gone, no serial).
     fn reissue_below(&mut self, t: TokenId, parked: bool, ctx: &Ctx) {
-        let mut stack = vec![t];
+        let mut stack: SmallVec<[TokenId; 16]> = smallvec::smallvec![t];
         while let Some(t) = stack.pop() {
             let tok = self.toks.get_mut(t);
             tok.parked = parked;
@@ -1679,7 +1708,7 @@ impl Network {
             && self.supports.is_empty()
             && node.parent == Some(ROOT)
             && matches!(&node.kind, Kind::Join(jd) if jd.tests.is_empty())
-            && self.reads_below(j, 0, true) == Some(0)
+            && node.reads[1] == Some(0)
     }
 
     /// Parks join token `t` (its fact is leaving the join's alpha memory in a modify): the
