@@ -115,6 +115,9 @@ const GROUP: usize = 2;
 /// is the same as a sorted map's.
 pub(crate) struct Agenda<T> {
     groups: BTreeMap<[u64; GROUP], Group<T>>,
+    /// The group activations were last added to, outside the map (never also in it): one
+    /// change's activations and the firing that takes one cost no B-tree operation.
+    hot: Option<([u64; GROUP], Group<T>)>,
     live: usize,
     entries: usize,
     /// Emptied groups, kept for their buffers: a change's activations then cost no
@@ -196,6 +199,28 @@ impl<T: Ord + Copy> Group<T> {
     }
 }
 
+/// The best live entry of `group`, taken off (dead ones on the way dropped), with the agenda's
+/// counts of entries and live ones.
+fn pop_from<T: Ord + Copy>(
+    group: &mut Group<T>,
+    entries: &mut usize,
+    live: &mut usize,
+    is_live: &impl Fn(T) -> bool,
+) -> Option<T> {
+    if !group.sorted {
+        *entries -= group.retain(is_live);
+        group.sort();
+    }
+    while let Some(e) = group.entries.pop() {
+        *entries -= 1;
+        if is_live(e.id) {
+            *live = live.saturating_sub(1);
+            return Some(e.id);
+        }
+    }
+    None
+}
+
 /// Keeps an emptied group's buffers for a later group (a few: they are as large as the largest
 /// groups were).
 fn keep_spare<T>(spare: &mut Vec<Group<T>>, mut group: Group<T>) {
@@ -209,7 +234,7 @@ fn keep_spare<T>(spare: &mut Vec<Group<T>>, mut group: Group<T>) {
 
 impl<T: Ord + Copy> Default for Agenda<T> {
     fn default() -> Self {
-        Agenda { groups: BTreeMap::new(), live: 0, entries: 0, spare: Vec::new() }
+        Agenda { groups: BTreeMap::new(), hot: None, live: 0, entries: 0, spare: Vec::new() }
     }
 }
 
@@ -217,10 +242,26 @@ impl<T: Ord + Copy> Agenda<T> {
     pub fn insert(&mut self, key: &AgendaKey, id: T) {
         let mut group = [0; GROUP];
         group.copy_from_slice(&key.0[..GROUP]);
-        let spare = &mut self.spare;
-        self.groups.entry(group).or_insert_with(|| spare.pop().unwrap_or_default()).push(&key.0[GROUP..], id);
+        let rest = &key.0[GROUP..];
         self.live += 1;
         self.entries += 1;
+        match &mut self.hot {
+            Some((k, g)) if *k == group => return g.push(rest, id),
+            _ => {}
+        }
+        if let Some(g) = self.groups.get_mut(&group) {
+            return g.push(rest, id);
+        }
+        // A new group becomes the hot one; the one it replaces goes into the map.
+        let mut g = self.spare.pop().unwrap_or_default();
+        g.push(rest, id);
+        if let Some((k, old)) = self.hot.replace((group, g)) {
+            if old.entries.is_empty() {
+                keep_spare(&mut self.spare, old);
+            } else {
+                self.groups.insert(k, old);
+            }
+        }
     }
 
     /// Counts one live entry out: the caller no longer reports `id` as live. Compacts when
@@ -234,31 +275,45 @@ impl<T: Ord + Copy> Agenda<T> {
 
     /// The first live entry, taken off (`is_live` tells live ids from dead ones).
     pub fn pop(&mut self, is_live: impl Fn(T) -> bool) -> Option<T> {
-        while let Some(mut first) = self.groups.first_entry() {
-            let group = first.get_mut();
-            if !group.sorted {
-                self.entries -= group.retain(&is_live);
-                group.sort();
-            }
-            while let Some(e) = group.entries.pop() {
-                self.entries -= 1;
-                if is_live(e.id) {
-                    self.live = self.live.saturating_sub(1);
-                    if group.entries.is_empty() {
-                        keep_spare(&mut self.spare, first.remove());
-                    }
-                    return Some(e.id);
+        loop {
+            let hot_first = match (&self.hot, self.groups.first_key_value()) {
+                (None, None) => return None,
+                (Some((k, _)), Some((first, _))) => k < first,
+                (hot, _) => hot.is_some(),
+            };
+            let found = if hot_first {
+                let (_, group) = self.hot.as_mut().expect("hot group");
+                let found = pop_from(group, &mut self.entries, &mut self.live, &is_live);
+                if group.entries.is_empty() {
+                    let (_, group) = self.hot.take().expect("hot group");
+                    keep_spare(&mut self.spare, group);
                 }
+                found
+            } else {
+                let mut first = self.groups.first_entry().expect("a group");
+                let found = pop_from(first.get_mut(), &mut self.entries, &mut self.live, &is_live);
+                if first.get().entries.is_empty() {
+                    keep_spare(&mut self.spare, first.remove());
+                }
+                found
+            };
+            if found.is_some() {
+                return found;
             }
-            keep_spare(&mut self.spare, first.remove());
         }
-        None
+    }
+
+    /// Every group, in key order.
+    fn all_groups(&self) -> Vec<(&[u64; GROUP], &Group<T>)> {
+        let mut all: Vec<_> = self.groups.iter().chain(self.hot.iter().map(|(k, g)| (k, g))).collect();
+        all.sort_unstable_by_key(|&(k, _)| *k);
+        all
     }
 
     /// The live entries in order.
     pub fn sorted(&self, is_live: impl Fn(T) -> bool) -> Vec<T> {
         let mut out = Vec::new();
-        for group in self.groups.values() {
+        for (_, group) in self.all_groups() {
             let mut live: Vec<&Entry<T>> = group.entries.iter().filter(|e| is_live(e.id)).collect();
             live.sort_unstable_by(|a, b| (group.key(a), a.id).cmp(&(group.key(b), b.id)));
             out.extend(live.into_iter().map(|e| e.id));
@@ -269,9 +324,10 @@ impl<T: Ord + Copy> Agenda<T> {
     /// Rebuilds the agenda from its live entries with new keys.
     pub fn rekey(&mut self, mut key: impl FnMut(T) -> Option<AgendaKey>) {
         let old = std::mem::take(&mut self.groups);
+        let hot = self.hot.take();
         self.live = 0;
         self.entries = 0;
-        for group in old.into_values() {
+        for (_, group) in old.into_iter().chain(hot) {
             for e in group.entries {
                 if let Some(k) = key(e.id) {
                     self.insert(&k, e.id);
@@ -281,7 +337,7 @@ impl<T: Ord + Copy> Agenda<T> {
     }
 
     fn retain(&mut self, is_live: impl Fn(T) -> bool) {
-        for group in self.groups.values_mut() {
+        for group in self.groups.values_mut().chain(self.hot.iter_mut().map(|(_, g)| g)) {
             self.entries -= group.retain(&is_live);
         }
         let (kept, emptied) =
@@ -290,11 +346,16 @@ impl<T: Ord + Copy> Agenda<T> {
         for (_, group) in Vec::from_iter(emptied) {
             keep_spare(&mut self.spare, group);
         }
+        if self.hot.as_ref().is_some_and(|(_, g)| g.entries.is_empty()) {
+            let (_, group) = self.hot.take().expect("hot group");
+            keep_spare(&mut self.spare, group);
+        }
         self.live = self.entries;
     }
 
     pub fn clear(&mut self) {
         self.groups.clear();
+        self.hot = None;
         self.live = 0;
         self.entries = 0;
     }
