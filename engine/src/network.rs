@@ -1647,7 +1647,7 @@ impl Network {
     /// stamp, the new time tag, on the agenda even if it had fired). Parked subtrees stay as
     /// they are.
     pub fn reissue_activations(&mut self, id: FactId, ctx: &Ctx) {
-        let mut roots: Vec<TokenId> = Vec::new();
+        let mut roots: SmallVec<[TokenId; 8]> = SmallVec::new();
         let mut cur = self.toks.first_of_fact(id);
         while let Some(t) = cur {
             if !self.toks.get(t).parked {

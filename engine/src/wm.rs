@@ -45,6 +45,9 @@ pub(crate) struct Entry {
     pub unconditional: bool,
     /// How many live activations support the fact through `insert logical`.
     pub support: u32,
+    /// The content hash it is filed under for the duplicate check (kept: leaving that index
+    /// costs no hashing).
+    content: u64,
 }
 
 #[derive(Debug, Default)]
@@ -177,11 +180,12 @@ impl FactStore {
             }
         };
         let id = FactId { index, generation: self.slots[index as usize].generation };
-        self.by_content.entry(content_hash(template, &slots)).or_default().push(id);
+        let content = content_hash(template, &slots);
+        self.by_content.entry(content).or_default().push(id);
         self.by_tag.push(time_tag, id);
         self.template_facts(template).push(time_tag, id);
         self.slots[index as usize].entry =
-            Some(Entry { fact: Fact { template, slots, time_tag }, unconditional, support: 0 });
+            Some(Entry { fact: Fact { template, slots, time_tag }, unconditional, support: 0, content });
         id
     }
 
@@ -195,8 +199,7 @@ impl FactStore {
 
     fn unindex(&mut self, id: FactId) {
         let Some(entry) = self.get(id) else { return };
-        let (template, tag) = (entry.fact.template, entry.fact.time_tag);
-        let hash = content_hash(template, &entry.fact.slots);
+        let (template, tag, hash) = (entry.fact.template, entry.fact.time_tag, entry.content);
         if let Some(ids) = self.by_content.get_mut(&hash) {
             ids.retain(|x| *x != id);
             if ids.is_empty() {
@@ -210,9 +213,10 @@ impl FactStore {
     }
 
     fn reindex(&mut self, id: FactId) {
-        let Some(entry) = self.get(id) else { return };
+        let Some(entry) = self.get_mut(id) else { return };
         let (template, tag) = (entry.fact.template, entry.fact.time_tag);
         let hash = content_hash(template, &entry.fact.slots);
+        entry.content = hash;
         self.by_content.entry(hash).or_default().push(id);
         self.by_tag.push(tag, id);
         self.template_facts(template).push(tag, id);
