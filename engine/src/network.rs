@@ -1664,31 +1664,44 @@ impl Network {
     /// Walks token `t`'s subtree, marking it `parked` (or not), and makes every activation in
     /// it again (`parked` false: new serial, this change's stamp, current tags, on the agenda)
     /// or withdraws it (`parked`: off the agenda, its support gone, no serial).
-    fn reissue_below(&mut self, t: TokenId, parked: bool, ctx: &Ctx) {
-        let mut stack: SmallVec<[TokenId; 16]> = smallvec::smallvec![t];
-        while let Some(t) = stack.pop() {
-            let tok = self.toks.get_mut(t);
-            tok.parked = parked;
-            let mut child = tok.first_child;
-            while child != NIL {
-                stack.push(TokenId(child));
-                child = self.toks.get(TokenId(child)).next_sibling;
-            }
+    fn reissue_below(&mut self, top: TokenId, parked: bool, ctx: &Ctx) {
+        // Pre-order over the child and sibling links, back up by the parent links: no stack.
+        let mut t = top;
+        loop {
+            self.toks.get_mut(t).parked = parked;
             let node = self.toks.get(t).node;
-            let Kind::Terminal { rule, salience } = self.node(node).kind else { continue };
-            self.drop_activation(rule, t, ctx.facts);
-            if parked {
-                self.toks.get_mut(t).serial = 0;
+            if let Kind::Terminal { rule, salience } = self.node(node).kind {
+                self.drop_activation(rule, t, ctx.facts);
+                if parked {
+                    self.toks.get_mut(t).serial = 0;
+                } else {
+                    let tags: ActTags = self.toks.get(t).facts.iter().map(|&f| ctx.facts.tag(f)).collect();
+                    let key = agenda_key(self.strategy, salience, rule, self.stamp, &tags);
+                    self.next_serial += 1;
+                    let tok = self.toks.get_mut(t);
+                    tok.serial = self.next_serial;
+                    tok.stamp = self.stamp;
+                    tok.queued = true;
+                    self.agenda.insert(&key, (t, self.next_serial));
+                }
+            }
+            let tok = self.toks.get(t);
+            if tok.first_child != NIL {
+                t = TokenId(tok.first_child);
                 continue;
             }
-            let tags: ActTags = self.toks.get(t).facts.iter().map(|&f| ctx.facts.tag(f)).collect();
-            let key = agenda_key(self.strategy, salience, rule, self.stamp, &tags);
-            self.next_serial += 1;
-            let tok = self.toks.get_mut(t);
-            tok.serial = self.next_serial;
-            tok.stamp = self.stamp;
-            tok.queued = true;
-            self.agenda.insert(&key, (t, self.next_serial));
+            // The next sibling of the nearest token on the way up that has one.
+            loop {
+                if t == top {
+                    return;
+                }
+                let tok = self.toks.get(t);
+                if tok.next_sibling != NIL {
+                    t = TokenId(tok.next_sibling);
+                    break;
+                }
+                t = TokenId(tok.parent);
+            }
         }
     }
 
