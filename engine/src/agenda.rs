@@ -44,13 +44,13 @@ pub enum Strategy {
 /// field-by-field order because the strategy part is prefix-free (every variant ends with a
 /// terminator that cannot occur earlier in it, or has a fixed length after one), so one
 /// component never runs into the next. Every key has more than [`GROUP`] words (salience, at
-/// least two of the strategy's, the rule id). Built on the stack: the agenda copies the words it
-/// keeps into its own buffers.
+/// least two of the strategy's, the rule id). The engine builds keys into one reused buffer
+/// (`agenda_key_into`); the agenda copies the words it keeps into its own buffers.
 #[derive(Clone, Debug, PartialEq, Eq, PartialOrd, Ord)]
-pub(crate) struct AgendaKey(SmallVec<[u64; 24]>);
+pub(crate) struct AgendaKey(Vec<u64>);
 
 /// Encodes "newest first, longer wins" as an ascending sequence.
-fn recency(sorted_desc: &[u64], out: &mut SmallVec<[u64; 24]>) {
+fn recency(sorted_desc: &[u64], out: &mut Vec<u64>) {
     out.extend(sorted_desc.iter().map(|t| u64::MAX - 1 - t));
     out.push(u64::MAX);
 }
@@ -62,19 +62,33 @@ pub(crate) fn agenda_key(
     stamp: u64,
     tags: &[u64],
 ) -> AgendaKey {
+    let mut order = Vec::new();
+    agenda_key_into(strategy, salience, rule, stamp, tags, &mut order);
+    AgendaKey(order)
+}
+
+/// The key's words, into `order` (cleared first): no allocation once the buffer has grown.
+pub(crate) fn agenda_key_into(
+    strategy: Strategy,
+    salience: i32,
+    rule: RuleId,
+    stamp: u64,
+    tags: &[u64],
+    order: &mut Vec<u64>,
+) {
     // Lex and MEA compare the tags sorted; depth and breadth do not need the copy.
     let sorted_desc = || {
         let mut desc = Tags::from_slice(tags);
         desc.sort_unstable_by(|a, b| b.cmp(a));
         desc
     };
-    let mut order: SmallVec<[u64; 24]> = SmallVec::new();
+    order.clear();
     // Highest salience first: i32::MAX - salience is non-negative and reverses the order.
     order.push((i32::MAX as i64 - salience as i64) as u64);
     match strategy {
         Strategy::Depth => {
             order.push(u64::MAX - stamp);
-            recency(tags, &mut order);
+            recency(tags, order);
         }
         Strategy::Breadth => {
             order.push(stamp);
@@ -82,19 +96,18 @@ pub(crate) fn agenda_key(
             order.push(0);
         }
         Strategy::Lex => {
-            recency(&sorted_desc(), &mut order);
+            recency(&sorted_desc(), order);
             order.push(u64::MAX - stamp);
         }
         Strategy::Mea => {
             order.push(tags.first().map_or(u64::MAX, |t| u64::MAX - 1 - t));
-            recency(&sorted_desc(), &mut order);
+            recency(&sorted_desc(), order);
             order.push(u64::MAX - stamp);
         }
     }
     order.push(rule.0 as u64);
     order.extend_from_slice(tags);
     debug_assert!(order.len() > GROUP);
-    AgendaKey(order)
 }
 
 /// How many leading key words make an agenda group: salience and the strategy's first word
@@ -240,9 +253,14 @@ impl<T: Ord + Copy> Default for Agenda<T> {
 
 impl<T: Ord + Copy> Agenda<T> {
     pub fn insert(&mut self, key: &AgendaKey, id: T) {
+        self.insert_words(&key.0, id);
+    }
+
+    /// `insert` of a key's words (from `agenda_key_into`).
+    pub fn insert_words(&mut self, key: &[u64], id: T) {
         let mut group = [0; GROUP];
-        group.copy_from_slice(&key.0[..GROUP]);
-        let rest = &key.0[GROUP..];
+        group.copy_from_slice(&key[..GROUP]);
+        let rest = &key[GROUP..];
         self.live += 1;
         self.entries += 1;
         match &mut self.hot {

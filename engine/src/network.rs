@@ -21,7 +21,7 @@ use prodc_ir::{
     Value, VarId,
 };
 
-use crate::agenda::{Agenda, Strategy, agenda_key};
+use crate::agenda::{Agenda, Strategy, agenda_key, agenda_key_into};
 use crate::describe::{NetworkDescription, NodeDescription, NodeKind};
 use std::hash::{Hash, Hasher};
 
@@ -531,6 +531,9 @@ pub(crate) struct Network {
     pub visits: u64,
     /// Parked join tokens (see `Network::park`), by node.
     parked: Vec<(NodeId, TokenId)>,
+    /// Reused buffers for an activation's time tags and agenda key.
+    tag_buf: Vec<u64>,
+    key_buf: Vec<u64>,
 }
 
 const ROOT: NodeId = NodeId(0);
@@ -827,6 +830,8 @@ impl Network {
             errors: Vec::new(),
             visits: 0,
             parked: Vec::new(),
+            tag_buf: Vec::new(),
+            key_buf: Vec::new(),
         };
         net.toks.get_mut(ROOT_TOKEN).mem_pos = 0;
         net.node_mut(ROOT).memory.tokens.push(ROOT_TOKEN);
@@ -1675,14 +1680,7 @@ impl Network {
                 if parked {
                     self.toks.get_mut(t).serial = 0;
                 } else {
-                    let tags: ActTags = self.toks.get(t).facts.iter().map(|&f| ctx.facts.tag(f)).collect();
-                    let key = agenda_key(self.strategy, salience, rule, self.stamp, &tags);
-                    self.next_serial += 1;
-                    let tok = self.toks.get_mut(t);
-                    tok.serial = self.next_serial;
-                    tok.stamp = self.stamp;
-                    tok.queued = true;
-                    self.agenda.insert(&key, (t, self.next_serial));
+                    self.queue(t, rule, salience, ctx.facts);
                 }
             }
             let tok = self.toks.get(t);
@@ -2297,37 +2295,41 @@ impl Network {
 
     // ---------------------------------------------------------------- agenda
 
-    fn activate(&mut self, n: NodeId, t: TokenId, ctx: &Ctx) {
-        let Kind::Terminal { rule, salience } = self.node(n).kind else { return };
-        let facts = Tok::from_slice(&self.toks.get(t).facts);
-        if self.toks.get(t).parked {
-            // A match in a parked subtree: its activation is made when the subtree comes back.
-            let a = self.toks.alloc(n, t.0, facts, None);
-            let memory = &mut self.nodes[n.0 as usize].as_mut().expect("live node id").memory;
-            self.toks.get_mut(a).mem_pos = memory.tokens.len() as u32;
-            memory.tokens.push(a);
-            return;
-        }
-        let tags: ActTags = facts.iter().map(|&f| ctx.facts.tag(f)).collect();
-        let key = agenda_key(self.strategy, salience, rule, self.stamp, &tags);
+    /// Puts terminal token `t` on the agenda as a new activation (a new serial, this change's
+    /// stamp); leaves the tags in `tag_buf`.
+    fn queue(&mut self, t: TokenId, rule: RuleId, salience: i32, facts: &FactStore) {
+        self.tag_buf.clear();
+        self.tag_buf.extend(self.toks.get(t).facts.iter().map(|&f| facts.tag(f)));
+        agenda_key_into(self.strategy, salience, rule, self.stamp, &self.tag_buf, &mut self.key_buf);
         self.next_serial += 1;
-        if self.watch_activations {
-            self.activation_log.push(ActivationChange {
-                added: true,
-                rule,
-                facts: facts.to_vec(),
-                tags: tags.to_vec(),
-            });
-        }
-        let a = self.toks.alloc(n, t.0, facts, None);
-        let memory = &mut self.nodes[n.0 as usize].as_mut().expect("live node id").memory;
-        let tok = self.toks.get_mut(a);
+        let tok = self.toks.get_mut(t);
         tok.serial = self.next_serial;
         tok.stamp = self.stamp;
         tok.queued = true;
-        tok.mem_pos = memory.tokens.len() as u32;
+        self.agenda.insert_words(&self.key_buf, (t, self.next_serial));
+    }
+
+    fn activate(&mut self, n: NodeId, t: TokenId, ctx: &Ctx) {
+        let Kind::Terminal { rule, salience } = self.node(n).kind else { return };
+        let facts = Tok::from_slice(&self.toks.get(t).facts);
+        let a = self.toks.alloc(n, t.0, facts, None);
+        let memory = &mut self.nodes[n.0 as usize].as_mut().expect("live node id").memory;
+        self.toks.get_mut(a).mem_pos = memory.tokens.len() as u32;
         memory.tokens.push(a);
-        self.agenda.insert(&key, (a, self.next_serial));
+        // A match in a parked subtree: its activation is made when the subtree comes back.
+        if self.toks.get(a).parked {
+            return;
+        }
+        self.queue(a, rule, salience, ctx.facts);
+        if self.watch_activations {
+            let facts = self.toks.get(a).facts.to_vec();
+            self.activation_log.push(ActivationChange {
+                added: true,
+                rule,
+                facts,
+                tags: self.tag_buf.clone(),
+            });
+        }
     }
 
     /// The activation of terminal token `t` leaves the agenda (if still on it) and stops
@@ -2348,7 +2350,9 @@ impl Network {
                 });
             }
         }
-        if let Some(facts) = self.supports.remove(&serial) {
+        if !self.supports.is_empty()
+            && let Some(facts) = self.supports.remove(&serial)
+        {
             self.lost_support.extend(facts);
         }
     }
