@@ -224,7 +224,7 @@ fn check(files: &[PathBuf], format: Format) -> Result<(), Failure> {
         let text = read(path)?;
         let file = sources.add(path.display().to_string(), text);
         let diagnostics = match clips_kind(path) {
-            Some(kind) => prodc_compiler::clips::parse(file, sources.text(file), kind).diagnostics,
+            Some(kind) => prodc_compiler::clips::check(file, sources.text(file), kind),
             None => prodc_compiler::check(file, sources.text(file)).diagnostics,
         };
         for d in &diagnostics {

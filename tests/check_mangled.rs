@@ -101,7 +101,7 @@ fn mangle(text: &str, rng: &mut Rng) -> String {
 fn sources_with(extensions: &[&str]) -> Vec<(PathBuf, String)> {
     let root = PathBuf::from(env!("CARGO_MANIFEST_DIR"));
     let mut files = Vec::new();
-    for dir in ["rules", "rules/bench", "tests/corpus/check"] {
+    for dir in ["rules", "rules/bench", "rules/bench/clips", "tests/corpus/check", "tests/corpus/clips"] {
         let mut entries: Vec<PathBuf> = std::fs::read_dir(root.join(dir))
             .expect("folder exists")
             .map(|e| e.expect("entry").path())
@@ -164,7 +164,8 @@ fn mangled_sources_get_coded_diagnostics_and_no_panic() {
 fn mangled_clips_files_get_coded_diagnostics_and_no_panic() {
     use prodc_compiler::clips::FileKind;
     mangled_copies_are_diagnosed(&sources_with(&["clp", "bat"]), 0xc11b_5eed_0000_0006, |text| {
-        prodc_compiler::clips::parse(FileId(0), text, FileKind::Program).diagnostics
+        // As batch files: constructs and commands both, so that lowering sees every construct.
+        prodc_compiler::clips::check(FileId(0), text, FileKind::Batch)
     });
 }
 

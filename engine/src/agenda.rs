@@ -21,9 +21,7 @@
 //! - `Lex`: recency, then newest stamp first (CLIPS's `lex` order).
 //! - `Mea`: the time tag of the first pattern's fact first (newest first), then as `Lex`.
 
-use std::cmp::Reverse;
-use std::collections::BinaryHeap;
-use std::rc::Rc;
+use std::collections::BTreeMap;
 
 use prodc_ir::RuleId;
 use smallvec::SmallVec;
@@ -45,22 +43,14 @@ pub enum Strategy {
 /// salience (reversed), the strategy's order, the rule id, the tags. The packing keeps the
 /// field-by-field order because the strategy part is prefix-free (every variant ends with a
 /// terminator that cannot occur earlier in it, or has a fixed length after one), so one
-/// component never runs into the next. The first [`HEAD`] words are kept inline, the rest shared
-/// (`Rc`): most comparisons in the agenda's B-tree are decided by salience and the change's
-/// stamp without following the pointer, and the terminal keeps a copy of the key for removal
-/// without another allocation. Every key has more than `HEAD` words (salience, at least two
-/// of the strategy's, the rule id), so comparing (head, rest) field by field is comparing the
-/// whole sequence.
+/// component never runs into the next. Every key has more than [`GROUP`] words (salience, at
+/// least two of the strategy's, the rule id). The engine builds keys into one reused buffer
+/// (`agenda_key_into`); the agenda copies the words it keeps into its own buffers.
 #[derive(Clone, Debug, PartialEq, Eq, PartialOrd, Ord)]
-pub(crate) struct AgendaKey {
-    head: [u64; HEAD],
-    rest: Rc<[u64]>,
-}
-
-const HEAD: usize = 3;
+pub(crate) struct AgendaKey(Vec<u64>);
 
 /// Encodes "newest first, longer wins" as an ascending sequence.
-fn recency(sorted_desc: &[u64], out: &mut SmallVec<[u64; 24]>) {
+fn recency(sorted_desc: &[u64], out: &mut Vec<u64>) {
     out.extend(sorted_desc.iter().map(|t| u64::MAX - 1 - t));
     out.push(u64::MAX);
 }
@@ -72,19 +62,33 @@ pub(crate) fn agenda_key(
     stamp: u64,
     tags: &[u64],
 ) -> AgendaKey {
+    let mut order = Vec::new();
+    agenda_key_into(strategy, salience, rule, stamp, tags, &mut order);
+    AgendaKey(order)
+}
+
+/// The key's words, into `order` (cleared first): no allocation once the buffer has grown.
+pub(crate) fn agenda_key_into(
+    strategy: Strategy,
+    salience: i32,
+    rule: RuleId,
+    stamp: u64,
+    tags: &[u64],
+    order: &mut Vec<u64>,
+) {
     // Lex and MEA compare the tags sorted; depth and breadth do not need the copy.
     let sorted_desc = || {
         let mut desc = Tags::from_slice(tags);
         desc.sort_unstable_by(|a, b| b.cmp(a));
         desc
     };
-    let mut order: SmallVec<[u64; 24]> = SmallVec::new();
+    order.clear();
     // Highest salience first: i32::MAX - salience is non-negative and reverses the order.
     order.push((i32::MAX as i64 - salience as i64) as u64);
     match strategy {
         Strategy::Depth => {
             order.push(u64::MAX - stamp);
-            recency(tags, &mut order);
+            recency(tags, order);
         }
         Strategy::Breadth => {
             order.push(stamp);
@@ -92,44 +96,158 @@ pub(crate) fn agenda_key(
             order.push(0);
         }
         Strategy::Lex => {
-            recency(&sorted_desc(), &mut order);
+            recency(&sorted_desc(), order);
             order.push(u64::MAX - stamp);
         }
         Strategy::Mea => {
             order.push(tags.first().map_or(u64::MAX, |t| u64::MAX - 1 - t));
-            recency(&sorted_desc(), &mut order);
+            recency(&sorted_desc(), order);
             order.push(u64::MAX - stamp);
         }
     }
     order.push(rule.0 as u64);
     order.extend_from_slice(tags);
-    debug_assert!(order.len() > HEAD);
-    let mut head = [0; HEAD];
-    head.copy_from_slice(&order[..HEAD]);
-    AgendaKey { head, rest: Rc::from(&order[HEAD..]) }
+    debug_assert!(order.len() > GROUP);
 }
 
-/// The agenda: a binary heap of (key, activation) with lazy deletion. Removing an activation
-/// only counts it out (its id leaves the caller's live set); dead entries are skipped when they
-/// reach the top and dropped wholesale when they outnumber the live ones. Insert is one heap
-/// push, removal O(1), pop O(log n); the order is the keys' total order, so it is the same as
-/// a sorted map's.
+/// How many leading key words make an agenda group: salience and the strategy's first word
+/// (with depth and breadth, the change's stamp).
+const GROUP: usize = 2;
+
+/// The agenda: activations grouped by their keys' first [`GROUP`] words, in a B-tree of groups;
+/// within a group, entries in arrival order until the group is first taken from, then sorted.
+/// With depth and breadth a group is one working-memory change's activations at one salience:
+/// all arrive while that change propagates, before anything is taken, so adding an
+/// activation is an append (no comparison, no allocation once the buffers have grown) and each
+/// group is sorted at most once, only if it reaches the top alive. Many groups die unsorted
+/// (Manners' `count` modify makes a change's worth of activations that the next modify removes).
+///
+/// Lazy deletion: removing an activation only counts it out (its id leaves the caller's live
+/// set); dead entries are skipped when they reach the top, dropped before a group is sorted, and
+/// dropped wholesale when they outnumber the live ones. The order is the keys' total order, so it
+/// is the same as a sorted map's.
 pub(crate) struct Agenda<T> {
-    heap: BinaryHeap<Reverse<Entry<T>>>,
+    groups: BTreeMap<[u64; GROUP], Group<T>>,
+    /// The group activations were last added to, outside the map (never also in it): one
+    /// change's activations and the firing that takes one cost no B-tree operation.
+    hot: Option<([u64; GROUP], Group<T>)>,
     live: usize,
+    entries: usize,
+    /// Emptied groups, kept for their buffers: a change's activations then cost no
+    /// reallocation as its group grows.
+    spare: Vec<Group<T>>,
 }
 
-/// A heap entry: the key decides; the id only breaks ties between a dead entry and a live one
-/// with an equal key (an activation removed and made again by the same change).
-#[derive(Clone, Debug, PartialEq, Eq, PartialOrd, Ord)]
+/// One group's entries and the rest of their keys (the words after the group's), all entries'
+/// words in one buffer.
+struct Group<T> {
+    entries: Vec<Entry<T>>,
+    words: Vec<u64>,
+    /// Entries are sorted best last (popped from the end); false once one arrives unsorted.
+    sorted: bool,
+}
+
+impl<T> Default for Group<T> {
+    fn default() -> Self {
+        Group { entries: Vec::new(), words: Vec::new(), sorted: true }
+    }
+}
+
+/// An entry: its key words are `words[start..start + len]` of its group; the id breaks ties
+/// between a dead entry and a live one with an equal key (an activation removed and made again
+/// by the same change).
+#[derive(Clone, Copy, Debug)]
 struct Entry<T> {
-    key: AgendaKey,
+    start: u32,
+    len: u32,
     id: T,
+}
+
+impl<T: Ord + Copy> Group<T> {
+    fn key(&self, e: &Entry<T>) -> &[u64] {
+        &self.words[e.start as usize..(e.start + e.len) as usize]
+    }
+
+    fn push(&mut self, rest: &[u64], id: T) {
+        let start = self.words.len() as u32;
+        self.words.extend_from_slice(rest);
+        self.entries.push(Entry { start, len: rest.len() as u32, id });
+        self.sorted = self.entries.len() == 1;
+    }
+
+    /// Keeps the live entries and their words, in place (entries are in the order of their
+    /// words, so each moves only towards the front); returns how many were dropped.
+    fn retain(&mut self, is_live: &impl Fn(T) -> bool) -> usize {
+        let before = self.entries.len();
+        let (mut kept, mut end) = (0, 0);
+        for i in 0..self.entries.len() {
+            let e = self.entries[i];
+            if is_live(e.id) {
+                let from = e.start as usize;
+                self.words.copy_within(from..from + e.len as usize, end);
+                self.entries[kept] = Entry { start: end as u32, ..e };
+                kept += 1;
+                end += e.len as usize;
+            }
+        }
+        self.entries.truncate(kept);
+        self.words.truncate(end);
+        before - kept
+    }
+
+    /// Sorts the entries best last: by key (ascending is better), then id; their words are
+    /// laid out again in that order.
+    fn sort(&mut self) {
+        let mut entries = std::mem::take(&mut self.entries);
+        entries.sort_unstable_by(|a, b| (self.key(b), b.id).cmp(&(self.key(a), a.id)));
+        let mut words = Vec::with_capacity(self.words.len());
+        for e in &mut entries {
+            let start = words.len() as u32;
+            words.extend_from_slice(self.key(e));
+            e.start = start;
+        }
+        self.words = words;
+        self.entries = entries;
+        self.sorted = true;
+    }
+}
+
+/// The best live entry of `group`, taken off (dead ones on the way dropped), with the agenda's
+/// counts of entries and live ones.
+fn pop_from<T: Ord + Copy>(
+    group: &mut Group<T>,
+    entries: &mut usize,
+    live: &mut usize,
+    is_live: &impl Fn(T) -> bool,
+) -> Option<T> {
+    if !group.sorted {
+        *entries -= group.retain(is_live);
+        group.sort();
+    }
+    while let Some(e) = group.entries.pop() {
+        *entries -= 1;
+        if is_live(e.id) {
+            *live = live.saturating_sub(1);
+            return Some(e.id);
+        }
+    }
+    None
+}
+
+/// Keeps an emptied group's buffers for a later group (a few: they are as large as the largest
+/// groups were).
+fn keep_spare<T>(spare: &mut Vec<Group<T>>, mut group: Group<T>) {
+    if spare.len() < 8 {
+        group.entries.clear();
+        group.words.clear();
+        group.sorted = true;
+        spare.push(group);
+    }
 }
 
 impl<T: Ord + Copy> Default for Agenda<T> {
     fn default() -> Self {
-        Agenda { heap: BinaryHeap::new(), live: 0 }
+        Agenda { groups: BTreeMap::new(), hot: None, live: 0, entries: 0, spare: Vec::new() }
     }
 }
 
@@ -139,58 +257,130 @@ impl<T: Ord + Copy> Agenda<T> {
         self.live
     }
 
-    pub fn insert(&mut self, key: AgendaKey, id: T) {
-        self.heap.push(Reverse(Entry { key, id }));
+    pub fn insert(&mut self, key: &AgendaKey, id: T) {
+        self.insert_words(&key.0, id);
+    }
+
+    /// `insert` of a key's words (from `agenda_key_into`).
+    pub fn insert_words(&mut self, key: &[u64], id: T) {
+        let mut group = [0; GROUP];
+        group.copy_from_slice(&key[..GROUP]);
+        let rest = &key[GROUP..];
         self.live += 1;
+        self.entries += 1;
+        match &mut self.hot {
+            Some((k, g)) if *k == group => return g.push(rest, id),
+            _ => {}
+        }
+        if let Some(g) = self.groups.get_mut(&group) {
+            return g.push(rest, id);
+        }
+        // A new group becomes the hot one; the one it replaces goes into the map.
+        let mut g = self.spare.pop().unwrap_or_default();
+        g.push(rest, id);
+        if let Some((k, old)) = self.hot.replace((group, g)) {
+            if old.entries.is_empty() {
+                keep_spare(&mut self.spare, old);
+            } else {
+                self.groups.insert(k, old);
+            }
+        }
     }
 
     /// Counts one live entry out: the caller no longer reports `id` as live. Compacts when
-    /// dead entries are more than half the heap.
+    /// dead entries are more than half the agenda.
     pub fn remove(&mut self, is_live: impl Fn(T) -> bool) {
         self.live = self.live.saturating_sub(1);
-        if self.heap.len() > 2 * self.live + 64 {
+        if self.entries > 2 * self.live + 64 {
             self.retain(is_live);
         }
     }
 
     /// The first live entry, taken off (`is_live` tells live ids from dead ones).
     pub fn pop(&mut self, is_live: impl Fn(T) -> bool) -> Option<T> {
-        while let Some(Reverse(e)) = self.heap.pop() {
-            if is_live(e.id) {
-                self.live = self.live.saturating_sub(1);
-                return Some(e.id);
+        loop {
+            let hot_first = match (&self.hot, self.groups.first_key_value()) {
+                (None, None) => return None,
+                (Some((k, _)), Some((first, _))) => k < first,
+                (hot, _) => hot.is_some(),
+            };
+            let found = if hot_first {
+                let (_, group) = self.hot.as_mut().expect("hot group");
+                let found = pop_from(group, &mut self.entries, &mut self.live, &is_live);
+                if group.entries.is_empty() {
+                    let (_, group) = self.hot.take().expect("hot group");
+                    keep_spare(&mut self.spare, group);
+                }
+                found
+            } else {
+                let mut first = self.groups.first_entry().expect("a group");
+                let found = pop_from(first.get_mut(), &mut self.entries, &mut self.live, &is_live);
+                if first.get().entries.is_empty() {
+                    keep_spare(&mut self.spare, first.remove());
+                }
+                found
+            };
+            if found.is_some() {
+                return found;
             }
         }
-        None
+    }
+
+    /// Every group, in key order.
+    fn all_groups(&self) -> Vec<(&[u64; GROUP], &Group<T>)> {
+        let mut all: Vec<_> = self.groups.iter().chain(self.hot.iter().map(|(k, g)| (k, g))).collect();
+        all.sort_unstable_by_key(|&(k, _)| *k);
+        all
     }
 
     /// The live entries in order.
     pub fn sorted(&self, is_live: impl Fn(T) -> bool) -> Vec<T> {
-        let mut live: Vec<&Entry<T>> =
-            self.heap.iter().map(|Reverse(e)| e).filter(|e| is_live(e.id)).collect();
-        live.sort_unstable();
-        live.into_iter().map(|e| e.id).collect()
+        let mut out = Vec::new();
+        for (_, group) in self.all_groups() {
+            let mut live: Vec<&Entry<T>> = group.entries.iter().filter(|e| is_live(e.id)).collect();
+            live.sort_unstable_by(|a, b| (group.key(a), a.id).cmp(&(group.key(b), b.id)));
+            out.extend(live.into_iter().map(|e| e.id));
+        }
+        out
     }
 
-    /// Rebuilds the heap from its live entries with new keys.
+    /// Rebuilds the agenda from its live entries with new keys.
     pub fn rekey(&mut self, mut key: impl FnMut(T) -> Option<AgendaKey>) {
-        let old = std::mem::take(&mut self.heap);
+        let old = std::mem::take(&mut self.groups);
+        let hot = self.hot.take();
         self.live = 0;
-        for Reverse(e) in old {
-            if let Some(k) = key(e.id) {
-                self.insert(k, e.id);
+        self.entries = 0;
+        for (_, group) in old.into_iter().chain(hot) {
+            for e in group.entries {
+                if let Some(k) = key(e.id) {
+                    self.insert(&k, e.id);
+                }
             }
         }
     }
 
     fn retain(&mut self, is_live: impl Fn(T) -> bool) {
-        self.heap.retain(|Reverse(e)| is_live(e.id));
-        self.live = self.heap.len();
+        for group in self.groups.values_mut().chain(self.hot.iter_mut().map(|(_, g)| g)) {
+            self.entries -= group.retain(&is_live);
+        }
+        let (kept, emptied) =
+            std::mem::take(&mut self.groups).into_iter().partition(|(_, g)| !g.entries.is_empty());
+        self.groups = kept;
+        for (_, group) in Vec::from_iter(emptied) {
+            keep_spare(&mut self.spare, group);
+        }
+        if self.hot.as_ref().is_some_and(|(_, g)| g.entries.is_empty()) {
+            let (_, group) = self.hot.take().expect("hot group");
+            keep_spare(&mut self.spare, group);
+        }
+        self.live = self.entries;
     }
 
     pub fn clear(&mut self) {
-        self.heap.clear();
+        self.groups.clear();
+        self.hot = None;
         self.live = 0;
+        self.entries = 0;
     }
 }
 
@@ -248,7 +438,7 @@ mod tests {
         let mut agenda: Agenda<u32> = Agenda::default();
         let mut live = std::collections::BTreeSet::new();
         for i in 0..200u32 {
-            agenda.insert(key(Strategy::Depth, u64::from(i % 7), &[u64::from(i)]), i);
+            agenda.insert(&key(Strategy::Depth, u64::from(i % 7), &[u64::from(i)]), i);
             live.insert(i);
         }
         for i in (0..200u32).filter(|i| i % 3 != 0) {

@@ -499,11 +499,16 @@ impl Session {
         let old_slots = if tracing { entry.fact.slots.clone() } else { Vec::new() };
         self.net.stamp += 1;
         let ctx = Ctx { facts: &self.facts, fns: &self.fns };
-        self.net.remove_fact(id, &ctx);
         let views = self.views(template, &slots);
-        self.facts.update(id, slots, views);
-        let ctx = Ctx { facts: &self.facts, fns: &self.fns };
-        self.net.add_fact(id, &ctx);
+        if self.net.modify_in_place(id, &slots, &ctx) {
+            self.facts.update(id, slots, views);
+            self.net.reissue_activations(id, &Ctx { facts: &self.facts, fns: &self.fns });
+        } else {
+            self.net.remove_for_modify(id, &ctx);
+            self.facts.update(id, slots, views);
+            let ctx = Ctx { facts: &self.facts, fns: &self.fns };
+            self.net.add_fact(id, &ctx);
+        }
         if tracing {
             let fact = self.view(id).expect("live");
             self.trace.push(TraceEvent::Modify { fact, old_tag, old_slots, in_firing: self.in_firing });

@@ -25,7 +25,7 @@ use prodc_ir::{
     Value, VarId,
 };
 
-use crate::agenda::{Agenda, Strategy, agenda_key};
+use crate::agenda::{Agenda, Strategy, agenda_key, agenda_key_into};
 use crate::describe::{NetworkDescription, NodeDescription, NodeKind};
 use std::hash::{Hash, Hasher};
 
@@ -139,17 +139,6 @@ pub(crate) struct Loc {
     pub slot: Option<SlotId>,
 }
 
-/// One component of a hash key.
-#[derive(Clone, Debug, PartialEq, Eq, Hash)]
-enum Atom {
-    V(Value),
-    F(FactId),
-}
-
-/// Join keys are up to four values almost always (Manners' `chosen` joins on three): kept
-/// inline, no allocation per bucket.
-type Key = SmallVec<[Atom; 4]>;
-
 /// A join's candidates on the other side, read in place by position: a whole memory (of an
 /// alpha memory or a node), or one bucket (memory, index number, bucket id). Reading in place
 /// (instead of copying the candidates out) is sound because the memory on the other side of a
@@ -173,7 +162,7 @@ enum KeyPart {
 
 struct Index<T: std::hash::Hash + Eq + Clone, S> {
     spec: S,
-    map: Buckets<Key, T>,
+    map: Buckets<T>,
     /// Nodes reading it; an index nobody reads is not maintained.
     refs: u32,
     /// False for an empty spec: every item has the same (empty) key, so the bucket would be the
@@ -214,13 +203,35 @@ fn compare_slot(op: CmpOp, lhs: &Value, rhs: &Value, exact: bool) -> Result<bool
     }
 }
 
-/// One alpha test on a fact: `None` if the fact lacks the slot, else the comparison's outcome.
-fn alpha_test(t: &AlphaTest, fact: &Fact, ctx: &Ctx) -> Option<Result<bool, EvalError>> {
-    let lhs = fact.slot(t.slot)?;
+/// A fact's values as patterns address them: its slots, then its template's views.
+#[derive(Clone, Copy)]
+pub(crate) struct SlotValues<'a> {
+    pub slots: &'a [Value],
+    pub views: &'a [Value],
+}
+
+impl<'a> SlotValues<'a> {
+    pub fn of(fact: &'a Fact) -> SlotValues<'a> {
+        SlotValues { slots: &fact.slots, views: &fact.views }
+    }
+
+    fn get(self, slot: SlotId) -> Option<&'a Value> {
+        let i = slot.index();
+        match self.slots.get(i) {
+            Some(v) => Some(v),
+            None => self.views.get(i - self.slots.len()),
+        }
+    }
+}
+
+/// One alpha test on a fact's values: `None` if the fact lacks the slot, else the comparison's
+/// outcome.
+fn alpha_test(t: &AlphaTest, slots: SlotValues, ctx: &Ctx) -> Option<Result<bool, EvalError>> {
+    let lhs = slots.get(t.slot)?;
     Some(match &t.rhs {
         AlphaRhs::Const(v) => compare_slot(t.op, lhs, v, t.exact),
         AlphaRhs::Intra(e) => {
-            eval::eval(e, &FactEnv { ctx, fact }).and_then(|rhs| compare_slot(t.op, lhs, &rhs, t.exact))
+            eval::eval(e, &FactEnv { ctx, slots }).and_then(|rhs| compare_slot(t.op, lhs, &rhs, t.exact))
         }
     })
 }
@@ -254,6 +265,8 @@ struct BetaTest {
     rhs: Expr,
     /// Equality by identity (an untyped CLIPS slot: `1` is not `1.0`).
     exact: bool,
+    /// A comparison with a variable of the slot's own type: it cannot fail to evaluate.
+    infallible: bool,
 }
 
 struct JoinData {
@@ -287,12 +300,16 @@ struct Token {
     prev_of_fact: u32,
     /// `not` / `exists` / NCC records: how many facts (or subnetwork results) match.
     count: u32,
-    /// While in the memory: the bucket of each of the memory's indices it is in, by index
-    /// number (`NIL` for an index not maintained), so that leaving costs no hashing.
-    buckets: SmallVec<[u32; 2]>,
+    /// While in the memory: the bucket it is in in each of the memory's first two indices
+    /// (`NIL` for an index not maintained), so that leaving costs no hashing. Memories with
+    /// more indices are rare: a token leaves the others by its key.
+    buckets: [u32; BUCKET_IDS],
     /// Set while the token is being deleted: an NCC whose owner is going does not react to the
     /// owner's subnetwork results going with it.
     dying: bool,
+    /// In a parked subtree (see `Network::park`): kept up to date, but invisible (no
+    /// activations, not in the conflict set or the partial matches).
+    parked: bool,
     /// Terminal tokens: the activation's identity (serial, 0 for other tokens), the change that
     /// made it, and whether it is on the agenda (false once fired: refraction).
     serial: u64,
@@ -326,9 +343,9 @@ impl Arena {
     /// A new token, linked first among its parent's children and, for a join token, first
     /// among its fact's tokens.
     fn alloc(&mut self, node: NodeId, parent: u32, facts: Tok, fact: Option<FactId>) -> TokenId {
-        let next_sibling = match parent {
-            NIL => NIL,
-            p => self.toks[p as usize].first_child,
+        let (next_sibling, parked) = match parent {
+            NIL => (NIL, false),
+            p => (self.toks[p as usize].first_child, self.toks[p as usize].parked),
         };
         let next_of_fact = match fact {
             Some(f) => {
@@ -351,8 +368,9 @@ impl Arena {
             next_of_fact,
             prev_of_fact: NIL,
             count: 0,
-            buckets: SmallVec::new(),
+            buckets: [NIL; BUCKET_IDS],
             dying: false,
+            parked,
             serial: 0,
             stamp: 0,
             queued: false,
@@ -486,6 +504,13 @@ struct Node {
     /// Children that receive left activations: all but joins whose alpha memory is empty (left
     /// unlinking).
     children: SortedSet<NodeId>,
+    /// How many NCC nodes have this node as their subnetwork's bottom: only then does a token
+    /// that goes need to tell its children apart.
+    ncc_partners: u32,
+    /// Joins: the slots of their own fact that they and the nodes below read (`reads_below`
+    /// with no tests allowed, and with infallible tests allowed): what decides whether a modify
+    /// can skip rematching and whether the join's tokens can be parked.
+    reads: [Option<u64>; 2],
     share_key: Option<String>,
     refs: u32,
     rule: RuleId,
@@ -596,6 +621,11 @@ pub(crate) struct Network {
     pub errors: Vec<(RuleId, EvalError)>,
     /// Node activations (left and right) so far: what unlinking saves shows here.
     pub visits: u64,
+    /// Parked join tokens (see `Network::park`), by node.
+    parked: Vec<(NodeId, TokenId)>,
+    /// Reused buffers for an activation's time tags and agenda key.
+    tag_buf: Vec<u64>,
+    key_buf: Vec<u64>,
 }
 
 const ROOT: NodeId = NodeId(0);
@@ -607,8 +637,9 @@ struct MatchEnv<'a> {
     locs: &'a [Loc],
 }
 
-impl Env for MatchEnv<'_> {
-    fn var(&self, var: VarId) -> Result<Value, EvalError> {
+impl<'a> MatchEnv<'a> {
+    /// A variable's value, borrowed from its fact's slot.
+    fn var_ref(&self, var: VarId) -> Result<&'a Value, EvalError> {
         let loc = self.locs.get(var.index()).ok_or(EvalError::Unavailable("unlocated variables"))?;
         let fact = match self.tok.get(loc.pos as usize) {
             Some(&f) => f,
@@ -616,7 +647,13 @@ impl Env for MatchEnv<'_> {
         };
         let slot = loc.slot.ok_or(EvalError::Unavailable("values of fact variables"))?;
         let fact = self.ctx.facts.fact(fact).ok_or(EvalError::Unavailable("retracted facts"))?;
-        fact.slot(slot).cloned().ok_or(EvalError::Type("slot out of range"))
+        fact.slot(slot).ok_or(EvalError::Type("slot out of range"))
+    }
+}
+
+impl Env for MatchEnv<'_> {
+    fn var(&self, var: VarId) -> Result<Value, EvalError> {
+        self.var_ref(var).cloned()
     }
     fn outer(&self) -> Option<&dyn Env> {
         Some(self.ctx.fns)
@@ -625,12 +662,12 @@ impl Env for MatchEnv<'_> {
 
 struct FactEnv<'a> {
     ctx: &'a Ctx<'a>,
-    fact: &'a Fact,
+    slots: SlotValues<'a>,
 }
 
 impl Env for FactEnv<'_> {
     fn var(&self, var: VarId) -> Result<Value, EvalError> {
-        self.fact.slot(SlotId(var.0)).cloned().ok_or(EvalError::Type("slot out of range"))
+        self.slots.get(SlotId(var.0)).cloned().ok_or(EvalError::Type("slot out of range"))
     }
     fn outer(&self) -> Option<&dyn Env> {
         Some(self.ctx.fns)
@@ -645,8 +682,12 @@ fn run_beta_tests(j: &JoinData, tok: &[FactId], fact: FactId, ctx: &Ctx) -> Resu
     let env = MatchEnv { ctx, tok, extra: Some(fact), locs: &j.locs };
     for t in &j.tests {
         let Some(lhs) = f.slot(t.slot) else { return Ok(false) };
-        let rhs = eval::eval(&t.rhs, &env)?;
-        if !compare_slot(t.op, lhs, &rhs, t.exact)? {
+        // A variable (`sex != ?s1`) is compared in place: no evaluation, no clone.
+        let pass = match &t.rhs {
+            Expr::Var(v) => compare_slot(t.op, lhs, env.var_ref(*v)?, t.exact)?,
+            rhs => compare_slot(t.op, lhs, &eval::eval(rhs, &env)?, t.exact)?,
+        };
+        if !pass {
             return Ok(false);
         }
     }
@@ -712,52 +753,64 @@ impl<'a> Probe<'a> {
         h.finish()
     }
 
-    fn matches(&self, key: &Key) -> bool {
-        key.len() == self.len()
-            && key.iter().enumerate().all(|(i, k)| match (self.atom(i), k) {
-                (AtomRef::V(a), Atom::V(b)) => a == b,
-                (AtomRef::F(a), Atom::F(b)) => a == *b,
+    /// Whether two keys read in place are equal (a probe against a bucket's first item).
+    fn same(&self, other: &Probe) -> bool {
+        self.len() == other.len()
+            && (0..self.len()).all(|i| match (self.atom(i), other.atom(i)) {
+                (AtomRef::V(a), AtomRef::V(b)) => a == b,
+                (AtomRef::F(a), AtomRef::F(b)) => a == b,
                 _ => false,
             })
     }
+}
 
-    fn to_key(self) -> Key {
-        let mut key = Key::new();
-        for i in 0..self.len() {
-            key.push(match self.atom(i) {
-                AtomRef::V(v) => Atom::V(v.clone()),
-                AtomRef::F(f) => Atom::F(f),
-            });
-        }
-        key
-    }
+/// Whether beta index `spec`'s key of token `rep` equals `probe`.
+fn tok_has_key(probe: &Probe, spec: &[KeyPart], toks: &Arena, facts: &FactStore, rep: TokenId) -> bool {
+    probe.same(&Probe::Tok(spec, &toks.get(rep).facts, facts))
+}
+
+/// Whether alpha index `spec`'s key of fact `rep` equals `probe`.
+fn fact_has_key(probe: &Probe, spec: &[SlotId], facts: &FactStore, rep: FactId) -> bool {
+    facts.fact(rep).is_some_and(|f| probe.same(&Probe::Fact(spec, f)))
 }
 
 /// Records in a token that it is in bucket `b` of index `i`.
-fn set_bucket(buckets: &mut SmallVec<[u32; 2]>, i: usize, b: u32) {
-    if buckets.len() <= i {
-        buckets.resize(i + 1, NIL);
+fn set_bucket(buckets: &mut [u32; BUCKET_IDS], i: usize, b: u32) {
+    if let Some(slot) = buckets.get_mut(i) {
+        *slot = b;
     }
-    buckets[i] = b;
 }
 
-/// Returns the bucket's id (tokens keep it, to leave the bucket without hashing).
-fn index_insert<T: Hash + Eq + Clone>(map: &mut Buckets<Key, T>, probe: Probe, item: T) -> u32 {
-    map.insert(probe.hash(), |k| probe.matches(k), || probe.to_key(), item)
+/// How many bucket ids a token keeps (see `Token::buckets`).
+const BUCKET_IDS: usize = 2;
+
+/// Files token `t` in a beta index under its key (hashed as `hash`); returns the bucket's id
+/// (tokens keep it, to leave the bucket without hashing).
+fn beta_index_insert(
+    idx: &mut Index<TokenId, Vec<KeyPart>>,
+    hash: u64,
+    t: TokenId,
+    toks: &Arena,
+    facts: &FactStore,
+) -> u32 {
+    let Index { spec, map, .. } = idx;
+    let probe = Probe::Tok(spec, &toks.get(t).facts, facts);
+    map.insert(hash, |&rep| tok_has_key(&probe, spec, toks, facts, rep), t)
 }
 
-fn index_remove<T: Hash + Eq + Clone + std::borrow::Borrow<Q>, Q: ?Sized + Hash + Eq>(
-    map: &mut Buckets<Key, T>,
-    probe: Probe,
-    item: &Q,
-) {
-    map.remove(probe.hash(), |k| probe.matches(k), item);
+/// The hashes of fact `fact`'s keys in alpha memory `mem`'s indices (`None` where an index is
+/// not maintained): computed once per insert or remove, for the memory's indices and for its
+/// successors' lookups, which probe their parents' indices with the same key.
+fn alpha_hashes(mem: &AlphaMem, fact: &Fact) -> Hashes {
+    mem.indices.iter().map(|idx| idx.maintained().then(|| Probe::Fact(&idx.spec, fact).hash())).collect()
 }
 
-impl<T: Hash + Eq + Clone, S> Index<T, S> {
-    fn find(&self, probe: Probe) -> Option<u32> {
-        self.map.find(probe.hash(), |k| probe.matches(k))
-    }
+/// Per index of a memory, the hash of one item's key (`None`: not maintained, or not known).
+type Hashes = SmallVec<[Option<u64>; 4]>;
+
+/// The hint for index `i` among `hashes`, else `probe`'s hash computed.
+fn hash_of(hashes: &[Option<u64>], i: usize, probe: &Probe) -> u64 {
+    hashes.get(i).copied().flatten().unwrap_or_else(|| probe.hash())
 }
 
 fn collect_vars(e: &Expr, out: &mut Vec<VarId>) {
@@ -849,6 +902,8 @@ impl Network {
             memory: new_memory(),
             all_children: Vec::new(),
             children: SortedSet::default(),
+            ncc_partners: 0,
+            reads: [None; 2],
             share_key: None,
             refs: 1,
             rule: RuleId(0),
@@ -871,6 +926,9 @@ impl Network {
             activation_log: Vec::new(),
             errors: Vec::new(),
             visits: 0,
+            parked: Vec::new(),
+            tag_buf: Vec::new(),
+            key_buf: Vec::new(),
         };
         net.toks.get_mut(ROOT_TOKEN).mem_pos = 0;
         net.node_mut(ROOT).memory.tokens.push(ROOT_TOKEN);
@@ -895,6 +953,20 @@ impl Network {
     /// Adds a rule's nodes (sharing what exists) and primes the new ones from the current
     /// memories, so a rule added to a running session sees the facts already asserted.
     pub fn add_rule(
+        &mut self,
+        id: RuleId,
+        rule: &Rule,
+        program: &Program,
+        ctx: &Ctx,
+    ) -> Result<RuleNet, String> {
+        self.discard_parked(ctx);
+        let built = self.build_rule(id, rule, program, ctx);
+        // Whatever was built, even on an error part of the way.
+        self.refresh_reads();
+        built
+    }
+
+    fn build_rule(
         &mut self,
         id: RuleId,
         rule: &Rule,
@@ -1069,8 +1141,11 @@ impl Network {
                     continue;
                 }
             }
+            let infallible = matches!(rhs, Expr::Var(v)
+                if rule.vars.get(v.index()).and_then(|d| d.ty) == Some(slot_ty)
+                    && scope[v.index()].is_some_and(|l| l.slot.is_some()));
             let rhs = localize(&rhs, scope, &mut locs, rule)?;
-            tests.push(BetaTest { slot, op, rhs, exact });
+            tests.push(BetaTest { slot, op, rhs, exact, infallible });
         }
         let slot_types: Vec<Type> =
             (0..template.addressable()).filter_map(|i| template.slot_type(SlotId(i as u32))).collect();
@@ -1143,7 +1218,7 @@ impl Network {
         let existing: Vec<FactId> = ctx.facts.of_template(template).collect();
         for f in existing {
             if let Some(fact) = ctx.facts.fact(f)
-                && self.alpha_tests_pass(&mem, fact, ctx)
+                && self.alpha_tests_pass(&mem, SlotValues::of(fact), ctx)
             {
                 mem.facts.insert(f);
                 self.fact_alphas.slot(f).push(id);
@@ -1202,9 +1277,11 @@ impl Network {
             let Some(mem) = self.alphas[a].as_mut() else { continue };
             for idx in &mut mem.indices {
                 if idx.maintained() && idx.map.is_empty() {
+                    let Index { spec, map, .. } = idx;
                     for &f in mem.facts.as_slice() {
                         if let Some(fact) = facts.fact(f) {
-                            index_insert(&mut idx.map, Probe::Fact(&idx.spec, fact), f);
+                            let probe = Probe::Fact(spec, fact);
+                            map.insert(probe.hash(), |&rep| fact_has_key(&probe, spec, facts, rep), f);
                         }
                     }
                 }
@@ -1215,9 +1292,9 @@ impl Network {
             for (i, idx) in node.memory.indices.iter_mut().enumerate() {
                 if idx.maintained() && idx.map.is_empty() {
                     for &t in &node.memory.tokens {
-                        let tok = self.toks.get_mut(t);
-                        let b = index_insert(&mut idx.map, Probe::Tok(&idx.spec, &tok.facts, facts), t);
-                        set_bucket(&mut tok.buckets, i, b);
+                        let hash = Probe::Tok(&idx.spec, &self.toks.get(t).facts, facts).hash();
+                        let b = beta_index_insert(idx, hash, t, &self.toks, facts);
+                        set_bucket(&mut self.toks.get_mut(t).buckets, i, b);
                     }
                 }
             }
@@ -1265,6 +1342,8 @@ impl Network {
             memory: new_memory(),
             all_children: Vec::new(),
             children: SortedSet::default(),
+            ncc_partners: 0,
+            reads: [None; 2],
             share_key: share_key.clone(),
             refs: 1,
             rule,
@@ -1290,6 +1369,7 @@ impl Network {
             let pn = self.node_mut(partner);
             pn.all_children.push(id);
             pn.children.insert(id);
+            pn.ncc_partners += 1;
         }
         if let Some(key) = share_key {
             self.share.insert(key, id);
@@ -1311,7 +1391,7 @@ impl Network {
             }
             let toks = self.node(parent).memory.tokens.as_slice().to_vec();
             for t in toks {
-                self.left_activate(n, t, ctx);
+                self.left_activate(n, t, &[], ctx);
             }
         }
     }
@@ -1364,6 +1444,7 @@ impl Network {
                     if let Some(pn) = self.nodes[partner.0 as usize].as_mut() {
                         pn.all_children.retain(|&c| c != n);
                         pn.children.remove(&n);
+                        pn.ncc_partners -= 1;
                     }
                     if self.nodes[partner.0 as usize].is_some() {
                         self.release_beta_index(*partner, *partner_index);
@@ -1394,6 +1475,7 @@ impl Network {
                 }
             }
         }
+        self.refresh_reads();
     }
 
     /// Empties every memory, then lets the root token flow again (rules without patterns
@@ -1424,6 +1506,7 @@ impl Network {
         }
         // Only the root token is left.
         self.toks = Arena::new();
+        self.parked.clear();
         self.toks.get_mut(ROOT_TOKEN).mem_pos = 0;
         self.node_mut(ROOT).memory.tokens.push(ROOT_TOKEN);
         self.agenda.clear();
@@ -1435,21 +1518,21 @@ impl Network {
         self.relink_right(ROOT, true);
         let children = Nodes::from_slice(&self.node(ROOT).children.0);
         for c in children {
-            self.left_activate(c, ROOT_TOKEN, ctx);
+            self.left_activate(c, ROOT_TOKEN, &[], ctx);
         }
     }
 
     // ---------------------------------------------------------------- alpha side
 
-    fn alpha_tests_pass(&self, mem: &AlphaMem, fact: &Fact, ctx: &Ctx) -> bool {
-        mem.tests.iter().all(|t| matches!(alpha_test(t, fact, ctx), Some(Ok(true))))
+    fn alpha_tests_pass(&self, mem: &AlphaMem, slots: SlotValues, ctx: &Ctx) -> bool {
+        mem.tests.iter().all(|t| matches!(alpha_test(t, slots, ctx), Some(Ok(true))))
     }
 
-    fn alpha_errors(&mut self, a: AlphaId, fact: &Fact, ctx: &Ctx) {
+    fn alpha_errors(&mut self, a: AlphaId, slots: SlotValues, ctx: &Ctx) {
         // Re-run the tests to report the first error (only on the slow path where one failed).
         let mem = self.alpha(a);
         for t in &mem.tests {
-            let Some(result) = alpha_test(t, fact, ctx) else { continue };
+            let Some(result) = alpha_test(t, slots, ctx) else { continue };
             match result {
                 Ok(true) => {}
                 Ok(false) => return,
@@ -1462,24 +1545,39 @@ impl Network {
         }
     }
 
-    pub fn add_fact(&mut self, id: FactId, ctx: &Ctx) {
-        let Some(fact) = ctx.facts.fact(id) else { return };
+    /// The alpha memories `fact` belongs in, and the candidates whose tests it failed (where
+    /// an evaluation error is to be reported).
+    fn alpha_memberships(
+        &self,
+        template: TemplateId,
+        slots: SlotValues,
+        ctx: &Ctx,
+    ) -> (AlphaList, AlphaList) {
         let mut candidates = AlphaList::new();
-        if let Some(d) = self.dispatch.get(&fact.template) {
+        if let Some(d) = self.dispatch.get(&template) {
             candidates.extend_from_slice(&d.unindexed);
             for (slot, by_value) in &d.indexed {
-                if let Some(list) = fact.slot(*slot).and_then(|v| by_value.get(v)) {
+                if let Some(list) = slots.get(*slot).and_then(|v| by_value.get(v)) {
                     candidates.extend_from_slice(list);
                 }
             }
         }
-        let mut mems = AlphaList::new();
+        let (mut mems, mut failed) = (AlphaList::new(), AlphaList::new());
         for a in candidates {
-            if self.alpha_tests_pass(self.alpha(a), fact, ctx) {
+            if self.alpha_tests_pass(self.alpha(a), slots, ctx) {
                 mems.push(a);
             } else {
-                self.alpha_errors(a, fact, ctx);
+                failed.push(a);
             }
+        }
+        (mems, failed)
+    }
+
+    pub fn add_fact(&mut self, id: FactId, ctx: &Ctx) {
+        let Some(fact) = ctx.facts.fact(id) else { return };
+        let (mems, failed) = self.alpha_memberships(fact.template, SlotValues::of(fact), ctx);
+        for a in failed {
+            self.alpha_errors(a, SlotValues::of(fact), ctx);
         }
         // One alpha memory at a time, each one's successors deepest first: a node is right-
         // activated before the fact can reach it from the left, so no match is made twice.
@@ -1490,12 +1588,15 @@ impl Network {
     }
 
     fn alpha_insert(&mut self, a: AlphaId, id: FactId, fact: &Fact, ctx: &Ctx) {
+        let hashes = alpha_hashes(self.alpha(a), fact);
         let mem = self.alpha_mut(a);
         let was_empty = mem.facts.is_empty();
         mem.facts.insert(id);
-        for idx in &mut mem.indices {
-            if idx.maintained() {
-                index_insert(&mut idx.map, Probe::Fact(&idx.spec, fact), id);
+        for (idx, h) in mem.indices.iter_mut().zip(&hashes) {
+            if let Some(h) = *h {
+                let Index { spec, map, .. } = idx;
+                let probe = Probe::Fact(spec, fact);
+                map.insert(h, |&rep| fact_has_key(&probe, spec, ctx.facts, rep), id);
             }
         }
         if was_empty {
@@ -1503,7 +1604,7 @@ impl Network {
         }
         let succ: Nodes = self.alpha(a).linked.0.iter().map(|&(_, n)| n).collect();
         for n in succ {
-            self.right_activate(n, id, fact, ctx);
+            self.right_activate(n, id, fact, &hashes, ctx);
         }
     }
 
@@ -1545,10 +1646,234 @@ impl Network {
         }
     }
 
+    /// Whether modifying fact `id` to `slots` can skip rematching: true when the result is
+    /// exactly what retracting and asserting it would give, because nothing the network keeps
+    /// depends on the slots that change. Then the fact is in the same alpha memories with the
+    /// same index keys, every join that takes it has no tests and no node below reads those
+    /// slots, so the retract would delete tokens that the assert rebuilds the same, and only
+    /// its activations change (new serials, stamp and tags: refraction restarts). Not taken
+    /// when it could show: with `watch activations` (the log's order), logical support (the
+    /// order support goes), a `not` / `exists` or NCC on the way (records that would briefly
+    /// change), or tests below (errors they would report again). On true, the alpha tests'
+    /// errors are recorded as the assert would record them; the caller updates the store, then
+    /// calls [`Network::reissue_activations`].
+    pub fn modify_in_place(&mut self, id: FactId, slots: &[Value], ctx: &Ctx) -> bool {
+        if self.watch_activations || !self.supports.is_empty() {
+            return false;
+        }
+        let Some(old) = ctx.facts.fact(id) else { return false };
+        // Views (parts of multifields) change with their slots: such facts take the usual path.
+        if old.slots.len() != slots.len() || slots.len() > 64 || !old.views.is_empty() {
+            return false;
+        }
+        let new = SlotValues { slots, views: &[] };
+        let changed = old.slots.iter().zip(slots).enumerate().filter(|(_, (a, b))| a != b);
+        let changed: u64 = changed.fold(0, |m, (i, _)| m | 1 << i);
+        let (mems, failed) = self.alpha_memberships(old.template, new, ctx);
+        let current = self.fact_alphas.0.get(id.index() as usize);
+        if current.is_none_or(|c| *c != mems) {
+            return false;
+        }
+        for &a in &mems {
+            let mem = self.alpha(a);
+            let keyed =
+                mem.indices.iter().any(|idx| idx.spec.iter().any(|s| changed & (1 << s.index()) != 0));
+            if keyed {
+                return false;
+            }
+            for i in 0..self.alpha(a).successors.len() {
+                let j = self.alpha(a).successors[i];
+                if !matches!(self.node(j).kind, Kind::Join(_)) {
+                    return false;
+                }
+                if self.node(j).reads[0].is_none_or(|reads| reads & changed != 0) {
+                    return false;
+                }
+            }
+        }
+        for a in failed {
+            self.alpha_errors(a, new, ctx);
+        }
+        true
+    }
+
+    /// Works out every join's `reads` (after the network changed shape).
+    fn refresh_reads(&mut self) {
+        for i in 0..self.nodes.len() {
+            let n = NodeId(i as u32);
+            let Some(node) = &self.nodes[i] else { continue };
+            if !matches!(node.kind, Kind::Join(_)) {
+                continue;
+            }
+            let pos = node.len - 1;
+            let reads = [self.reads_below(n, pos, false), self.reads_below(n, pos, true)];
+            self.node_mut(n).reads = reads;
+        }
+    }
+
+    /// The slots of position `pos` of the tokens that node `n` and the nodes below it read
+    /// (a mask), or `None` if any of them tests anything beyond hashed keys (with
+    /// `infallible_tests`: anything but join tests that cannot fail to evaluate, below `n`; their
+    /// reads of `pos` count too), is a `not` / `exists` over a group or belongs to one, or reads
+    /// a slot past the 64th.
+    fn reads_below(&self, n: NodeId, pos: u32, infallible_tests: bool) -> Option<u64> {
+        let mut reads = 0u64;
+        let mut stack: Nodes = smallvec::smallvec![n];
+        while let Some(d) = stack.pop() {
+            let node = self.node(d);
+            if node.ncc_partners > 0 {
+                return None;
+            }
+            match &node.kind {
+                Kind::Join(j) | Kind::Neg { join: j, .. } => {
+                    if !j.tests.is_empty() && (d == n || !infallible_tests) {
+                        return None;
+                    }
+                    if !j.tests.iter().all(|t| t.infallible) {
+                        return None;
+                    }
+                    for loc in j.locs.iter().filter(|l| l.pos == pos) {
+                        reads |= 1u64.checked_shl(loc.slot?.0)?;
+                    }
+                    if d != n {
+                        let parent = self.node(node.parent?);
+                        for part in &parent.memory.indices[j.left_index].spec {
+                            match *part {
+                                KeyPart::Slot(p, s) if p == pos => {
+                                    reads |= 1u64.checked_shl(s.0)?;
+                                }
+                                KeyPart::Slot(..) => {}
+                                KeyPart::Fact(_) => return None,
+                            }
+                        }
+                    }
+                }
+                Kind::Terminal { .. } | Kind::Never => {}
+                Kind::Root | Kind::Ncc { .. } | Kind::Test { .. } => return None,
+            }
+            stack.extend(node.all_children.iter().copied());
+        }
+        Some(reads)
+    }
+
+    /// After an in-place modify of fact `id` (the store updated): every activation with the
+    /// fact is made again, as the rebuilt terminal tokens would be (new serial, this change's
+    /// stamp, the new time tag, on the agenda even if it had fired). Parked subtrees stay as
+    /// they are.
+    pub fn reissue_activations(&mut self, id: FactId, ctx: &Ctx) {
+        let mut roots: SmallVec<[TokenId; 8]> = SmallVec::new();
+        let mut cur = self.toks.first_of_fact(id);
+        while let Some(t) = cur {
+            if !self.toks.get(t).parked {
+                roots.push(t);
+            }
+            let next = self.toks.get(t).next_of_fact;
+            cur = (next != NIL).then_some(TokenId(next));
+        }
+        for t in roots {
+            self.reissue_below(t, false, ctx);
+        }
+    }
+
+    /// Walks token `t`'s subtree, marking it `parked` (or not), and makes every activation in
+    /// it again (`parked` false: new serial, this change's stamp, current tags, on the agenda)
+    /// or withdraws it (`parked`: off the agenda, its support gone, no serial).
+    fn reissue_below(&mut self, top: TokenId, parked: bool, ctx: &Ctx) {
+        // Pre-order over the child and sibling links, back up by the parent links: no stack.
+        let mut t = top;
+        loop {
+            self.toks.get_mut(t).parked = parked;
+            let node = self.toks.get(t).node;
+            if let Kind::Terminal { rule, salience } = self.node(node).kind {
+                self.drop_activation(rule, t, ctx.facts);
+                if parked {
+                    self.toks.get_mut(t).serial = 0;
+                } else {
+                    self.queue(t, rule, salience, ctx.facts);
+                }
+            }
+            let tok = self.toks.get(t);
+            if tok.first_child != NIL {
+                t = TokenId(tok.first_child);
+                continue;
+            }
+            // The next sibling of the nearest token on the way up that has one.
+            loop {
+                if t == top {
+                    return;
+                }
+                let tok = self.toks.get(t);
+                if tok.next_sibling != NIL {
+                    t = TokenId(tok.next_sibling);
+                    break;
+                }
+                t = TokenId(tok.parent);
+            }
+        }
+    }
+
+    /// Whether the tokens of join `j` may be parked when their fact leaves `j`'s alpha memory
+    /// in a modify, instead of being deleted with their subtrees: `j` joins from the root (one
+    /// parent token, never deleted) with no key and no tests, and nothing below reads the
+    /// fact's slots or tests anything that could fail to evaluate, so the subtree depends on
+    /// the fact's identity only and is exactly what asserting the fact into the memory again
+    /// would rebuild. Not with `watch activations` (the log's order) or logical support (the
+    /// order support goes).
+    ///
+    /// Miss Manners' `context` is this: each state change deleted and rebuilt all of
+    /// `find_seating`'s partial matches.
+    fn parkable(&self, j: NodeId) -> bool {
+        let node = self.node(j);
+        !self.watch_activations
+            && self.supports.is_empty()
+            && node.parent == Some(ROOT)
+            && matches!(&node.kind, Kind::Join(jd) if jd.tests.is_empty())
+            && node.reads[1] == Some(0)
+    }
+
+    /// Parks join token `t` (its fact is leaving the join's alpha memory in a modify): the
+    /// subtree stays, maintained as facts come and go like any other, but its activations are
+    /// withdrawn and none are made in it until the fact comes back (`unpark`) or goes.
+    fn park(&mut self, n: NodeId, t: TokenId, ctx: &Ctx) {
+        self.reissue_below(t, true, ctx);
+        self.parked.push((n, t));
+    }
+
+    /// Join `n`'s parked token of fact `f`, taken off the parked list.
+    fn take_parked(&mut self, n: NodeId, f: FactId) -> Option<TokenId> {
+        let toks = &self.toks;
+        let i = self.parked.iter().position(|&(m, t)| {
+            let tok = toks.get(t);
+            m == n && tok.parked && tok.node == n && tok.facts.last() == Some(&f)
+        })?;
+        Some(self.parked.swap_remove(i).1)
+    }
+
+    /// Deletes every parked subtree (before the network changes shape: a rule added below a
+    /// parked token would be primed under it, maybe with tests that can fail).
+    fn discard_parked(&mut self, ctx: &Ctx) {
+        while let Some((n, t)) = self.parked.pop() {
+            let tok = self.toks.get(t);
+            if tok.parked && tok.node == n && tok.mem_pos != NIL {
+                self.delete_token(t, ctx);
+            }
+        }
+    }
+
     pub fn remove_fact(&mut self, id: FactId, ctx: &Ctx) {
+        self.remove_fact_as(id, ctx, false);
+    }
+
+    /// The retract half of a modify: tokens of joins that allow it are parked, not deleted.
+    pub fn remove_for_modify(&mut self, id: FactId, ctx: &Ctx) {
+        self.remove_fact_as(id, ctx, true);
+    }
+
+    fn remove_fact_as(&mut self, id: FactId, ctx: &Ctx, modifying: bool) {
         let Some(fact) = ctx.facts.fact(id) else { return };
         let mems = self.fact_alphas.take(id);
         for a in mems {
+            let hashes = alpha_hashes(self.alpha(a), fact);
             // Shallowest first, the fact still in the memory: a join's tokens ending with the
             // fact go (with their subtrees) before deeper nodes are told, and a `not` / `exists`
             // below counts the fact until its turn. The set is walked with a cursor, not
@@ -1557,13 +1882,15 @@ impl Network {
             let mut cursor: Option<(Reverse<u32>, NodeId)> = None;
             while let Some(next) = self.alpha(a).linked.last_below(cursor) {
                 cursor = Some(next);
-                self.right_remove(next.1, id, fact, ctx);
+                self.right_remove(next.1, id, fact, &hashes, modifying, ctx);
             }
             let mem = self.alpha_mut(a);
             mem.facts.remove(&id);
-            for idx in &mut mem.indices {
-                if idx.maintained() {
-                    index_remove(&mut idx.map, Probe::Fact(&idx.spec, fact), &id);
+            for (idx, h) in mem.indices.iter_mut().zip(&hashes) {
+                if let Some(h) = *h {
+                    let Index { spec, map, .. } = idx;
+                    let probe = Probe::Fact(spec, fact);
+                    map.remove(h, |&rep| fact_has_key(&probe, spec, ctx.facts, rep), &id);
                 }
             }
             if mem.facts.is_empty() {
@@ -1571,9 +1898,16 @@ impl Network {
             }
         }
         // Tokens a join made with the fact while unlinked from its memory's list (none are
-        // expected; the fact is out of every memory now, so nothing makes new ones).
-        while let Some(t) = self.toks.first_of_fact(id) {
-            self.delete_token(t, ctx);
+        // expected; the fact is out of every memory now, so nothing makes new ones), and on a
+        // retract, its parked tokens.
+        if !modifying {
+            while let Some(t) = self.toks.first_of_fact(id) {
+                self.delete_token(t, ctx);
+            }
+        } else {
+            while let Some(t) = self.fact_token_at(id, None) {
+                self.delete_token(t, ctx);
+            }
         }
     }
 
@@ -1606,8 +1940,9 @@ impl Network {
         }
     }
 
-    /// The tokens of `n`'s parent that share `fact`'s join key.
-    fn left_bucket(&self, n: NodeId, fact: &Fact) -> Candidates<NodeId> {
+    /// The tokens of `n`'s parent that share `fact`'s join key (`hashes`: the fact's keys'
+    /// hashes in the alpha memory's indices, if known).
+    fn left_bucket(&self, n: NodeId, fact: &Fact, hashes: &[Option<u64>], ctx: &Ctx) -> Candidates<NodeId> {
         let node = self.node(n);
         let Some(j) = self.join_data(n) else { return Candidates::None };
         let parent_id = node.parent.expect("join has a parent");
@@ -1616,14 +1951,23 @@ impl Network {
             return Candidates::Whole(parent_id);
         }
         let right_spec = &self.alpha(j.alpha).indices[j.right_index].spec;
-        match left.find(Probe::Fact(right_spec, fact)) {
+        let probe = Probe::Fact(right_spec, fact);
+        let hash = hash_of(hashes, j.right_index, &probe);
+        match left.map.find(hash, |&rep| tok_has_key(&probe, &left.spec, &self.toks, ctx.facts, rep)) {
             Some(b) => Candidates::Bucket(parent_id, j.left_index, b),
             None => Candidates::None,
         }
     }
 
-    /// The facts of `n`'s alpha memory that share `tok`'s join key.
-    fn right_bucket(&self, n: NodeId, tok: &[FactId], ctx: &Ctx) -> Candidates<AlphaId> {
+    /// The facts of `n`'s alpha memory that share `tok`'s join key (`hashes`: the token's keys'
+    /// hashes in its memory's indices, if known).
+    fn right_bucket(
+        &self,
+        n: NodeId,
+        tok: &[FactId],
+        hashes: &[Option<u64>],
+        ctx: &Ctx,
+    ) -> Candidates<AlphaId> {
         let node = self.node(n);
         let Some(j) = self.join_data(n) else { return Candidates::None };
         let parent = self.node(node.parent.expect("join has a parent"));
@@ -1631,7 +1975,9 @@ impl Network {
         if !right.keyed {
             return Candidates::Whole(j.alpha);
         }
-        match right.find(Probe::Tok(&parent.memory.indices[j.left_index].spec, tok, ctx.facts)) {
+        let probe = Probe::Tok(&parent.memory.indices[j.left_index].spec, tok, ctx.facts);
+        let hash = hash_of(hashes, j.left_index, &probe);
+        match right.map.find(hash, |&rep| fact_has_key(&probe, &right.spec, ctx.facts, rep)) {
             Some(b) => Candidates::Bucket(j.alpha, j.right_index, b),
             None => Candidates::None,
         }
@@ -1654,9 +2000,20 @@ impl Network {
         }
     }
 
-    fn right_activate(&mut self, n: NodeId, id: FactId, fact: &Fact, ctx: &Ctx) {
+    fn right_activate(&mut self, n: NodeId, id: FactId, fact: &Fact, hashes: &[Option<u64>], ctx: &Ctx) {
         self.visits += 1;
-        let toks = self.left_bucket(n, fact);
+        // The fact is back in the memory it left in a modify: its parked token is what the
+        // join would make again (it joins the root token alone, with no key or test).
+        if !self.parked.is_empty()
+            && let Some(t) = self.take_parked(n, id)
+        {
+            if self.parkable(n) {
+                self.reissue_below(t, false, ctx);
+                return;
+            }
+            self.delete_token(t, ctx);
+        }
+        let toks = self.left_bucket(n, fact, hashes, ctx);
         let is_join = matches!(self.node(n).kind, Kind::Join(_));
         let mut i = 0;
         while let Some(t) = self.tok_at(&toks, i) {
@@ -1674,15 +2031,29 @@ impl Network {
         }
     }
 
-    fn right_remove(&mut self, n: NodeId, id: FactId, fact: &Fact, ctx: &Ctx) {
+    #[allow(clippy::too_many_arguments)]
+    fn right_remove(
+        &mut self,
+        n: NodeId,
+        id: FactId,
+        fact: &Fact,
+        hashes: &[Option<u64>],
+        modifying: bool,
+        ctx: &Ctx,
+    ) {
         if matches!(self.node(n).kind, Kind::Join(_)) {
             // The fact's own tokens at this join, each with its subtree: no token recomputed.
-            while let Some(t) = self.fact_token_at(id, n) {
+            if modifying && self.parkable(n) {
+                while let Some(t) = self.fact_token_at(id, Some(n)) {
+                    self.park(n, t, ctx);
+                }
+            }
+            while let Some(t) = self.fact_token_at(id, Some(n)) {
                 self.delete_token(t, ctx);
             }
             return;
         }
-        let toks = self.left_bucket(n, fact);
+        let toks = self.left_bucket(n, fact, hashes, ctx);
         let mut i = 0;
         while let Some(t) = self.tok_at(&toks, i) {
             i += 1;
@@ -1695,12 +2066,15 @@ impl Network {
         }
     }
 
-    /// The first token of join `n` that ends with fact `f`.
-    fn fact_token_at(&self, f: FactId, n: NodeId) -> Option<TokenId> {
+    /// The first token of join `n` (of any join with `None`) that ends with fact `f`, other
+    /// than the fact's parked tokens (a parked subtree's own tokens of `f` are found: they go
+    /// as any other).
+    fn fact_token_at(&self, f: FactId, n: Option<NodeId>) -> Option<TokenId> {
         let mut cur = self.toks.first_of_fact(f);
         while let Some(t) = cur {
             let tok = self.toks.get(t);
-            if tok.node == n {
+            let parked_here = tok.parked && tok.parent == ROOT_TOKEN.0;
+            if n.is_none_or(|n| tok.node == n) && !parked_here {
                 return Some(t);
             }
             cur = (tok.next_of_fact != NIL).then_some(TokenId(tok.next_of_fact));
@@ -1741,7 +2115,8 @@ impl Network {
         }
     }
 
-    fn left_activate(&mut self, n: NodeId, t: TokenId, ctx: &Ctx) {
+    /// `hashes`: token `t`'s keys' hashes in its memory's indices, where known.
+    fn left_activate(&mut self, n: NodeId, t: TokenId, hashes: &[Option<u64>], ctx: &Ctx) {
         self.visits += 1;
         enum Step {
             Nothing,
@@ -1765,7 +2140,10 @@ impl Network {
                 let partner_mem = &self.node(*partner).memory;
                 let pm = &partner_mem.indices[*partner_index];
                 let count = if pm.keyed {
-                    pm.find(Probe::Tok(&pm.spec, &tok.facts, ctx.facts)).map_or(0, |b| pm.map.bucket(b).len())
+                    let probe = Probe::Tok(&pm.spec, &tok.facts, ctx.facts);
+                    pm.map
+                        .find(probe.hash(), |&rep| tok_has_key(&probe, &pm.spec, &self.toks, ctx.facts, rep))
+                        .map_or(0, |b| pm.map.bucket(b).len())
                 } else {
                     partner_mem.tokens.len()
                 };
@@ -1779,7 +2157,7 @@ impl Network {
         match step {
             Step::Nothing => {}
             Step::Join => {
-                let facts = self.right_bucket(n, &self.toks.get(t).facts, ctx);
+                let facts = self.right_bucket(n, &self.toks.get(t).facts, hashes, ctx);
                 let mut i = 0;
                 while let Some(f) = self.fact_at(&facts, i) {
                     i += 1;
@@ -1791,7 +2169,7 @@ impl Network {
             }
             Step::Neg(exists) => {
                 let mut count = 0;
-                let facts = self.right_bucket(n, &self.toks.get(t).facts, ctx);
+                let facts = self.right_bucket(n, &self.toks.get(t).facts, hashes, ctx);
                 let mut i = 0;
                 while let Some(f) = self.fact_at(&facts, i) {
                     i += 1;
@@ -1891,18 +2269,25 @@ impl Network {
     /// Puts token `t` (of node `n`) into `n`'s memory and indices and passes it to the children.
     fn insert_mem(&mut self, n: NodeId, t: TokenId, ctx: &Ctx) {
         let node = self.nodes[n.0 as usize].as_mut().expect("live node id");
-        let tok = self.toks.get_mut(t);
-        if tok.mem_pos != NIL {
+        if self.toks.get(t).mem_pos != NIL {
             return;
         }
-        tok.mem_pos = node.memory.tokens.len() as u32;
+        self.toks.get_mut(t).mem_pos = node.memory.tokens.len() as u32;
         node.memory.tokens.push(t);
+        // Each key hashed once: for the index, and for the children's lookups by it.
+        let mut hashes = Hashes::new();
+        let mut buckets = [NIL; BUCKET_IDS];
         for (i, idx) in node.memory.indices.iter_mut().enumerate() {
             if idx.maintained() {
-                let b = index_insert(&mut idx.map, Probe::Tok(&idx.spec, &tok.facts, ctx.facts), t);
-                set_bucket(&mut tok.buckets, i, b);
+                let hash = Probe::Tok(&idx.spec, &self.toks.get(t).facts, ctx.facts).hash();
+                let b = beta_index_insert(idx, hash, t, &self.toks, ctx.facts);
+                set_bucket(&mut buckets, i, b);
+                hashes.push(Some(hash));
+            } else {
+                hashes.push(None);
             }
         }
+        self.toks.get_mut(t).buckets = buckets;
         let became_nonempty = node.memory.tokens.len() == 1;
         let children = Nodes::from_slice(&node.children.0);
         if became_nonempty {
@@ -1913,7 +2298,7 @@ impl Network {
             if self.is_partner_of(c, n) {
                 self.ncc_partner_added(c, t, ctx);
             } else {
-                self.left_activate(c, t, ctx);
+                self.left_activate(c, t, &hashes, ctx);
             }
         }
     }
@@ -1936,17 +2321,28 @@ impl Network {
         let was_dying = std::mem::replace(&mut tok.dying, true);
         let tok = self.toks.get(t);
         for (i, idx) in node.memory.indices.iter_mut().enumerate() {
-            if idx.maintained()
-                && let Some(&b) = tok.buckets.get(i)
-                && b != NIL
-            {
-                idx.map.remove_from(b, &t);
+            if !idx.maintained() {
+                continue;
+            }
+            match tok.buckets.get(i) {
+                Some(&NIL) => {}
+                Some(&b) => idx.map.remove_from(b, &t),
+                None => {
+                    let Index { spec, map, .. } = idx;
+                    let probe = Probe::Tok(spec, &tok.facts, ctx.facts);
+                    map.remove(
+                        probe.hash(),
+                        |&rep| tok_has_key(&probe, spec, &self.toks, ctx.facts, rep),
+                        &t,
+                    );
+                }
             }
         }
         let now_empty = node.memory.tokens.is_empty();
+        let partners = if node.ncc_partners > 0 { node.children.0.len() } else { 0 };
         // By index, newest first: links change only when an alpha memory does, never while a
         // token goes.
-        for i in (0..node.children.0.len()).rev() {
+        for i in (0..partners).rev() {
             let Some(&c) = self.node(n).children.0.get(i) else { continue };
             if self.is_partner_of(c, n) {
                 self.ncc_partner_removed(c, t, ctx);
@@ -2008,29 +2404,41 @@ impl Network {
 
     // ---------------------------------------------------------------- agenda
 
-    fn activate(&mut self, n: NodeId, t: TokenId, ctx: &Ctx) {
-        let Kind::Terminal { rule, salience } = self.node(n).kind else { return };
-        let facts = Tok::from_slice(&self.toks.get(t).facts);
-        let tags: ActTags = facts.iter().map(|&f| ctx.facts.tag(f)).collect();
-        let key = agenda_key(self.strategy, salience, rule, self.stamp, &tags);
+    /// Puts terminal token `t` on the agenda as a new activation (a new serial, this change's
+    /// stamp); leaves the tags in `tag_buf`.
+    fn queue(&mut self, t: TokenId, rule: RuleId, salience: i32, facts: &FactStore) {
+        self.tag_buf.clear();
+        self.tag_buf.extend(self.toks.get(t).facts.iter().map(|&f| facts.tag(f)));
+        agenda_key_into(self.strategy, salience, rule, self.stamp, &self.tag_buf, &mut self.key_buf);
         self.next_serial += 1;
-        if self.watch_activations {
-            self.activation_log.push(ActivationChange {
-                added: true,
-                rule,
-                facts: facts.to_vec(),
-                tags: tags.to_vec(),
-            });
-        }
-        let a = self.toks.alloc(n, t.0, facts, None);
-        let memory = &mut self.nodes[n.0 as usize].as_mut().expect("live node id").memory;
-        let tok = self.toks.get_mut(a);
+        let tok = self.toks.get_mut(t);
         tok.serial = self.next_serial;
         tok.stamp = self.stamp;
         tok.queued = true;
-        tok.mem_pos = memory.tokens.len() as u32;
+        self.agenda.insert_words(&self.key_buf, (t, self.next_serial));
+    }
+
+    fn activate(&mut self, n: NodeId, t: TokenId, ctx: &Ctx) {
+        let Kind::Terminal { rule, salience } = self.node(n).kind else { return };
+        let facts = Tok::from_slice(&self.toks.get(t).facts);
+        let a = self.toks.alloc(n, t.0, facts, None);
+        let memory = &mut self.nodes[n.0 as usize].as_mut().expect("live node id").memory;
+        self.toks.get_mut(a).mem_pos = memory.tokens.len() as u32;
         memory.tokens.push(a);
-        self.agenda.insert(key, (a, self.next_serial));
+        // A match in a parked subtree: its activation is made when the subtree comes back.
+        if self.toks.get(a).parked {
+            return;
+        }
+        self.queue(a, rule, salience, ctx.facts);
+        if self.watch_activations {
+            let facts = self.toks.get(a).facts.to_vec();
+            self.activation_log.push(ActivationChange {
+                added: true,
+                rule,
+                facts,
+                tags: self.tag_buf.clone(),
+            });
+        }
     }
 
     /// The activation of terminal token `t` leaves the agenda (if still on it) and stops
@@ -2051,7 +2459,9 @@ impl Network {
                 });
             }
         }
-        if let Some(facts) = self.supports.remove(&serial) {
+        if !self.supports.is_empty()
+            && let Some(facts) = self.supports.remove(&serial)
+        {
             self.lost_support.extend(facts);
         }
     }
@@ -2132,7 +2542,7 @@ impl Network {
                     .tokens
                     .iter()
                     .map(|&t| self.toks.get(t))
-                    .filter(|tok| keep(tok))
+                    .filter(|tok| !tok.parked && keep(tok))
                     .map(|tok| tok.facts.clone())
                     .collect()
             })

@@ -117,7 +117,10 @@ pub fn lower(forms: &[&Form], implied: &[String], symbols: Symbols) -> Lowered {
             FormKind::Unsupported { .. } | FormKind::Command(_) => {}
         }
     }
-    let Lowerer { program, mut info, diagnostics, .. } = l;
+    let Lowerer { program, mut info, mut diagnostics, .. } = l;
+    // A rule split at `or` is lowered once per alternative: report each problem once.
+    let mut seen = std::collections::HashSet::new();
+    diagnostics.retain(|d| seen.insert((d.code, d.span().start, d.span().end, d.message.clone())));
     info.ordered.resize(program.templates.len(), false);
     Lowered { program, info, diagnostics }
 }
@@ -168,6 +171,14 @@ impl Vars {
         self.hidden += 1;
         let name = format!("<t{}>", self.hidden);
         self.id(&name, ty, span)
+    }
+
+    /// Forgets the variables from the `n`th on (a lowering attempt given up).
+    fn truncate(&mut self, n: usize) {
+        self.defs.truncate(n);
+        self.bound.truncate(n);
+        self.by_name.retain(|_, v| v.index() < n);
+        self.fact_templates.retain(|v, _| v.index() < n);
     }
 
     fn is_bound(&self, v: VarId) -> bool {
@@ -1252,6 +1263,7 @@ impl Lowerer {
         let pure = pre.is_empty() && vars.defs.len() == n_vars && self.diagnostics.len() == diags;
         self.diagnostics.truncate(diags);
         if !pure {
+            vars.truncate(n_vars);
             vars.bound = bound;
             return None;
         }

@@ -57,6 +57,20 @@ pub fn parse(file: FileId, source: &str, kind: FileKind) -> Parsed {
     Parsed { forms, diagnostics }
 }
 
+/// Parses a CLIPS file and lowers its constructs: every diagnostic `prodc check` reports,
+/// sorted by position (syntax, unsupported constructs, and what lowering finds: unbound
+/// variables, unknown slots and functions, features not supported yet).
+pub fn check(file: FileId, source: &str, kind: FileKind) -> Vec<Diagnostic> {
+    let parsed = parse(file, source, kind);
+    let mut diagnostics = parsed.diagnostics;
+    if !diagnostics.iter().any(Diagnostic::is_error) {
+        let forms: Vec<&Form> = parsed.forms.iter().collect();
+        diagnostics.extend(lower(&forms, &[], prodc_ir::Symbols::default()).diagnostics);
+    }
+    diagnostics.sort_by_key(|d| (d.span().file, d.span().start, d.code));
+    diagnostics
+}
+
 fn unsupported_why(keyword: &str) -> &'static str {
     match keyword {
         "defgeneric" | "defmethod" => "generic functions are not supported",
