@@ -56,6 +56,9 @@ pub struct Shell {
     exited: bool,
     /// Where relative paths in `load` and `load-facts` start.
     dir: PathBuf,
+    /// Write the output to stdout as it comes (after each command, and during long runs),
+    /// instead of keeping it in `out`.
+    pub stream: bool,
     gensym_and_symbols: Symbols,
 }
 
@@ -117,7 +120,19 @@ impl Shell {
             failed: false,
             exited: false,
             dir,
+            stream: false,
             gensym_and_symbols: Symbols::default(),
+        }
+    }
+
+    /// With `stream`, hands the output so far to stdout.
+    fn flush_out(&mut self) {
+        if self.stream && !self.out.is_empty() {
+            use std::io::Write as _;
+            let mut stdout = std::io::stdout().lock();
+            let _ = stdout.write_all(self.out.as_bytes());
+            let _ = stdout.flush();
+            self.out.clear();
         }
     }
 
@@ -160,6 +175,7 @@ impl Shell {
                 FormKind::Command(call) => {
                     let call = call.clone();
                     self.command(&call);
+                    self.flush_out();
                 }
                 FormKind::Unsupported { .. } => {}
                 _ => self.define(form),
@@ -545,6 +561,9 @@ impl Shell {
             }
             if outcome.reason == StopReason::Halt {
                 break;
+            }
+            if self.out.len() > 1 << 16 {
+                self.flush_out();
             }
         }
         if watch.statistics {

@@ -347,6 +347,7 @@ fn clips_finish(shell: clips_run::Shell) -> Result<(), Failure> {
 /// `prodc batch FILE.bat`: paths inside are relative to the working directory, as in CLIPS.
 fn clips_batch(path: &std::path::Path) -> Result<(), Failure> {
     let mut shell = clips_run::Shell::new(PathBuf::new());
+    shell.stream = true;
     shell.batch(path);
     clips_finish(shell)
 }
@@ -354,6 +355,7 @@ fn clips_batch(path: &std::path::Path) -> Result<(), Failure> {
 /// `prodc run FILE.clp`: load, reset, run.
 fn clips_program(path: &std::path::Path, watch_rules: bool) -> Result<(), Failure> {
     let mut shell = clips_run::Shell::new(PathBuf::new());
+    shell.stream = true;
     shell.run_program(path, watch_rules);
     clips_finish(shell)
 }
