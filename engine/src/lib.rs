@@ -149,12 +149,20 @@ type FactVars = smallvec::SmallVec<[Option<FactId>; 8]>;
 struct Frame {
     values: VarValues,
     fact_vars: FactVars,
+    /// The time tags of the facts in `fact_vars` when the firing started.
+    tags: smallvec::SmallVec<[u64; 8]>,
     fns: Rc<Functions>,
 }
 
 impl Env for Frame {
     fn var(&self, var: VarId) -> Result<Value, EvalError> {
-        self.values.get(var.index()).cloned().flatten().ok_or(EvalError::Unavailable("unbound variables"))
+        if let Some(Some(v)) = self.values.get(var.index()) {
+            return Ok(v.clone());
+        }
+        match self.fact_vars.get(var.index()).copied().flatten() {
+            Some(id) => Ok(Value::Fact(id.to_bits(), self.tags.get(var.index()).copied().unwrap_or(0))),
+            None => Err(EvalError::Unavailable("unbound variables")),
+        }
     }
     fn outer(&self) -> Option<&dyn Env> {
         Some(&*self.fns)
@@ -657,6 +665,7 @@ impl Session {
         let mut frame = Frame {
             values: smallvec::smallvec![None; vars.len()],
             fact_vars: smallvec::smallvec![None; vars.len()],
+            tags: Default::default(),
             fns: self.fns.clone(),
         };
         let mut firing = Firing { rule, token: TokenId::NONE, serial: 0, halted: false, depth: 0 };
@@ -817,7 +826,8 @@ impl Session {
             self.trace.push(TraceEvent::Fire { cycle: self.fired, rule: rule.name.clone(), facts });
         }
         self.in_firing = true;
-        let mut frame = Frame { values, fact_vars, fns: self.fns.clone() };
+        let tags = fact_vars.iter().map(|f| f.map_or(0, |f| self.facts.tag(f))).collect();
+        let mut frame = Frame { values, fact_vars, tags, fns: self.fns.clone() };
         let mut firing = Firing { rule: rule.clone(), token, serial, halted: false, depth: 0 };
         self.exec(&rule.actions, &mut frame, &mut firing, host)?;
         Ok(firing.halted)
@@ -850,33 +860,40 @@ impl Session {
     ) -> Result<Flow, EngineError> {
         let eval = |e: &Expr, frame: &Frame| eval::eval(e, frame);
         match action {
-            Action::Insert { template, slots, logical } => {
+            Action::Insert { template, slots, logical, result } => {
                 let values = self.slot_values(*template, slots, frame).map_err(|e| firing.slot_err(e))?;
-                if *logical {
-                    // Support that is already gone (the RHS retracted one of its facts)
-                    // supports nothing.
-                    if self.net.activation_alive(firing.token, firing.serial) {
-                        self.assert_fact(*template, values, Some(firing.serial));
+                let stamp = self.net.stamp;
+                // Support that is already gone (the RHS retracted one of its facts) supports
+                // nothing.
+                let id = match *logical {
+                    true if !self.net.activation_alive(firing.token, firing.serial) => None,
+                    true => Some(self.assert_fact(*template, values, Some(firing.serial))),
+                    false => Some(self.assert_fact(*template, values, None)),
+                };
+                if let Some(var) = result {
+                    // A new fact moves the stamp; an equal fact that existed does not.
+                    let address = id.filter(|_| self.net.stamp != stamp).map(|id| self.fact_address(id));
+                    let value = address.unwrap_or_else(|| Value::Symbol(self.program.symbols.truth(false)));
+                    if let Some(slot) = frame.values.get_mut(var.index()) {
+                        *slot = Some(value);
                     }
-                } else {
-                    self.assert_fact(*template, values, None);
                 }
             }
             Action::Modify { fact, slots } => {
-                let id = self.fact_var(&frame.fact_vars, *fact, &firing.rule)?;
+                let id = self.fact_var(frame, *fact, &firing.rule)?;
                 let changes = self.changes(slots, frame).map_err(|e| firing.eval_err(e))?;
                 let new = self.changed_slots(id, &changes).map_err(|e| firing.action_err(e.to_string()))?;
                 self.modify_fact(id, new);
             }
             Action::Duplicate { fact, slots } => {
-                let id = self.fact_var(&frame.fact_vars, *fact, &firing.rule)?;
+                let id = self.fact_var(frame, *fact, &firing.rule)?;
                 let changes = self.changes(slots, frame).map_err(|e| firing.eval_err(e))?;
                 let new = self.changed_slots(id, &changes).map_err(|e| firing.action_err(e.to_string()))?;
                 let template = self.facts.fact(id).map(|f| f.template).expect("checked live");
                 self.assert_fact(template, new, None);
             }
             Action::Retract { fact } => {
-                let id = self.fact_var(&frame.fact_vars, *fact, &firing.rule)?;
+                let id = self.fact_var(frame, *fact, &firing.rule)?;
                 self.retract_fact(id);
             }
             Action::Rewrite { template, slots } => {
@@ -1031,7 +1048,8 @@ impl Session {
         for (i, v) in args.into_iter().enumerate() {
             values[i] = Some(v);
         }
-        let mut frame = Frame { values, fact_vars: FactVars::new(), fns: self.fns.clone() };
+        let mut frame =
+            Frame { values, fact_vars: FactVars::new(), tags: Default::default(), fns: self.fns.clone() };
         firing.depth += 1;
         let flow = self.exec(&proc.body, &mut frame, firing, host);
         firing.depth -= 1;
@@ -1046,8 +1064,18 @@ impl Session {
         exprs.iter().map(|e| eval::eval(e, frame)).collect()
     }
 
-    fn fact_var(&self, fact_vars: &[Option<FactId>], var: VarId, rule: &Rule) -> Result<FactId, EngineError> {
-        let id = fact_vars.get(var.index()).copied().flatten().ok_or_else(|| EngineError::Action {
+    fn fact_address(&self, id: FactId) -> Value {
+        Value::Fact(id.to_bits(), self.facts.tag(id))
+    }
+
+    /// The fact a variable names: bound by a pattern (`?f <- ...`), or holding a fact address.
+    fn fact_var(&self, frame: &Frame, var: VarId, rule: &Rule) -> Result<FactId, EngineError> {
+        let bound = frame.fact_vars.get(var.index()).copied().flatten();
+        let held = match frame.values.get(var.index()) {
+            Some(Some(Value::Fact(bits, _))) => Some(FactId::from_bits(*bits)),
+            _ => None,
+        };
+        let id = bound.or(held).ok_or_else(|| EngineError::Action {
             rule: rule.name.clone(),
             message: format!("variable #{} is not a fact variable", var.0),
         })?;

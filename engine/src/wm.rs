@@ -25,6 +25,13 @@ impl FactId {
     pub fn generation(self) -> u32 {
         self.generation
     }
+    /// The id as one number (for `Value::Fact`), and back.
+    pub fn to_bits(self) -> u64 {
+        (self.index as u64) << 32 | self.generation as u64
+    }
+    pub fn from_bits(bits: u64) -> FactId {
+        FactId { index: (bits >> 32) as u32, generation: bits as u32 }
+    }
 }
 
 /// A fact of the working memory.

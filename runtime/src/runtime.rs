@@ -1016,7 +1016,7 @@ impl Runtime {
                 Step::Effect(Effect::Print(text))
             }
             Action::Rewrite { template, slots: s } => Step::Rewrite(*template, slots(s)?),
-            Action::Insert { template, slots: s, logical: false } => Step::Insert(*template, slots(s)?),
+            Action::Insert { template, slots: s, logical: false, .. } => Step::Insert(*template, slots(s)?),
             Action::Insert { logical: true, .. } => {
                 return Err("`insert logical` needs a rule activation; a task action has none".into());
             }

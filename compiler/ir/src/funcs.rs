@@ -92,6 +92,8 @@ pub enum Func {
     DeleteRange,
     ReplaceRange,
     // stateful
+    /// `(fact-index ?f)`: the fact's CLIPS index.
+    FactIndex,
     Gensym,
     GensymStar,
     SetGen,
@@ -172,6 +174,7 @@ impl Func {
         ("insert$", Func::InsertAt),
         ("delete$", Func::DeleteRange),
         ("replace$", Func::ReplaceRange),
+        ("fact-index", Func::FactIndex),
         ("gensym", Func::Gensym),
         ("gensym*", Func::GensymStar),
         ("random", Func::Random),
@@ -567,6 +570,10 @@ pub fn call(f: Func, args: &[Value], env: &dyn Env) -> Res {
             out.extend(items[to as usize..].iter().cloned());
             Ok(Value::Multi(out.into()))
         }
+        FactIndex => match arg(0) {
+            Value::Fact(_, tag) => Ok(Value::Int(*tag as i64 - 1)),
+            _ => Err(EvalError::Type("expected a fact address")),
+        },
         Gensym => Ok(Value::Symbol(env.symbols()?.intern(&format!("gen{}", env.gensym()?)))),
         GensymStar => {
             let s = env.symbols()?;
@@ -673,6 +680,10 @@ pub fn write_value(out: &mut String, v: &Value, symbols: &crate::Symbols, quote:
         }
         Value::Vec3([x, y, z]) => {
             let _ = write!(out, "({} {} {})", format_float(*x), format_float(*y), format_float(*z));
+        }
+        // CLIPS numbers facts from 0 (`initial-fact`); the engine's time tags start at 1.
+        Value::Fact(_, tag) => {
+            let _ = write!(out, "<Fact-{}>", tag.saturating_sub(1));
         }
         Value::Multi(items) => {
             out.push('(');

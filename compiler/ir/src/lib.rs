@@ -508,7 +508,9 @@ pub enum Expr {
 pub enum Action {
     /// `insert t { slot: e }` and `insert logical t {...}`; slots not given take defaults.
     /// A logical insert is supported by the activation that made it (truth maintenance).
-    Insert { template: TemplateId, slots: Vec<(SlotId, Expr)>, logical: bool },
+    /// `result` receives the fact's address (CLIPS's `(bind ?f (assert ...))`), or `FALSE` when
+    /// an equal fact existed.
+    Insert { template: TemplateId, slots: Vec<(SlotId, Expr)>, logical: bool, result: Option<VarId> },
     /// `modify ?f { slot: e }`: changes slots in place; the fact keeps its identity.
     Modify { fact: VarId, slots: Vec<(SlotId, Expr)> },
     /// `retract ?f`

@@ -23,6 +23,8 @@ pub enum Type {
     Any,
     /// A multifield: a sequence of single values (a CLIPS multislot or `$?x`).
     Multi,
+    /// A fact's address (CLIPS's `?f` as a value).
+    Fact,
 }
 
 impl Type {
@@ -151,6 +153,8 @@ pub enum Value {
     Vec3([f64; 3]),
     /// A multifield (CLIPS): a sequence of single values.
     Multi(Arc<[Value]>),
+    /// A fact's address: the engine's opaque handle and the fact's time tag when it was taken.
+    Fact(u64, u64),
 }
 
 impl Value {
@@ -165,7 +169,7 @@ impl Value {
             Type::Enum(e) => Value::Enum(e, 0),
             Type::Vec3 => Value::Vec3([0.0; 3]),
             Type::Any => Value::Symbol(symbols.intern("nil")),
-            Type::Multi => Value::Multi(Arc::from([])),
+            Type::Multi | Type::Fact => Value::Multi(Arc::from([])),
         }
     }
 
@@ -180,6 +184,7 @@ impl Value {
             Value::Enum(e, _) => Type::Enum(*e),
             Value::Vec3(_) => Type::Vec3,
             Value::Multi(_) => Type::Multi,
+            Value::Fact(..) => Type::Fact,
         }
     }
 
@@ -209,6 +214,7 @@ impl Value {
             Value::Enum(..) => 5,
             Value::Vec3(_) => 6,
             Value::Multi(_) => 7,
+            Value::Fact(..) => 8,
         }
     }
 
@@ -251,6 +257,7 @@ impl Ord for Value {
                 .find(|o| o.is_ne())
                 .unwrap_or(std::cmp::Ordering::Equal),
             (Multi(a), Multi(b)) => a.cmp(b),
+            (Fact(a, _), Fact(b, _)) => a.cmp(b),
             _ => self.rank().cmp(&other.rank()),
         }
     }
@@ -268,6 +275,7 @@ impl Hash for Value {
             Value::Enum(e, v) => (e, v).hash(state),
             Value::Vec3(v) => v.iter().for_each(|c| c.to_bits().hash(state)),
             Value::Multi(items) => items.hash(state),
+            Value::Fact(id, _) => id.hash(state),
         }
     }
 }
@@ -302,6 +310,7 @@ impl fmt::Display for DisplayValue<'_> {
             Value::Symbol(s) => f.write_str(self.names.symbol_name(*s)),
             Value::Enum(e, v) => f.write_str(self.names.variant_name(*e, *v)),
             Value::Vec3([x, y, z]) => write!(f, "vec({x:?}, {y:?}, {z:?})"),
+            Value::Fact(_, tag) => write!(f, "<f-{tag}>"),
             Value::Multi(items) => {
                 f.write_str("(")?;
                 for (i, item) in items.iter().enumerate() {

@@ -1060,7 +1060,7 @@ impl Lowerer {
                     let mut pre = Vec::new();
                     if let Some((template, slots)) = self.fact_exprs(f, vars, &mut pre) {
                         out.extend(pre);
-                        out.push(Action::Insert { template, slots, logical: false });
+                        out.push(Action::Insert { template, slots, logical: false, result: None });
                     }
                 }
             }
@@ -1203,6 +1203,12 @@ impl Lowerer {
             Sexpr::Atom(Atom::Variable(name) | Atom::MultiVariable(name), span) => {
                 let v = vars.id(name, Some(Type::Any), *span);
                 vars.bound[v.index()] = true;
+                // `(bind ?f (assert ...))`: ?f names a fact of that template.
+                if let Expr::Var(t) = &value
+                    && let Some(&template) = vars.fact_templates.get(t)
+                {
+                    vars.fact_templates.insert(v, template);
+                }
                 Some(Action::Bind { var: v, value })
             }
             Sexpr::Atom(Atom::Global(name), span) => match self.globals.get(name) {
@@ -1362,7 +1368,8 @@ impl Lowerer {
     fn fact_var(&mut self, a: &Sexpr, vars: &mut Vars) -> Option<VarId> {
         match a {
             Sexpr::Atom(Atom::Variable(name), span) => match vars.by_name.get(name) {
-                Some(&v) if vars.defs[v.index()].ty.is_none() => Some(v),
+                // Bound by `?f <- (pattern)` or holding a fact address (checked when it runs).
+                Some(&v) if vars.is_bound(v) => Some(v),
                 _ => {
                     self.error(
                         "P0709",
@@ -1393,7 +1400,13 @@ impl Lowerer {
         vars: &mut Vars,
         pre: &mut Vec<Action>,
     ) -> Option<Vec<(SlotId, Expr)>> {
-        let template = *vars.fact_templates.get(&fact)?;
+        let Some(&template) = vars.fact_templates.get(&fact) else {
+            let span = changes.first().map_or(Span::default(), Sexpr::span);
+            let message =
+                "`modify` of a fact address not bound by a pattern or an `assert` is not supported yet";
+            self.error("P0705", span, message, "its template is not known here");
+            return None;
+        };
         let mut out = Vec::new();
         for c in changes {
             let Sexpr::Call(change) = c else {
@@ -1476,18 +1489,7 @@ impl Lowerer {
         match e {
             Sexpr::Atom(Atom::Variable(name) | Atom::MultiVariable(name), span) => {
                 match vars.by_name.get(name) {
-                    Some(&v) if vars.is_bound(v) => {
-                        if vars.defs[v.index()].ty.is_none() {
-                            self.error(
-                                "P0705",
-                                *span,
-                                "fact addresses as values are not supported yet",
-                                "a fact variable",
-                            );
-                            return None;
-                        }
-                        Some(Expr::Var(v))
-                    }
+                    Some(&v) if vars.is_bound(v) => Some(Expr::Var(v)),
                     _ => {
                         self.error("P0709", *span, format!("`?{name}` is not bound"), "unbound variable");
                         None
@@ -1557,6 +1559,20 @@ impl Lowerer {
             } else {
                 self.body(&call.args, vars, pre, Some(Tail::Assign(t)));
             }
+            return Some(Expr::Var(t));
+        }
+        if name == "assert" {
+            // Its value is the fact's address (FALSE for a duplicate).
+            let [fact] = call.args.as_slice() else {
+                let message = "the value of an `assert` of several facts is not supported yet";
+                self.error("P0705", call.span, message, "here");
+                return None;
+            };
+            let (template, slots) = self.fact_exprs(fact, vars, pre)?;
+            let t = vars.hidden(Some(Type::Any), call.span);
+            vars.bound[t.index()] = true;
+            vars.fact_templates.insert(t, template);
+            pre.push(Action::Insert { template, slots, logical: false, result: Some(t) });
             return Some(Expr::Var(t));
         }
         if name == "bind" {

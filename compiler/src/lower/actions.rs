@@ -32,7 +32,7 @@ impl Lowerer<'_> {
                 if rule == Rule::rewrite_a {
                     Some(Action::Rewrite { template, slots })
                 } else {
-                    Some(Action::Insert { template, slots, logical })
+                    Some(Action::Insert { template, slots, logical, result: None })
                 }
             }
             Rule::modify_a | Rule::retract_a => {

@@ -136,6 +136,7 @@ impl Lowerer<'_> {
             Type::Enum(e) => format!("enum {}", self.program.enums[e.index()].name),
             Type::Any => "any".into(),
             Type::Multi => "multifield".into(),
+            Type::Fact => "fact address".into(),
         }
     }
 

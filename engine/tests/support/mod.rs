@@ -304,14 +304,14 @@ impl RuleBuilder<'_> {
     pub fn insert(&mut self, template: &str, slots: &[(&str, E)]) -> &mut Self {
         let t = self.pb.tid(template);
         let slots = self.slot_exprs(t, slots);
-        self.rule.actions.push(Action::Insert { template: t, slots, logical: false });
+        self.rule.actions.push(Action::Insert { template: t, slots, logical: false, result: None });
         self
     }
 
     pub fn insert_logical(&mut self, template: &str, slots: &[(&str, E)]) -> &mut Self {
         let t = self.pb.tid(template);
         let slots = self.slot_exprs(t, slots);
-        self.rule.actions.push(Action::Insert { template: t, slots, logical: true });
+        self.rule.actions.push(Action::Insert { template: t, slots, logical: true, result: None });
         self
     }
 
