@@ -605,6 +605,10 @@ impl Shell {
                 basis(&shape, tags)
             );
         };
+        let fact_line = |out: &mut String, arrow: &str, tag: u64, template: TemplateId, slots: &[Value]| {
+            let _ =
+                writeln!(out, "{arrow} {:<7} {}", index(tag), show_fact(program, &b.info, template, slots));
+        };
         let mut i = 0;
         while i < events.len() {
             match &events[i] {
@@ -615,31 +619,16 @@ impl Shell {
                     let _ = writeln!(out, "FIRE {cycle:>4} {rule}: {}", basis(&shape, &tags));
                 }
                 TraceEvent::Assert { fact, .. } if w.facts => {
-                    let _ = writeln!(
-                        out,
-                        "==> {:<7} {}",
-                        index(fact.tag),
-                        show_fact(program, &b.info, fact.template, &fact.slots)
-                    );
+                    fact_line(out, "==>", fact.tag, fact.template, &fact.slots);
                 }
                 TraceEvent::Retract { fact, .. } if w.facts => {
-                    let _ = writeln!(
-                        out,
-                        "<== {:<7} {}",
-                        index(fact.tag),
-                        show_fact(program, &b.info, fact.template, &fact.slots)
-                    );
+                    fact_line(out, "<==", fact.tag, fact.template, &fact.slots);
                 }
                 TraceEvent::Modify { fact, old_tag, old_slots, .. } => {
                     // CLIPS 6.30 retracts and asserts: the old fact goes (and its activations),
                     // then the new one comes (and its activations).
                     if w.facts {
-                        let _ = writeln!(
-                            out,
-                            "<== {:<7} {}",
-                            index(*old_tag),
-                            show_fact(program, &b.info, fact.template, old_slots)
-                        );
+                        fact_line(out, "<==", *old_tag, fact.template, old_slots);
                     }
                     while let Some(TraceEvent::Deactivate { rule, tags, .. }) = events.get(i + 1) {
                         if w.activations {
@@ -648,12 +637,7 @@ impl Shell {
                         i += 1;
                     }
                     if w.facts {
-                        let _ = writeln!(
-                            out,
-                            "==> {:<7} {}",
-                            index(fact.tag),
-                            show_fact(program, &b.info, fact.template, &fact.slots)
-                        );
+                        fact_line(out, "==>", fact.tag, fact.template, &fact.slots);
                     }
                 }
                 TraceEvent::Activate { rule, tags, .. } if w.activations => activation(out, true, rule, tags),

@@ -1211,18 +1211,9 @@ impl Lowerer {
                 }
                 Some(Action::Bind { var: v, value })
             }
-            Sexpr::Atom(Atom::Global(name), span) => match self.globals.get(name) {
-                Some(&g) => Some(Action::SetGlobal { global: g, value }),
-                None => {
-                    self.error(
-                        "P0709",
-                        *span,
-                        format!("global `?*{name}*` is not defined"),
-                        "no defglobal defines it",
-                    );
-                    None
-                }
-            },
+            Sexpr::Atom(Atom::Global(name), span) => {
+                self.global(name, *span).map(|global| Action::SetGlobal { global, value })
+            }
             other => {
                 self.error("P0710", other.span(), "`bind` assigns a variable", "not a variable");
                 None
@@ -1484,6 +1475,20 @@ impl Lowerer {
         Some((template, slots))
     }
 
+    /// A global by name, reported (P0709) when no defglobal defines it.
+    fn global(&mut self, name: &str, span: Span) -> Option<GlobalId> {
+        let found = self.globals.get(name).copied();
+        if found.is_none() {
+            self.error(
+                "P0709",
+                span,
+                format!("global `?*{name}*` is not defined"),
+                "no defglobal defines it",
+            );
+        }
+        found
+    }
+
     /// An expression's value; calls with effects go into `pre`, their values into temporaries.
     fn value(&mut self, e: &Sexpr, vars: &mut Vars, pre: &mut Vec<Action>) -> Option<Expr> {
         match e {
@@ -1496,18 +1501,7 @@ impl Lowerer {
                     }
                 }
             }
-            Sexpr::Atom(Atom::Global(name), span) => match self.globals.get(name) {
-                Some(&g) => Some(Expr::Global(g)),
-                None => {
-                    self.error(
-                        "P0709",
-                        *span,
-                        format!("global `?*{name}*` is not defined"),
-                        "no defglobal defines it",
-                    );
-                    None
-                }
-            },
+            Sexpr::Atom(Atom::Global(name), span) => self.global(name, *span).map(Expr::Global),
             Sexpr::Atom(Atom::SingleWildcard | Atom::MultiWildcard, span) => {
                 self.error("P0710", *span, "a wildcard is not a value", "here");
                 None
