@@ -32,6 +32,7 @@ use prodc_ir::{
 
 pub use agenda::Strategy;
 pub use describe::{NetworkDescription, NodeDescription, NodeKind};
+pub use network::image::{IMAGE_VERSION, NetworkImage};
 pub use report::{MatchesReport, PatternMatches};
 pub use trace::{FactView, TraceEvent, Watch, render_effect, render_fact, render_trace};
 pub use wm::{Fact, FactId};
@@ -65,6 +66,8 @@ pub enum EngineError {
     Action { rule: String, message: String },
     #[error("rule `{rule}`: the host failed: {message}")]
     Host { rule: String, message: String },
+    #[error("{0}")]
+    Image(String),
 }
 
 /// Where the effects of firings go: the runtime (events, acks, messages, task variables, host
@@ -223,6 +226,42 @@ impl Session {
             .filter(|r| program.rules[r.index()].task == Some(task))
             .collect();
         Session::with_rules(program, &ids)
+    }
+
+    /// The built network's static structure (see `NetworkImage`), to be stored and loaded
+    /// with [`Session::from_image`] instead of compiling the rules again.
+    pub fn network_image(&self) -> NetworkImage {
+        self.net.image(self.rules.iter().map(|e| e.as_ref().map(|e| e.net.clone())).collect())
+    }
+
+    /// The session [`Session::new`] (or [`Session::for_task`]) makes for `program`, from the
+    /// network image of such a session: no rule is compiled. An image that does not fit the
+    /// program is an error.
+    pub fn from_image(program: Arc<Program>, image: NetworkImage) -> Result<Session, EngineError> {
+        let (net, nets) = Network::from_image(image, &program).map_err(EngineError::Image)?;
+        let rules = nets
+            .into_iter()
+            .enumerate()
+            .map(|(i, n)| n.map(|net| RuleEntry { rule: Arc::new(program.rules[i].clone()), net }))
+            .collect();
+        let mut s = Session {
+            program: program.clone(),
+            net,
+            facts: FactStore::default(),
+            fns: Rc::new(Functions::new(program.clone())),
+            rules,
+            fired: 0,
+            watch: Watch::default(),
+            trace: Vec::new(),
+            in_firing: false,
+        };
+        // Globals first: the root token's flow may evaluate tests that read them.
+        s.reset_globals()?;
+        let ctx = Ctx { facts: &s.facts, fns: &s.fns };
+        s.net.clear(&ctx);
+        s.flush_activations();
+        s.after_change()?;
+        Ok(s)
     }
 
     fn with_rules(program: Arc<Program>, ids: &[RuleId]) -> Result<Session, EngineError> {

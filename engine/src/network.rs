@@ -17,6 +17,7 @@ use std::sync::Arc;
 
 use prodc_ir::funcs::GlibcRandom;
 
+use serde::{Deserialize, Serialize};
 use smallvec::SmallVec;
 
 use prodc_ir::eval::{self, Env, EvalError};
@@ -126,14 +127,14 @@ pub(crate) struct Ctx<'a> {
     pub fns: &'a Functions,
 }
 
-#[derive(Clone, Copy, Debug, PartialEq, Eq, PartialOrd, Ord, Hash)]
+#[derive(Clone, Copy, Debug, PartialEq, Eq, PartialOrd, Ord, Hash, Serialize, Deserialize)]
 pub(crate) struct NodeId(pub u32);
-#[derive(Clone, Copy, Debug, PartialEq, Eq, PartialOrd, Ord, Hash)]
+#[derive(Clone, Copy, Debug, PartialEq, Eq, PartialOrd, Ord, Hash, Serialize, Deserialize)]
 pub(crate) struct AlphaId(pub u32);
 
 /// Where a variable's value lives: the fact at `pos` of the token (the candidate fact when
 /// `pos` is the token's length), and its slot (`None` for a fact variable).
-#[derive(Clone, Copy, Debug, PartialEq, Eq, Hash)]
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Hash, Serialize, Deserialize)]
 pub(crate) struct Loc {
     pub pos: u32,
     pub slot: Option<SlotId>,
@@ -153,7 +154,7 @@ enum Candidates<Owner> {
 type Nodes = SmallVec<[NodeId; 8]>;
 
 /// How a beta memory index computes a token's key.
-#[derive(Clone, Debug, PartialEq, Eq, Hash)]
+#[derive(Clone, Debug, PartialEq, Eq, Hash, Serialize, Deserialize)]
 enum KeyPart {
     Slot(u32, SlotId),
     /// The fact itself: NCC partners are indexed by their owner-token prefix.
@@ -177,14 +178,14 @@ impl<T: std::hash::Hash + Eq + Clone, S> Index<T, S> {
     }
 }
 
-#[derive(Clone, Debug, PartialEq)]
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 enum AlphaRhs {
     Const(Value),
     /// An expression whose variables are `VarId(slot index)` of the same fact.
     Intra(Expr),
 }
 
-#[derive(Clone, Debug, PartialEq)]
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 struct AlphaTest {
     slot: SlotId,
     op: CmpOp,
@@ -258,7 +259,7 @@ struct TemplateDispatch {
 }
 
 /// `slot op rhs` between the candidate fact and the token.
-#[derive(Clone, Debug, PartialEq)]
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 struct BetaTest {
     slot: SlotId,
     op: CmpOp,
@@ -269,6 +270,7 @@ struct BetaTest {
     infallible: bool,
 }
 
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 struct JoinData {
     alpha: AlphaId,
     left_index: usize,
@@ -584,6 +586,7 @@ pub(crate) struct ActivationChange {
 }
 
 /// What the session knows of one rule's place in the network.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 pub(crate) struct RuleNet {
     pub terminal: NodeId,
     /// Where each top-level variable is (RHS bindings).
@@ -629,6 +632,8 @@ pub(crate) struct Network {
 }
 
 const ROOT: NodeId = NodeId(0);
+
+pub(crate) mod image;
 
 struct MatchEnv<'a> {
     ctx: &'a Ctx<'a>,

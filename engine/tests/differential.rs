@@ -364,3 +364,72 @@ proptest! {
         check_in_place_modify(seed)?;
     }
 }
+
+/// A session loaded from its round-tripped network image (as from a compiled file) behaves
+/// exactly as the one built from the rules: the same conflict set, agenda and trace (everything
+/// watched) after every random change and firing.
+fn check_image(seed: u64) -> Result<(), TestCaseError> {
+    let mut rng = Rng(seed | 1);
+    let mut pb = base_program();
+    for i in 0..1 + rng.below(4) {
+        let rule = random_rule(&mut rng, format!("r{i}"));
+        pb.program.rules.push(rule);
+    }
+    let program: Arc<Program> = pb.build();
+    let mut built = Session::new(program).expect("random rules build");
+    let mut loaded = support::from_round_trip(&built);
+    // One pair traced (no shortcuts), one not (modify in place and parking on).
+    let watch = if seed % 2 == 0 { prodc_engine::Watch::all() } else { prodc_engine::Watch::default() };
+    built.set_watch(watch);
+    loaded.set_watch(watch);
+    for step in 0..30 {
+        let live: Vec<FactId> = built.facts().map(|(id, _)| id).collect();
+        let roll = rng.below(20);
+        let t = TemplateId(rng.below(TEMPLATES as u64) as u32);
+        let x = Value::Int(rng.below(VALUES as u64) as i64);
+        let y = Value::Int(rng.below(VALUES as u64) as i64);
+        let what = if roll < 8 || live.is_empty() {
+            built.insert(t, vec![x.clone(), y.clone()]).expect("insert");
+            loaded.insert(t, vec![x.clone(), y.clone()]).expect("insert");
+            format!("insert {t:?} {x:?} {y:?}")
+        } else if roll < 10 {
+            let f = live[rng.below(live.len() as u64) as usize];
+            built.retract(f).expect("retract");
+            loaded.retract(f).expect("retract");
+            format!("retract {f:?}")
+        } else if roll < 16 {
+            let f = live[rng.below(live.len() as u64) as usize];
+            let slot = SlotId(rng.below(SLOTS as u64) as u32);
+            built.modify(f, &[(slot, x.clone())]).expect("modify");
+            loaded.modify(f, &[(slot, x.clone())]).expect("modify");
+            format!("modify {f:?} {slot:?} {x:?}")
+        } else if roll < 19 {
+            let a = built.run(Some(1), &mut prodc_engine::NullHost).expect("runs").fired;
+            let b = loaded.run(Some(1), &mut prodc_engine::NullHost).expect("runs").fired;
+            prop_assert_eq!(a, b);
+            "fire one".to_string()
+        } else {
+            built.reset().expect("reset");
+            loaded.reset().expect("reset");
+            "reset".to_string()
+        };
+        prop_assert_eq!(built.agenda(), loaded.agenda(), "seed {} step {} after {}", seed, step, what);
+        prop_assert_eq!(built.conflict_set(), loaded.conflict_set());
+        prop_assert_eq!(built.take_trace_text(), loaded.take_trace_text());
+    }
+    Ok(())
+}
+
+proptest! {
+    #![proptest_config(ProptestConfig {
+        cases: std::env::var("DIFF_CASES").ok().and_then(|n| n.parse().ok())
+            .unwrap_or(if cfg!(debug_assertions) { 100 } else { 500 }),
+        failure_persistence: None,
+        ..ProptestConfig::default()
+    })]
+
+    #[test]
+    fn image_session_agrees_with_rules_session(seed in any::<u64>()) {
+        check_image(seed)?;
+    }
+}

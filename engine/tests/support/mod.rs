@@ -378,3 +378,15 @@ impl RuleBuilder<'_> {
         RuleId(self.pb.program.rules.len() as u32 - 1)
     }
 }
+
+/// A session loaded from `s`'s network image after a trip through bytes (what a compiled file
+/// holds), with no facts: checks that the loaded network's image is the one it was loaded from.
+pub fn from_round_trip(s: &prodc_engine::Session) -> prodc_engine::Session {
+    let image = s.network_image();
+    let bytes = image.to_bytes();
+    let back = prodc_engine::NetworkImage::from_bytes(&bytes).expect("image decodes");
+    assert_eq!(back, image, "the image survives bytes");
+    let loaded = prodc_engine::Session::from_image(s.program().clone(), back).expect("image loads");
+    assert_eq!(loaded.network_image(), image, "a loaded network images as the one it came from");
+    loaded
+}
