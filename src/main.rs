@@ -263,20 +263,39 @@ fn clips_kind(path: &std::path::Path) -> Option<prodc_compiler::clips::FileKind>
 /// Reads a program: a compiled file (recognized by its header) or a source, which is checked;
 /// on errors prints them and fails with `Failure::Input`.
 fn load(path: &PathBuf) -> Result<prodc_ir::Program, Failure> {
-    load_into(path, &mut Sources::default())
+    load_into(path, &mut Sources::default()).map(|(program, _)| program)
 }
 
-/// [`load`], keeping the source in `sources` (so that files read later get other ids).
-fn load_into(path: &PathBuf, sources: &mut Sources) -> Result<prodc_ir::Program, Failure> {
+/// The Rete networks of a compiled program, decoded: the whole program's session and, by task,
+/// each conscious task's.
+#[derive(Default)]
+struct Networks {
+    program: Option<prodc_engine::NetworkImage>,
+    tasks: Vec<Option<prodc_engine::NetworkImage>>,
+}
+
+/// [`load`], keeping the source in `sources` (so that files read later get other ids), and a
+/// compiled file's networks (none for a source).
+fn load_into(path: &PathBuf, sources: &mut Sources) -> Result<(prodc_ir::Program, Networks), Failure> {
     let bytes =
         std::fs::read(path).map_err(|e| Failure::Usage(format!("cannot read {}: {e}", path.display())))?;
     if bytes.starts_with(&prodc_ir::compiled::MAGIC) {
         // No source text: the program's spans have nothing to point at, but keep its file id.
         sources.add(path.display().to_string(), String::new());
-        return prodc_ir::compiled::decode(&bytes).map(|c| c.program).map_err(|e| {
+        let fail = |e: String| {
             eprintln!("error: {}: {e}", path.display());
             Failure::Input
-        });
+        };
+        let compiled = prodc_ir::compiled::decode(&bytes).map_err(|e| fail(e.to_string()))?;
+        let image = |b: &[u8]| match b {
+            [] => Ok(None),
+            b => prodc_engine::NetworkImage::from_bytes(b).map(Some),
+        };
+        let networks = Networks {
+            program: image(&compiled.network).map_err(fail)?,
+            tasks: compiled.task_networks.iter().map(|b| image(b)).collect::<Result<_, _>>().map_err(fail)?,
+        };
+        return Ok((compiled.program, networks));
     }
     let text = String::from_utf8(bytes)
         .map_err(|_| Failure::Usage(format!("{} is not UTF-8 text", path.display())))?;
@@ -285,14 +304,41 @@ fn load_into(path: &PathBuf, sources: &mut Sources) -> Result<prodc_ir::Program,
     for d in checked.diagnostics.iter().filter(|d| d.is_error()) {
         eprint!("{}", diagnostics::human(sources, d));
     }
-    checked.program.ok_or(Failure::Input)
+    checked.program.map(|p| (p, Networks::default())).ok_or(Failure::Input)
 }
 
+/// `prodc compile`: the checked program and the Rete networks built from it (the whole
+/// program's session, and each conscious task's), so that loading compiles no rule.
 fn compile(path: &PathBuf, output: &PathBuf, emit: Emit) -> Result<(), Failure> {
-    let compiled = prodc_ir::compiled::Compiled { program: load(path)? };
+    use prodc_engine::Session;
+    let program = std::sync::Arc::new(load(path)?);
+    let fail = |e: prodc_engine::EngineError| {
+        eprintln!("error: {}: {e}", path.display());
+        Failure::Input
+    };
+    let network = Session::new(program.clone()).map_err(fail)?.network_image();
+    let mut tasks = Vec::new();
+    for (i, task) in program.tasks.iter().enumerate() {
+        tasks.push(match task.level {
+            prodc_ir::Level::Conscious => Some(
+                Session::for_task(program.clone(), prodc_ir::TaskId(i as u32)).map_err(fail)?.network_image(),
+            ),
+            _ => None,
+        });
+    }
     let bytes = match emit {
-        Emit::Binary => prodc_ir::compiled::encode(&compiled),
+        Emit::Binary => prodc_ir::compiled::encode(&prodc_ir::compiled::Compiled {
+            program: (*program).clone(),
+            network: network.to_bytes(),
+            task_networks: tasks.iter().map(|t| t.as_ref().map_or_else(Vec::new, |t| t.to_bytes())).collect(),
+        }),
         Emit::Json => {
+            // The images decoded, readable: what the binary form holds as engine bytes.
+            let compiled = serde_json::json!({
+                "program": &*program,
+                "network": network,
+                "task_networks": tasks,
+            });
             let mut text = serde_json::to_string_pretty(&compiled).expect("programs serialize");
             text.push('\n');
             text.into_bytes()
@@ -321,11 +367,11 @@ fn run(
         return clips_program(path, options.watch.contains(&rules_run::WatchItem::Rules));
     }
     let mut sources = Sources::default();
-    let program = load_into(path, &mut sources)?;
+    let (program, networks) = load_into(path, &mut sources)?;
     if facts.is_some() || program.tasks.is_empty() {
-        return run_rules(program, sources, facts, options);
+        return run_rules(program, networks.program, sources, facts, options);
     }
-    match mission_run::run(program, mission) {
+    match mission_run::run(program, networks.tasks, mission) {
         Ok((text, all_succeeded)) => {
             print!("{text}");
             if all_succeeded { Ok(()) } else { Err(Failure::Input) }
@@ -360,6 +406,7 @@ fn clips_program(path: &std::path::Path, watch_rules: bool) -> Result<(), Failur
 
 fn run_rules(
     mut program: prodc_ir::Program,
+    network: Option<prodc_engine::NetworkImage>,
     mut sources: Sources,
     facts: Option<&std::path::Path>,
     options: &RunOptions,
@@ -396,6 +443,7 @@ fn run_rules(
         strategy: options.strategy,
         limit: options.limit,
         matches: options.matches.as_deref(),
+        network,
     };
     match rules_run::run(job) {
         Ok(text) => {

@@ -46,7 +46,14 @@ pub fn parse_velocity(text: &str) -> Result<[f64; 3], String> {
 }
 
 /// Runs every seed; returns the text to print and whether every run succeeded.
-pub fn run(program: Program, job: &MissionRun<'_>) -> Result<(String, bool), String> {
+/// Runs the mission; `task_networks` are a compiled program's task sessions' images (empty for
+/// a source: the sessions are built from the rules).
+pub fn run(
+    program: Program,
+    task_networks: Vec<Option<prodc_engine::NetworkImage>>,
+    job: &MissionRun<'_>,
+) -> Result<(String, bool), String> {
+    let task_networks = Arc::new(task_networks);
     let program = Arc::new(program);
     let batch = job.seeds.end - job.seeds.start > 1;
     let bar = ProgressBar::new(if batch { job.seeds.end - job.seeds.start } else { job.time_limit_s as u64 });
@@ -67,6 +74,7 @@ pub fn run(program: Program, job: &MissionRun<'_>) -> Result<(String, bool), Str
             disturb: job.disturb.map(|DisturbName::Drop| Disturbance::Drop),
             block_velocity: job.block_velocity,
             time_limit_s: job.time_limit_s,
+            task_networks: task_networks.clone(),
         };
         let report = run_mission(program.clone(), &opts, &mut |t| {
             if !batch {

@@ -32,12 +32,18 @@ pub struct RulesRun<'a> {
     pub strategy: StrategyName,
     pub limit: Option<u64>,
     pub matches: Option<&'a str>,
+    /// A compiled program's network image: the session is loaded from it, not built.
+    pub network: Option<prodc_engine::NetworkImage>,
 }
 
 /// Runs the rules and returns the text to print, or an error message.
 pub fn run(job: RulesRun<'_>) -> Result<String, String> {
     let program = Arc::new(job.program);
-    let mut session = Session::new(program.clone()).map_err(|e| e.to_string())?;
+    let mut session = match job.network {
+        Some(image) => Session::from_image(program.clone(), image),
+        None => Session::new(program.clone()),
+    }
+    .map_err(|e| e.to_string())?;
     session.set_strategy(match job.strategy {
         StrategyName::Depth => Strategy::Depth,
         StrategyName::Breadth => Strategy::Breadth,

@@ -99,6 +99,35 @@ fn a_compiled_program_runs_like_its_source_and_damage_is_refused() {
     let value: serde_json::Value =
         serde_json::from_str(&std::fs::read_to_string(&json).expect("written")).expect("JSON");
     assert_eq!(value["program"]["tasks"].as_array().map(Vec::len), Some(7));
+    // The Rete networks, readable: the whole program's, and one per task (null for tasks that
+    // are not conscious).
+    assert!(value["network"]["nodes"].as_array().is_some_and(|n| n.len() > 1));
+    assert_eq!(value["task_networks"].as_array().map(Vec::len), Some(7));
+
+    // Without a facts file (the program's own facts), and a mission whose conscious tasks'
+    // sessions come from the file's images.
+    for source in ["tests/corpus/run/modify_loop.rules", "rules/grasp.rules"] {
+        let out = prodc(&["compile", source, "-o", compiled_s]);
+        assert_eq!(out.status.code(), Some(0), "{}", String::from_utf8_lossy(&out.stderr));
+        let from_source = prodc(&["run", source]);
+        let from_compiled = prodc(&["run", compiled_s]);
+        assert_eq!(from_source.status.code(), Some(0), "{source}");
+        assert_eq!(from_source.stdout, from_compiled.stdout, "{source}");
+    }
+
+    // A network that does not fit its program (another program's) is refused, named as such.
+    let other = prodc_ir::compiled::decode(&std::fs::read(&compiled).expect("compiled")).expect("decodes");
+    let out = prodc(&["compile", "tests/corpus/run/joins.rules", "-o", compiled_s]);
+    assert_eq!(out.status.code(), Some(0));
+    let mut mixed =
+        prodc_ir::compiled::decode(&std::fs::read(&compiled).expect("compiled")).expect("decodes");
+    mixed.network = other.network;
+    std::fs::write(&compiled, prodc_ir::compiled::encode(&mixed)).expect("write");
+    let out = prodc(&[&["run", compiled_s][..], &facts].concat());
+    assert_eq!(out.status.code(), Some(1));
+    assert!(String::from_utf8_lossy(&out.stderr).contains("malformed network image"), "{out:?}");
+    let out = prodc(&["compile", "tests/corpus/run/joins.rules", "-o", compiled_s]);
+    assert_eq!(out.status.code(), Some(0));
 
     let mut bytes = std::fs::read(&compiled).expect("compiled");
     let last = bytes.len() - 1;

@@ -3,7 +3,7 @@
 
 use std::sync::Arc;
 
-use prodc_engine::{Host, Session, StopReason};
+use prodc_engine::{Host, NetworkImage, Session, StopReason};
 use prodc_ir::eval::Effect;
 use prodc_ir::{Program, SlotId, TaskId, TemplateId, Value};
 
@@ -20,6 +20,13 @@ impl EngineProduction {
     /// The production system of `task`: its rules, and the program's initial facts.
     pub fn new(program: Arc<Program>, task: TaskId) -> Result<EngineProduction, String> {
         let session = Session::for_task(program, task).map_err(|e| e.to_string())?;
+        Ok(EngineProduction { session, halted: false })
+    }
+
+    /// The production system of a task from the network image of its session (a compiled
+    /// program's): no rule is compiled.
+    pub fn from_image(program: Arc<Program>, image: NetworkImage) -> Result<EngineProduction, String> {
+        let session = Session::from_image(program, image).map_err(|e| e.to_string())?;
         Ok(EngineProduction { session, halted: false })
     }
 

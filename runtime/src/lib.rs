@@ -25,6 +25,7 @@ pub mod transport;
 
 pub use engine::EngineProduction;
 pub use hardware::{Hardware, HardwareCtx, HardwareOutput, Request, ScriptedHardware};
+pub use prodc_engine::NetworkImage;
 pub use production::{EffectSink, Firing, ProductionSystem};
 pub use routes::{RouteCount, declared_routes};
 pub use runtime::{

@@ -12,7 +12,7 @@ use std::path::{Path, PathBuf};
 use std::sync::Arc;
 
 use prodc_ir::{Level, Program, TaskId};
-use prodc_runtime::{Config, EngineProduction, Runtime, RuntimeError, TraceKind};
+use prodc_runtime::{Config, EngineProduction, NetworkImage, Runtime, RuntimeError, TraceKind};
 
 mod plot;
 
@@ -45,11 +45,21 @@ pub struct MissionOptions {
     pub block_velocity: Option<[f64; 3]>,
     /// Simulated seconds before the run is given up.
     pub time_limit_s: f64,
+    /// By task: the network image of each conscious task's session (a compiled program's), so
+    /// that its rules are not compiled again; `None` (or no entry) builds the session from the
+    /// rules.
+    pub task_networks: Arc<Vec<Option<NetworkImage>>>,
 }
 
 impl Default for MissionOptions {
     fn default() -> MissionOptions {
-        MissionOptions { seed: 0, disturb: None, block_velocity: None, time_limit_s: 20.0 }
+        MissionOptions {
+            seed: 0,
+            disturb: None,
+            block_velocity: None,
+            time_limit_s: 20.0,
+            task_networks: Arc::default(),
+        }
     }
 }
 
@@ -171,8 +181,11 @@ pub fn start_system(
     }
     for (i, task) in program.tasks.iter().enumerate() {
         if task.level == Level::Conscious {
-            let engine = EngineProduction::new(Arc::clone(&program), TaskId(i as u32))
-                .map_err(MissionError::Production)?;
+            let engine = match opts.task_networks.get(i).cloned().flatten() {
+                Some(image) => EngineProduction::from_image(Arc::clone(&program), image),
+                None => EngineProduction::new(Arc::clone(&program), TaskId(i as u32)),
+            }
+            .map_err(MissionError::Production)?;
             rt.set_production_system(&task.name, Box::new(engine))?;
         }
     }

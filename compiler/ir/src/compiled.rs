@@ -5,6 +5,10 @@
 //! [`IR_VERSION`](crate::IR_VERSION)), the CRC-32 of the payload (`u32`, little endian), then the
 //! payload: a postcard encoding of [`Compiled`]. A file of another version, a truncated or
 //! damaged file, or something else entirely is refused with a [`LoadError`] that says which.
+//!
+//! The Rete networks are carried as opaque bytes: their image type belongs to the engine (this
+//! crate does not depend on it), which versions and checks them itself
+//! (`prodc_engine::NetworkImage::from_bytes`, `Session::from_image`).
 
 use serde::{Deserialize, Serialize};
 
@@ -14,11 +18,17 @@ pub const MAGIC: [u8; 8] = *b"PRODC\0IR";
 const HEADER: usize = 16;
 
 /// What a compiled file holds: the checked program — templates, rules in the IR's normalized
-/// form (from which the engine builds its Rete network deterministically), signals, and the
-/// tasks' state-machine tables.
-#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+/// form, signals, and the tasks' state-machine tables — and the Rete networks built from it, so
+/// that loading compiles no rule.
+#[derive(Clone, Debug, Default, PartialEq, Serialize, Deserialize)]
 pub struct Compiled {
     pub program: Program,
+    /// The network of a session over all the program's rules (`Session::new`): an engine
+    /// `NetworkImage` as its bytes (`NetworkImage::to_bytes`).
+    pub network: Vec<u8>,
+    /// By task: the network of the task's own session (`Session::for_task`) for a conscious
+    /// task, empty for the others.
+    pub task_networks: Vec<Vec<u8>>,
 }
 
 #[derive(Debug, PartialEq, Eq)]
@@ -87,7 +97,7 @@ mod tests {
     fn sample() -> Compiled {
         let program = Program::default();
         program.symbols.intern("nil");
-        Compiled { program }
+        Compiled { program, network: vec![1, 0, 0, 0, 7], task_networks: vec![Vec::new()] }
     }
 
     #[test]
