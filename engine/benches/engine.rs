@@ -220,5 +220,21 @@ fn decision_cycle(c: &mut Criterion) {
     g.finish();
 }
 
-criterion_group!(benches, alpha_filtering, joins, negation, modify_loop, manners, decision_cycle);
+/// Making Manners' session (no facts): compiling its rules into the network (`Session::new`)
+/// against loading the network from its image's bytes, as from a compiled file.
+fn load(c: &mut Criterion) {
+    let program = support::manners::program().build();
+    let bytes = Session::new(program.clone()).expect("builds").network_image().to_bytes();
+    let mut g = c.benchmark_group("load");
+    g.bench_function("manners_from_rules", |b| b.iter(|| Session::new(program.clone()).expect("builds")));
+    g.bench_function("manners_from_image", |b| {
+        b.iter(|| {
+            let image = prodc_engine::NetworkImage::from_bytes(black_box(&bytes)).expect("decodes");
+            Session::from_image(program.clone(), image).expect("loads")
+        })
+    });
+    g.finish();
+}
+
+criterion_group!(benches, alpha_filtering, joins, negation, modify_loop, manners, decision_cycle, load);
 criterion_main!(benches);

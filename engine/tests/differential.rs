@@ -379,7 +379,8 @@ fn check_image(seed: u64) -> Result<(), TestCaseError> {
     let mut built = Session::new(program).expect("random rules build");
     let mut loaded = support::from_round_trip(&built);
     // One pair traced (no shortcuts), one not (modify in place and parking on).
-    let watch = if seed % 2 == 0 { prodc_engine::Watch::all() } else { prodc_engine::Watch::default() };
+    let watch =
+        if seed.is_multiple_of(2) { prodc_engine::Watch::all() } else { prodc_engine::Watch::default() };
     built.set_watch(watch);
     loaded.set_watch(watch);
     for step in 0..30 {
