@@ -11,7 +11,7 @@ use prodc_ir::{CmpOp, Program, SlotId, Type, Value};
 use support::{E, ProgramBuilder, bind, cmp, int, is, sym, v};
 
 fn session(program: &Arc<Program>) -> Session {
-    let mut s = Session::new(program.clone()).expect("builds");
+    let mut s = support::new_session(program.clone()).expect("builds");
     s.set_watch(Watch::all());
     s
 }
@@ -169,7 +169,7 @@ fn strategies_order_the_agenda_as_documented() {
     let p = strategy_program();
     let mut out = String::new();
     for strategy in [Strategy::Depth, Strategy::Breadth, Strategy::Lex, Strategy::Mea] {
-        let mut s = Session::new(p.clone()).expect("builds");
+        let mut s = support::new_session(p.clone()).expect("builds");
         s.set_strategy(strategy);
         let t = |n: &str| p.template_by_name(n).expect("t");
         s.insert(t("a"), vec![Value::Int(1)]).expect("insert");
@@ -290,13 +290,13 @@ fn node_sharing_between_rules_with_common_prefixes() {
             .pattern("parent", &[("p", is(v("y"))), ("c", bind("z"))])
             .done();
     }
-    let shared = Session::new(pb.build()).expect("builds").network_size();
+    let shared = support::new_session(pb.build()).expect("builds").network_size();
     let mut pb = family_program();
     pb.rule("r1")
         .pattern("parent", &[("p", bind("x")), ("c", bind("y"))])
         .pattern("parent", &[("p", is(v("y"))), ("c", bind("z"))])
         .done();
-    let single = Session::new(pb.build()).expect("builds").network_size();
+    let single = support::new_session(pb.build()).expect("builds").network_size();
     // One alpha memory; root + two joins shared; one terminal per rule.
     assert_eq!(single, (1, 4));
     assert_eq!(shared, (1, 6));
@@ -374,7 +374,7 @@ fn errors_name_the_rule_and_never_panic() {
     pb.message("M", &[]);
     pb.rule("tell").pattern("out", &[]).post("M", &[]).done();
     let p = pb.build();
-    let mut s = Session::new(p.clone()).expect("builds");
+    let mut s = support::new_session(p.clone()).expect("builds");
     let n = p.template_by_name("n").expect("t");
     // Validation.
     assert!(matches!(s.insert(n, vec![]), Err(EngineError::Arity { .. })));
@@ -466,11 +466,11 @@ fn for_task_keeps_only_the_tasks_rules() {
     r.rule.task = Some(prodc_ir::TaskId(0));
     r.done();
     let p = pb.build();
-    let mut s = Session::for_task(p.clone(), prodc_ir::TaskId(0)).expect("builds");
+    let mut s = support::task_session(p.clone(), prodc_ir::TaskId(0)).expect("builds");
     s.insert(prodc_ir::TemplateId(0), vec![]).expect("insert");
     let names: Vec<String> = s.agenda().into_iter().map(|a| a.name).collect();
     assert_eq!(names, vec!["mine"]);
-    assert!(matches!(Session::for_task(p, prodc_ir::TaskId(4)), Err(EngineError::UnknownTask(4))));
+    assert!(matches!(support::task_session(p, prodc_ir::TaskId(4)), Err(EngineError::UnknownTask(4))));
 }
 
 #[test]
@@ -485,7 +485,7 @@ fn matches_report_like_clips() {
         })
         .done();
     let p = pb.build();
-    let mut s = Session::new(p.clone()).expect("builds");
+    let mut s = support::new_session(p.clone()).expect("builds");
     for (a, b) in [("ann", "bob"), ("bob", "cid"), ("bob", "dan")] {
         put(&mut s, "parent", vec![sy(&p, a), sy(&p, b)]);
     }
@@ -504,7 +504,7 @@ fn unlinking_keeps_insert_cost_flat_in_the_rule_count() {
             .pattern("b", &[("k", is(v("k")))])
             .done();
     }
-    let mut s = Session::new(pb.build()).expect("builds");
+    let mut s = support::new_session(pb.build()).expect("builds");
     let visits = |s: &mut Session, t, k| {
         let before = s.match_visits();
         s.insert(t, vec![Value::Int(k)]).expect("insert");
@@ -528,11 +528,44 @@ fn constants_of_another_numeric_type_compare_numerically() {
     pb.rule("zero").pattern("m", &[("f", is(int(0)))]).done();
     pb.rule("one").pattern("m", &[("f", is(E::Float(1.0)))]).done();
     let p = pb.build();
-    let mut s = Session::new(p).expect("builds");
+    let mut s = support::new_session(p).expect("builds");
     let m = prodc_ir::TemplateId(0);
     s.insert(m, vec![Value::Float(0.0)]).expect("insert");
     s.insert(m, vec![Value::Float(1.0)]).expect("insert");
     let mut names: Vec<String> = s.agenda().into_iter().map(|a| a.name).collect();
     names.sort();
     assert_eq!(names, vec!["one", "zero"]);
+}
+
+/// Every case again, each session loaded from the round-tripped network image of the one built
+/// from the rules (what a compiled file holds): the same snapshots and assertions must hold.
+mod from_image {
+    macro_rules! again {
+        ($($case:ident),* $(,)?) => {$(
+            #[test]
+            fn $case() {
+                let _on = super::support::FromImage::on();
+                super::$case();
+            }
+        )*};
+    }
+
+    again!(
+        alpha_constant_and_intra_pattern_tests,
+        hashed_joins_beta_tests_and_test_conditions,
+        not_and_exists_single_and_grouped,
+        strategies_order_the_agenda_as_documented,
+        refraction_modify_and_duplicates,
+        logical_support_truth_maintenance,
+        add_and_remove_rules_on_a_running_session,
+        node_sharing_between_rules_with_common_prefixes,
+        salience_halt_and_limit,
+        effects_reach_the_host_with_defaults_filled,
+        errors_name_the_rule_and_never_panic,
+        rewrite_reset_and_rules_without_patterns,
+        for_task_keeps_only_the_tasks_rules,
+        matches_report_like_clips,
+        unlinking_keeps_insert_cost_flat_in_the_rule_count,
+        constants_of_another_numeric_type_compare_numerically,
+    );
 }

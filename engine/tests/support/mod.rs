@@ -390,3 +390,47 @@ pub fn from_round_trip(s: &prodc_engine::Session) -> prodc_engine::Session {
     assert_eq!(loaded.network_image(), image, "a loaded network images as the one it came from");
     loaded
 }
+
+thread_local! {
+    /// Set by a test that runs a case again with every session loaded from its image
+    /// (`semantics.rs`, module `from_image`): tests run one per thread, so this is per case.
+    pub static FROM_IMAGE: std::cell::Cell<bool> = const { std::cell::Cell::new(false) };
+}
+
+/// Sets [`FROM_IMAGE`] for the guard's life (cleared even if the case panics).
+pub struct FromImage;
+
+impl FromImage {
+    pub fn on() -> FromImage {
+        FROM_IMAGE.with(|f| f.set(true));
+        FromImage
+    }
+}
+
+impl Drop for FromImage {
+    fn drop(&mut self) {
+        FROM_IMAGE.with(|f| f.set(false));
+    }
+}
+
+fn maybe_from_image(
+    s: Result<prodc_engine::Session, prodc_engine::EngineError>,
+) -> Result<prodc_engine::Session, prodc_engine::EngineError> {
+    match s {
+        Ok(s) if FROM_IMAGE.with(|f| f.get()) => Ok(from_round_trip(&s)),
+        other => other,
+    }
+}
+
+/// `Session::new`, or (with [`FROM_IMAGE`]) the same session loaded from its round-tripped image.
+pub fn new_session(p: Arc<Program>) -> Result<prodc_engine::Session, prodc_engine::EngineError> {
+    maybe_from_image(prodc_engine::Session::new(p))
+}
+
+/// `Session::for_task`, or (with [`FROM_IMAGE`]) the same loaded from its image.
+pub fn task_session(
+    p: Arc<Program>,
+    task: prodc_ir::TaskId,
+) -> Result<prodc_engine::Session, prodc_engine::EngineError> {
+    maybe_from_image(prodc_engine::Session::for_task(p, task))
+}
