@@ -466,8 +466,8 @@ fn supervise(
     trace: Option<&PathBuf>,
 ) -> Result<(), Failure> {
     use std::io::IsTerminal as _;
-    let program = load(path)?;
-    let mut console = supervise::Console::start(program, seed).map_err(|message| {
+    let (program, networks) = load_into(path, &mut Sources::default())?;
+    let mut console = supervise::Console::start(program, networks.tasks, seed).map_err(|message| {
         eprintln!("error: {message}");
         Failure::Input
     })?;
@@ -502,7 +502,7 @@ fn graph(
     hierarchy: bool,
     svg: Option<&std::path::Path>,
 ) -> Result<(), Failure> {
-    let program = load(path)?;
+    let (program, networks) = load_into(path, &mut Sources::default())?;
     let text = match task {
         Some(name) => {
             let id = program.task_by_name(name).ok_or_else(|| {
@@ -517,7 +517,12 @@ fn graph(
         }
         None if hierarchy => graph::hierarchy_dot(&program),
         None => {
-            let session = prodc_engine::Session::new(std::sync::Arc::new(program)).map_err(|e| {
+            let program = std::sync::Arc::new(program);
+            let session = match networks.program {
+                Some(image) => prodc_engine::Session::from_image(program, image),
+                None => prodc_engine::Session::new(program),
+            }
+            .map_err(|e| {
                 eprintln!("error: {}: {e}", path.display());
                 Failure::Input
             })?;

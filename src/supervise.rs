@@ -40,9 +40,15 @@ pub struct Console {
 }
 
 impl Console {
-    /// Starts the system on the scene of `seed`, as `prodc run` does.
-    pub fn start(program: Program, seed: u64) -> Result<Console, String> {
-        let options = MissionOptions { seed, ..MissionOptions::default() };
+    /// Starts the system on the scene of `seed`, as `prodc run` does; `task_networks` are a
+    /// compiled program's task sessions' images (empty: built from the rules).
+    pub fn start(
+        program: Program,
+        task_networks: Vec<Option<prodc_engine::NetworkImage>>,
+        seed: u64,
+    ) -> Result<Console, String> {
+        let options =
+            MissionOptions { seed, task_networks: Arc::new(task_networks), ..MissionOptions::default() };
         let (rt, rig) = start_system(Arc::new(program), &options).map_err(|e| e.to_string())?;
         Ok(Console { rt, rig, shown: 0, acks_shown: 0 })
     }

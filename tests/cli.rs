@@ -87,6 +87,11 @@ fn a_compiled_program_runs_like_its_source_and_damage_is_refused() {
     let compiled_s = compiled.to_str().expect("utf-8 path");
     let out = prodc(&["compile", "tests/corpus/run/joins.rules", "-o", compiled_s]);
     assert_eq!(out.status.code(), Some(0), "{}", String::from_utf8_lossy(&out.stderr));
+    // The network drawn from the compiled file's image is the one built from the source.
+    assert_eq!(
+        prodc(&["graph", "tests/corpus/run/joins.rules"]).stdout,
+        prodc(&["graph", compiled_s]).stdout
+    );
     let facts = ["--facts", "tests/corpus/run/joins.facts"];
     let from_source = prodc(&[&["run", "tests/corpus/run/joins.rules"][..], &facts].concat());
     let from_compiled = prodc(&[&["run", compiled_s][..], &facts].concat());
