@@ -147,3 +147,55 @@ fn damaged_bytes_are_errors_not_panics() {
         }
     }
 }
+
+/// Every number in the image replaced, one at a time, by a few others: each result is refused
+/// or loads and runs Manners 16 (to a limit) without panicking.
+#[test]
+fn edited_numbers_never_panic() {
+    fn numbers(j: &Json, path: &mut Vec<Json>, out: &mut Vec<Vec<Json>>) {
+        match j {
+            Json::Number(_) => out.push(path.clone()),
+            Json::Array(a) => a.iter().enumerate().for_each(|(i, x)| {
+                path.push(json!(i));
+                numbers(x, path, out);
+                path.pop();
+            }),
+            Json::Object(o) => o.iter().for_each(|(k, x)| {
+                path.push(json!(k));
+                numbers(x, path, out);
+                path.pop();
+            }),
+            _ => {}
+        }
+    }
+    fn at<'a>(j: &'a mut Json, path: &[Json]) -> &'a mut Json {
+        path.iter().fold(j, |j, p| match p {
+            Json::String(k) => &mut j[k.as_str()],
+            p => &mut j[p.as_u64().expect("index") as usize],
+        })
+    }
+    let (program, good) = manners_image();
+    let text = std::fs::read_to_string(support::manners::data_path(16)).expect("manners data");
+    let mut pb = support::manners::program();
+    let facts = prodc_engine::clips_facts::read_facts(&text, &mut pb.program).expect("facts parse");
+    let mut paths = Vec::new();
+    numbers(&good, &mut Vec::new(), &mut paths);
+    let (mut loaded, mut refused) = (0, 0);
+    for path in &paths {
+        for v in [0, 1, 2, 7, 70_000] {
+            let mut j = good.clone();
+            *at(&mut j, path) = json!(v);
+            match load_json(&program, j) {
+                Ok(mut s) => {
+                    loaded += 1;
+                    for (t, slots) in facts.iter().take(20) {
+                        let _ = s.insert(*t, slots.clone());
+                    }
+                    let _ = s.run(Some(30), &mut Recorder::default());
+                }
+                Err(_) => refused += 1,
+            }
+        }
+    }
+    assert!(loaded > 0 && refused > 0, "{loaded} loaded, {refused} refused");
+}

@@ -365,6 +365,16 @@ fn check(image: &NetworkImage, program: &Program) -> Result<(), String> {
                 if earlier(*partner).is_none() || *partner_index >= parent_indices(*partner) {
                     return node_err("no such subnetwork");
                 }
+                // The owner's token is probed with that index's spec (its prefix positions).
+                let spec = image.nodes[partner.0 as usize]
+                    .as_ref()
+                    .map_or(&[][..], |n| &n.indices[*partner_index].spec);
+                if !spec
+                    .iter()
+                    .all(|k| matches!(*k, KeyPart::Slot(pos, _) | KeyPart::Fact(pos) if pos < plen))
+                {
+                    return node_err("subnetwork index key position out of range");
+                }
             }
             KindImage::Test { expr, locs } => {
                 if plen == 0 && !locs.is_empty()
