@@ -488,6 +488,24 @@ enum Kind {
     },
 }
 
+impl Kind {
+    /// The alpha memory a join, `not` or `exists` node reads on its right.
+    fn alpha(&self) -> Option<AlphaId> {
+        match self {
+            Kind::Join(j) | Kind::Neg { join: j, .. } => Some(j.alpha),
+            _ => None,
+        }
+    }
+
+    /// An NCC node's partner (the bottom of its subnetwork).
+    fn partner(&self) -> Option<NodeId> {
+        match self {
+            Kind::Ncc { partner, .. } => Some(*partner),
+            _ => None,
+        }
+    }
+}
+
 /// A node's output tokens (ids, swap-removed by the position kept in each token) and its hash
 /// indices over them.
 struct Memory {
@@ -1331,14 +1349,7 @@ impl Network {
             depth = depth.max(self.node(*partner).depth + 1);
         }
         let id = NodeId(self.nodes.len() as u32);
-        let alpha = match &kind {
-            Kind::Join(j) | Kind::Neg { join: j, .. } => Some(j.alpha),
-            _ => None,
-        };
-        let partner = match &kind {
-            Kind::Ncc { partner, .. } => Some(*partner),
-            _ => None,
-        };
+        let (alpha, partner) = (kind.alpha(), kind.partner());
         self.nodes.push(Some(Node {
             parent: Some(parent),
             kind,

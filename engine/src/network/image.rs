@@ -251,14 +251,7 @@ impl Network {
                 KindImage::Never => Kind::Never,
                 KindImage::Terminal { rule, salience } => Kind::Terminal { rule, salience },
             };
-            let alpha = match &kind {
-                Kind::Join(j) | Kind::Neg { join: j, .. } => Some(j.alpha),
-                _ => None,
-            };
-            let partner = match &kind {
-                Kind::Ncc { partner, .. } => Some(*partner),
-                _ => None,
-            };
+            let (alpha, partner) = (kind.alpha(), kind.partner());
             if let Some(key) = &n.share_key {
                 net.share.insert(key.clone(), id);
             }
