@@ -210,6 +210,8 @@ impl Lowerer {
     }
 
     fn implied_template(&mut self, name: &str, span: Span) -> TemplateId {
+        // A relation's name is a symbol of the environment too (`gensym*` skips it).
+        self.program.symbols.intern(name);
         let id = TemplateId(self.program.templates.len() as u32);
         let slot = SlotDef {
             name: IMPLIED_SLOT.into(),
