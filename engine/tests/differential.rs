@@ -303,48 +303,64 @@ proptest! {
     }
 }
 
+/// One to four random rules over the base templates.
+fn random_program(rng: &mut Rng) -> Arc<Program> {
+    let mut pb = base_program();
+    for i in 0..1 + rng.below(4) {
+        let rule = random_rule(rng, format!("r{i}"));
+        pb.program.rules.push(rule);
+    }
+    pb.build()
+}
+
+/// Makes one random change (insert, retract, modify, fire one, or with `resets` a reset) to both
+/// sessions alike, checking that they fire alike; returns what it did.
+fn random_change(rng: &mut Rng, pair: [&mut Session; 2], resets: bool) -> Result<String, TestCaseError> {
+    let [a, b] = pair;
+    let live: Vec<FactId> = a.facts().map(|(id, _)| id).collect();
+    let roll = rng.below(20);
+    let t = TemplateId(rng.below(TEMPLATES as u64) as u32);
+    let x = Value::Int(rng.below(VALUES as u64) as i64);
+    let y = Value::Int(rng.below(VALUES as u64) as i64);
+    Ok(if roll < 8 || live.is_empty() {
+        a.insert(t, vec![x.clone(), y.clone()]).expect("insert");
+        b.insert(t, vec![x.clone(), y.clone()]).expect("insert");
+        format!("insert {t:?} {x:?} {y:?}")
+    } else if roll < 10 {
+        let f = live[rng.below(live.len() as u64) as usize];
+        a.retract(f).expect("retract");
+        b.retract(f).expect("retract");
+        format!("retract {f:?}")
+    } else if roll < 16 {
+        let f = live[rng.below(live.len() as u64) as usize];
+        let slot = SlotId(rng.below(SLOTS as u64) as u32);
+        a.modify(f, &[(slot, x.clone())]).expect("modify");
+        b.modify(f, &[(slot, x.clone())]).expect("modify");
+        format!("modify {f:?} {slot:?} {x:?}")
+    } else if roll < 19 || !resets {
+        let fa = a.run(Some(1), &mut prodc_engine::NullHost).expect("runs").fired;
+        let fb = b.run(Some(1), &mut prodc_engine::NullHost).expect("runs").fired;
+        prop_assert_eq!(fa, fb);
+        "fire one".to_string()
+    } else {
+        a.reset().expect("reset");
+        b.reset().expect("reset");
+        "reset".to_string()
+    })
+}
+
 /// A modify that skips rematching (nothing the network keeps reads the changed slots) must leave
 /// the agenda exactly as retracting and asserting would: same activations, same order, the same
 /// refraction. `watch activations` turns the shortcut off, so a watched session is the
 /// reference; both get the same random changes and fire one activation now and then.
 fn check_in_place_modify(seed: u64) -> Result<(), TestCaseError> {
     let mut rng = Rng(seed | 1);
-    let mut pb = base_program();
-    for i in 0..1 + rng.below(4) {
-        let rule = random_rule(&mut rng, format!("r{i}"));
-        pb.program.rules.push(rule);
-    }
-    let program: Arc<Program> = pb.build();
+    let program = random_program(&mut rng);
     let mut fast = Session::new(program.clone()).expect("random rules build");
     let mut slow = Session::new(program).expect("random rules build");
     slow.set_watch(prodc_engine::Watch { activations: true, ..Default::default() });
     for step in 0..30 {
-        let live: Vec<FactId> = fast.facts().map(|(id, _)| id).collect();
-        let roll = rng.below(20);
-        let t = TemplateId(rng.below(TEMPLATES as u64) as u32);
-        let x = Value::Int(rng.below(VALUES as u64) as i64);
-        let y = Value::Int(rng.below(VALUES as u64) as i64);
-        let what = if roll < 8 || live.is_empty() {
-            fast.insert(t, vec![x.clone(), y.clone()]).expect("insert");
-            slow.insert(t, vec![x.clone(), y.clone()]).expect("insert");
-            format!("insert {t:?} {x:?} {y:?}")
-        } else if roll < 10 {
-            let f = live[rng.below(live.len() as u64) as usize];
-            fast.retract(f).expect("retract");
-            slow.retract(f).expect("retract");
-            format!("retract {f:?}")
-        } else if roll < 17 {
-            let f = live[rng.below(live.len() as u64) as usize];
-            let slot = SlotId(rng.below(SLOTS as u64) as u32);
-            fast.modify(f, &[(slot, x.clone())]).expect("modify");
-            slow.modify(f, &[(slot, x.clone())]).expect("modify");
-            format!("modify {f:?} {slot:?} {x:?}")
-        } else {
-            let a = fast.run(Some(1), &mut prodc_engine::NullHost).expect("runs").fired;
-            let b = slow.run(Some(1), &mut prodc_engine::NullHost).expect("runs").fired;
-            prop_assert_eq!(a, b);
-            "fire one".to_string()
-        };
+        let what = random_change(&mut rng, [&mut fast, &mut slow], false)?;
         prop_assert_eq!(fast.agenda(), slow.agenda(), "seed {} step {} after {}", seed, step, what);
         prop_assert_eq!(fast.conflict_set(), slow.conflict_set());
     }
@@ -370,13 +386,7 @@ proptest! {
 /// watched) after every random change and firing.
 fn check_image(seed: u64) -> Result<(), TestCaseError> {
     let mut rng = Rng(seed | 1);
-    let mut pb = base_program();
-    for i in 0..1 + rng.below(4) {
-        let rule = random_rule(&mut rng, format!("r{i}"));
-        pb.program.rules.push(rule);
-    }
-    let program: Arc<Program> = pb.build();
-    let mut built = Session::new(program).expect("random rules build");
+    let mut built = Session::new(random_program(&mut rng)).expect("random rules build");
     let mut loaded = support::from_round_trip(&built);
     // One pair traced (no shortcuts), one not (modify in place and parking on).
     let watch =
@@ -384,36 +394,7 @@ fn check_image(seed: u64) -> Result<(), TestCaseError> {
     built.set_watch(watch);
     loaded.set_watch(watch);
     for step in 0..30 {
-        let live: Vec<FactId> = built.facts().map(|(id, _)| id).collect();
-        let roll = rng.below(20);
-        let t = TemplateId(rng.below(TEMPLATES as u64) as u32);
-        let x = Value::Int(rng.below(VALUES as u64) as i64);
-        let y = Value::Int(rng.below(VALUES as u64) as i64);
-        let what = if roll < 8 || live.is_empty() {
-            built.insert(t, vec![x.clone(), y.clone()]).expect("insert");
-            loaded.insert(t, vec![x.clone(), y.clone()]).expect("insert");
-            format!("insert {t:?} {x:?} {y:?}")
-        } else if roll < 10 {
-            let f = live[rng.below(live.len() as u64) as usize];
-            built.retract(f).expect("retract");
-            loaded.retract(f).expect("retract");
-            format!("retract {f:?}")
-        } else if roll < 16 {
-            let f = live[rng.below(live.len() as u64) as usize];
-            let slot = SlotId(rng.below(SLOTS as u64) as u32);
-            built.modify(f, &[(slot, x.clone())]).expect("modify");
-            loaded.modify(f, &[(slot, x.clone())]).expect("modify");
-            format!("modify {f:?} {slot:?} {x:?}")
-        } else if roll < 19 {
-            let a = built.run(Some(1), &mut prodc_engine::NullHost).expect("runs").fired;
-            let b = loaded.run(Some(1), &mut prodc_engine::NullHost).expect("runs").fired;
-            prop_assert_eq!(a, b);
-            "fire one".to_string()
-        } else {
-            built.reset().expect("reset");
-            loaded.reset().expect("reset");
-            "reset".to_string()
-        };
+        let what = random_change(&mut rng, [&mut built, &mut loaded], true)?;
         prop_assert_eq!(built.agenda(), loaded.agenda(), "seed {} step {} after {}", seed, step, what);
         prop_assert_eq!(built.conflict_set(), loaded.conflict_set());
         prop_assert_eq!(built.take_trace_text(), loaded.take_trace_text());
