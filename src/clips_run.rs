@@ -17,7 +17,7 @@ use prodc_compiler::clips::{self, ClipsInfo, FileKind};
 use prodc_engine::{EngineError, Host, Session, StopReason, Strategy, TraceEvent, Watch};
 use prodc_ir::eval::Effect;
 use prodc_ir::funcs::write_value;
-use prodc_ir::{Program, Symbols, TemplateId, Value};
+use prodc_ir::{ModuleId, Program, Symbols, TemplateId, Value};
 
 use crate::diagnostics::{self, Sources};
 
@@ -60,6 +60,9 @@ pub struct Shell {
     /// instead of keeping it in `out`.
     pub stream: bool,
     gensym_and_symbols: Symbols,
+    /// CLIPS's current module: where top-level commands look (`(agenda)`, `(facts)`), changed
+    /// by `defmodule`, `focus`, `set-current-module`, `reset` and `run`.
+    current_module: String,
 }
 
 /// Where rule firings send their effects: `printout` goes to the output (routers `t` and
@@ -122,6 +125,7 @@ impl Shell {
             dir,
             stream: false,
             gensym_and_symbols: Symbols::default(),
+            current_module: "MAIN".into(),
         }
     }
 
@@ -195,6 +199,9 @@ impl Shell {
     }
 
     fn define(&mut self, form: Form) {
+        if let FormKind::Defmodule { name, .. } = &form.kind {
+            self.current_module = name.text.clone();
+        }
         self.forms.push(form);
         self.dirty = true;
     }
@@ -253,18 +260,16 @@ impl Shell {
         if let Some(b) = &self.built {
             session.take_state_from(&b.session);
         }
-        // The facts of the old session, in order (at the start: `initial-fact` alone).
-        let old: Vec<(String, Vec<Value>)> = match &self.built {
-            Some(b) => b
-                .session
-                .facts()
-                .map(|(_, f)| (b.program.template(f.template).name.clone(), f.slots.clone()))
-                .collect(),
-            None => vec![(clips::INITIAL_FACT.to_string(), Vec::new())],
-        };
-        for (name, slots) in old {
-            if let Some(t) = program.template_by_name(&name) {
-                let _ = session.insert(t, slots);
+        // The facts of the old session, with their indices (at the start: `initial-fact`).
+        match &self.built {
+            Some(b) => {
+                let name_of = |f: &prodc_engine::Fact| b.program.template(f.template).name.clone();
+                session.carry_facts_from(&b.session, |f| program.template_by_name(&name_of(f)));
+            }
+            None => {
+                if let Some(t) = program.template_by_name(clips::INITIAL_FACT) {
+                    let _ = session.insert(t, Vec::new());
+                }
             }
         }
         let mut rules = HashMap::new();
@@ -339,7 +344,21 @@ impl Shell {
             {
                 self.retract_indices(&call.args);
             }
-            "agenda" => self.list_agenda(),
+            "agenda" => self.list_agenda(arg_text(0).as_deref()),
+            "focus" => {
+                self.top_level(call);
+                // CLIPS: the module focused (the first named, on top) becomes the current one.
+                if let Some(m) = arg_text(0)
+                    && self.module(&m).is_some()
+                {
+                    self.current_module = m;
+                }
+            }
+            "set-current-module" => match arg_text(0) {
+                Some(m) if self.module(&m).is_some() => self.current_module = m,
+                Some(m) => self.error(format!("no module `{m}` is defined")),
+                None => self.error("`(set-current-module)` needs a module name"),
+            },
             "watch" | "unwatch" => {
                 let on = name == "watch";
                 for a in &call.args {
@@ -437,7 +456,9 @@ impl Shell {
         if !self.ensure_built() {
             return;
         }
-        let name = prodc_compiler::clips::ast::Name { text: "<top-level>".into(), span: call.span };
+        // In the current module: its view of templates, and `(get-current-module)`.
+        let text = format!("{}::<top-level>", self.current_module);
+        let name = prodc_compiler::clips::ast::Name { text, span: call.span };
         let wrapper = Form {
             kind: FormKind::Deffunction { name, params: Vec::new(), body: vec![Sexpr::Call(call.clone())] },
             span: call.span,
@@ -508,7 +529,20 @@ impl Shell {
         if let Err(e) = b.session.reset() {
             self.run_error(e);
         }
+        self.current_module = "MAIN".into();
         self.flush_trace();
+    }
+
+    /// A module of the built environment, by name.
+    fn module(&mut self, name: &str) -> Option<ModuleId> {
+        if !self.ensure_built() {
+            return None;
+        }
+        self.built.as_ref().and_then(|b| b.program.module_by_name(name))
+    }
+
+    fn current_module_id(&self) -> ModuleId {
+        self.built.as_ref().and_then(|b| b.program.module_by_name(&self.current_module)).unwrap_or_default()
     }
 
     fn run(&mut self, limit: Option<u64>) {
@@ -518,10 +552,13 @@ impl Shell {
         let watch = self.watch;
         let mut fired = 0u64;
         let (mut sum_facts, mut max_facts, mut sum_acts, mut max_acts) = (0usize, 0usize, 0usize, 0usize);
-        {
+        // Where the current module ends up if the run empties the focus stack: the bottom one.
+        let bottom = {
             let b = self.built.as_mut().expect("built");
             b.session.set_watch(watch_of(watch));
-        }
+            let stack = b.session.focus_stack();
+            b.program.module_name(stack.last().copied().unwrap_or_default()).to_string()
+        };
         let mut cycle = 0;
         loop {
             if limit.is_some_and(|l| fired >= l) {
@@ -562,10 +599,20 @@ impl Shell {
             if outcome.reason == StopReason::Halt {
                 break;
             }
+            // One CLIPS run ends when the focus stack runs empty (the next step would focus
+            // MAIN again).
+            if self.built.as_ref().expect("built").session.focus_stack().is_empty() {
+                break;
+            }
             if self.out.len() > 1 << 16 {
                 self.flush_out();
             }
         }
+        let b = self.built.as_ref().expect("built");
+        self.current_module = match b.session.focus_stack().first() {
+            Some(&top) => b.program.module_name(top).to_string(),
+            None => bottom,
+        };
         if watch.statistics {
             let b = self.built.as_ref().expect("built");
             if fired == 0 {
@@ -600,8 +647,9 @@ impl Shell {
             let (salience, shape) = b.rules.get(rule).cloned().unwrap_or_default();
             let _ = writeln!(
                 out,
-                "{} Activation {salience:<6} {rule}: {}",
+                "{} Activation {salience:<6} {}: {}",
                 if added { "==>" } else { "<==" },
+                short_name(rule),
                 basis(&shape, tags)
             );
         };
@@ -616,7 +664,7 @@ impl Shell {
                     cycle += 1;
                     let tags: Vec<u64> = facts.iter().map(|f| f.tag).collect();
                     let shape = b.rules.get(rule).map(|r| r.1.clone()).unwrap_or_default();
-                    let _ = writeln!(out, "FIRE {cycle:>4} {rule}: {}", basis(&shape, &tags));
+                    let _ = writeln!(out, "FIRE {cycle:>4} {}: {}", short_name(rule), basis(&shape, &tags));
                 }
                 TraceEvent::Assert { fact, .. } if w.facts => {
                     fact_line(out, "==>", fact.tag, fact.template, &fact.slots);
@@ -692,10 +740,11 @@ impl Shell {
         let start = numbers.first().copied().unwrap_or(0).max(0) as u64;
         let end = numbers.get(1).copied().filter(|&e| e >= 0).map_or(u64::MAX, |e| e as u64);
         let max = numbers.get(2).copied().filter(|&m| m >= 0).map_or(usize::MAX, |m| m as usize);
+        let module = self.current_module_id();
         let mut n = 0;
         for (_, f) in b.session.facts() {
             let i = f.time_tag.saturating_sub(1);
-            if i < start || i > end || n >= max {
+            if i < start || i > end || n >= max || !b.info.visible(&b.program, module, f.template) {
                 continue;
             }
             let _ = writeln!(
@@ -715,17 +764,44 @@ impl Shell {
         }
     }
 
-    fn list_agenda(&mut self) {
-        if !self.ensure_built() {
-            return;
-        }
-        let b = self.built.as_ref().expect("built");
+    /// `(agenda)` of the current module, `(agenda M)` of module M, `(agenda *)` of every
+    /// module (each under its name, indented).
+    fn list_agenda(&mut self, module: Option<&str>) {
+        let wanted = match module {
+            Some("*") => None,
+            Some(m) => match self.module(m) {
+                Some(id) => Some(id),
+                None => return self.error(format!("no module `{m}` is defined")),
+            },
+            None => {
+                if !self.ensure_built() {
+                    return;
+                }
+                Some(self.current_module_id())
+            }
+        };
+        let Some(b) = self.built.as_ref() else { return };
         let agenda = b.session.agenda();
-        for a in &agenda {
-            let shape = b.rules.get(&a.name).map(|r| r.1.clone()).unwrap_or_default();
-            let _ = writeln!(self.out, "{:<6} {}: {}", a.salience, a.name, basis(&shape, &a.tags));
+        let module_of = |a: &prodc_engine::Activation| b.program.rules.get(a.rule.index()).map(|r| r.module);
+        let mut listed = 0;
+        for m in (0..b.program.module_count() as u32).map(ModuleId) {
+            if wanted.is_some_and(|w| w != m) {
+                continue;
+            }
+            let indent = if wanted.is_none() {
+                let _ = writeln!(self.out, "{}:", b.program.module_name(m));
+                "   "
+            } else {
+                ""
+            };
+            for a in agenda.iter().filter(|a| module_of(a) == Some(m)) {
+                let shape = b.rules.get(&a.name).map(|r| r.1.clone()).unwrap_or_default();
+                let (salience, name) = (a.salience, short_name(&a.name));
+                let _ = writeln!(self.out, "{indent}{salience:<6} {name}: {}", basis(&shape, &a.tags));
+                listed += 1;
+            }
         }
-        match agenda.len() {
+        match listed {
             0 => {}
             1 => self.out.push_str("For a total of 1 activation.\n"),
             n => {
@@ -733,6 +809,11 @@ impl Shell {
             }
         }
     }
+}
+
+/// A rule's name as CLIPS shows it: without its module (`M1::r` is `r`).
+fn short_name(rule: &str) -> &str {
+    rule.split_once("::").map_or(rule, |(_, name)| name)
 }
 
 fn is_star(a: &Sexpr) -> bool {

@@ -26,8 +26,8 @@ use std::sync::Arc;
 
 use prodc_ir::eval::{self, Effect, Env, EvalError};
 use prodc_ir::{
-    Action, Expr, FieldId, FnId, Program, Rule, RuleId, SignalId, SlotId, TaskId, TemplateId, Type, Value,
-    VarId,
+    Action, Expr, FieldId, FnId, ModuleId, Program, Rule, RuleId, SignalId, SlotId, TaskId, TemplateId, Type,
+    Value, VarId,
 };
 
 pub use agenda::Strategy;
@@ -169,6 +169,13 @@ impl Env for Frame {
     }
     fn outer(&self) -> Option<&dyn Env> {
         Some(&*self.fns)
+    }
+}
+
+/// Gives a rule's or procedure's variable a value (an action's result).
+fn set_var(frame: &mut Frame, var: VarId, value: Value) {
+    if let Some(slot) = frame.values.get_mut(var.index()) {
+        *slot = Some(value);
     }
 }
 
@@ -314,6 +321,50 @@ impl Session {
         }
         self.fns.gensym.set(other.fns.gensym.get());
         *self.fns.rng.borrow_mut() = other.fns.rng.borrow().clone();
+        self.fns.focus.borrow_mut().clone_from(&other.fns.focus.borrow());
+    }
+
+    /// Asserts the facts of `other` (a session of an earlier version of the program) with
+    /// their time tags, in order, and continues `other`'s tags: what CLIPS keeps when a
+    /// construct is added to a running environment. `template` maps each fact's template to
+    /// this program's (`None`: the fact is dropped). Returns the facts the program refused.
+    pub fn carry_facts_from(
+        &mut self,
+        other: &Session,
+        template: impl Fn(&Fact) -> Option<TemplateId>,
+    ) -> Vec<EngineError> {
+        let mut refused = Vec::new();
+        for (_, fact) in other.facts() {
+            let Some(t) = template(fact) else { continue };
+            self.facts.skip_tags_to(fact.time_tag - 1);
+            if let Err(e) = self.insert(t, fact.slots.clone()) {
+                refused.push(e);
+            }
+        }
+        self.facts.skip_tags_to(other.facts.last_tag());
+        refused
+    }
+
+    /// The focus stack, top first (CLIPS modules; a `.rules` program has only `MAIN`).
+    pub fn focus_stack(&self) -> Vec<ModuleId> {
+        self.fns.focus.borrow().iter().rev().copied().collect()
+    }
+
+    /// The module whose agenda the next firing takes from, as CLIPS chooses it: with an empty
+    /// focus stack (and `push_main`), `MAIN` is focused first; modules with empty agendas are
+    /// popped off the top. `None` when the stack runs empty.
+    fn focus_top(&mut self, push_main: bool) -> Option<ModuleId> {
+        let mut focus = self.fns.focus.borrow_mut();
+        if push_main && focus.is_empty() {
+            focus.push(ModuleId::MAIN);
+        }
+        while let Some(&top) = focus.last() {
+            if self.net.module_agenda_len(top) > 0 {
+                return Some(top);
+            }
+            focus.pop();
+        }
+        None
     }
 
     /// A global's current value.
@@ -344,6 +395,8 @@ impl Session {
     pub fn reset(&mut self) -> Result<(), EngineError> {
         self.facts.clear();
         self.net.stamp += 1;
+        // CLIPS: the focus stack holds MAIN alone (auto-focus activations push above it).
+        *self.fns.focus.borrow_mut() = vec![ModuleId::MAIN];
         let ctx = Ctx { facts: &self.facts, fns: &self.fns };
         self.net.clear(&ctx);
         self.flush_activations();
@@ -700,6 +753,8 @@ impl Session {
             conditions: Vec::new(),
             actions: actions.to_vec(),
             span: prodc_ir::Span::default(),
+            module: prodc_ir::ModuleId::MAIN,
+            auto_focus: false,
         });
         let mut frame = Frame {
             values: smallvec::smallvec![None; vars.len()],
@@ -819,19 +874,29 @@ impl Session {
     }
 
     /// Match-select-act until the agenda is empty, a rule halts, or `limit` firings.
+    ///
+    /// Firings take from the agenda of the module on top of the focus stack. As in CLIPS, the
+    /// next module is chosen after every firing, the limit notwithstanding (so a module whose
+    /// agenda the last firing emptied is off the stack when `run` returns).
     pub fn run(&mut self, limit: Option<u64>, host: &mut dyn Host) -> Result<RunOutcome, EngineError> {
         let mut fired = 0;
+        let mut top = self.focus_top(true);
         loop {
             if limit.is_some_and(|l| fired >= l) {
                 return Ok(RunOutcome { fired, reason: StopReason::Limit });
             }
-            let Some((rule, token, tok, serial)) = self.net.pop() else {
+            let Some(module) = top else {
                 return Ok(RunOutcome { fired, reason: StopReason::Empty });
+            };
+            let Some((rule, token, tok, serial)) = self.net.pop(module) else {
+                top = self.focus_top(false);
+                continue;
             };
             fired += 1;
             self.fired += 1;
             let halted = self.fire(rule, token, &tok, serial, host);
             self.in_firing = false;
+            top = self.focus_top(true);
             if halted? {
                 return Ok(RunOutcome { fired, reason: StopReason::Halt });
             }
@@ -910,26 +975,34 @@ impl Session {
                     false => Some(self.assert_fact(*template, values, None)),
                 };
                 if let Some(var) = result {
-                    // A new fact moves the stamp; an equal fact that existed does not.
-                    let address = id.filter(|_| self.net.stamp != stamp).map(|id| self.fact_address(id));
-                    let value = address.unwrap_or_else(|| Value::Symbol(self.program.symbols.truth(false)));
-                    if let Some(slot) = frame.values.get_mut(var.index()) {
-                        *slot = Some(value);
-                    }
+                    let value = match id {
+                        Some(id) => self.new_fact_value(id, stamp),
+                        None => Value::Symbol(self.program.symbols.truth(false)),
+                    };
+                    set_var(frame, *var, value);
                 }
             }
-            Action::Modify { fact, slots } => {
+            Action::Modify { fact, slots, result } => {
                 let id = self.fact_var(frame, *fact, &firing.rule)?;
                 let changes = self.changes(slots, frame).map_err(|e| firing.eval_err(e))?;
                 let new = self.changed_slots(id, &changes).map_err(|e| firing.action_err(e.to_string()))?;
                 self.modify_fact(id, new);
+                if let Some(var) = result {
+                    let address = self.fact_address(id);
+                    set_var(frame, *var, address);
+                }
             }
-            Action::Duplicate { fact, slots } => {
+            Action::Duplicate { fact, slots, result } => {
                 let id = self.fact_var(frame, *fact, &firing.rule)?;
                 let changes = self.changes(slots, frame).map_err(|e| firing.eval_err(e))?;
                 let new = self.changed_slots(id, &changes).map_err(|e| firing.action_err(e.to_string()))?;
                 let template = self.facts.fact(id).map(|f| f.template).expect("checked live");
-                self.assert_fact(template, new, None);
+                let stamp = self.net.stamp;
+                let copy = self.assert_fact(template, new, None);
+                if let Some(var) = result {
+                    let value = self.new_fact_value(copy, stamp);
+                    set_var(frame, *var, value);
+                }
             }
             Action::Retract { fact } => {
                 let id = self.fact_var(frame, *fact, &firing.rule)?;
@@ -1105,6 +1178,15 @@ impl Session {
 
     fn fact_address(&self, id: FactId) -> Value {
         Value::Fact(id.to_bits(), self.facts.tag(id))
+    }
+
+    /// CLIPS's value of an `assert` or `duplicate` that ran at `stamp`: the fact's address if
+    /// it is new (a new fact moves the stamp), `FALSE` if an equal fact existed.
+    fn new_fact_value(&self, id: FactId, stamp: u64) -> Value {
+        match self.net.stamp != stamp {
+            true => self.fact_address(id),
+            false => Value::Symbol(self.program.symbols.truth(false)),
+        }
     }
 
     /// The fact a variable names: bound by a pattern (`?f <- ...`), or holding a fact address.

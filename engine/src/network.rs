@@ -22,8 +22,8 @@ use smallvec::SmallVec;
 
 use prodc_ir::eval::{self, Env, EvalError};
 use prodc_ir::{
-    CmpOp, Condition, Constraint, Expr, FnId, Pattern, Program, Rule, RuleId, SlotId, TemplateId, Type,
-    Value, VarId,
+    CmpOp, Condition, Constraint, Expr, FnId, ModuleId, Pattern, Program, Rule, RuleId, SlotId, TemplateId,
+    Type, Value, VarId,
 };
 
 use crate::agenda::{Agenda, Strategy, agenda_key, agenda_key_into};
@@ -66,6 +66,8 @@ pub(crate) struct Functions {
     pub globals: RefCell<Vec<Value>>,
     pub gensym: Cell<u64>,
     pub rng: RefCell<GlibcRandom>,
+    /// The focus stack (CLIPS modules), top last.
+    pub focus: RefCell<Vec<ModuleId>>,
 }
 
 impl Env for Functions {
@@ -96,6 +98,19 @@ impl Env for Functions {
         self.gensym.set(next.saturating_sub(1));
         Ok(())
     }
+    fn focus(&self, module: ModuleId) -> Result<(), EvalError> {
+        if module.index() >= self.program.module_count() {
+            return Err(EvalError::Type("focus: no such module"));
+        }
+        self.push_focus(module);
+        Ok(())
+    }
+    fn pop_focus(&self) -> Result<Option<String>, EvalError> {
+        Ok(self.focus.borrow_mut().pop().map(|m| self.program.module_name(m).to_string()))
+    }
+    fn focus_stack(&self) -> Result<Vec<String>, EvalError> {
+        Ok(self.focus.borrow().iter().rev().map(|&m| self.program.module_name(m).to_string()).collect())
+    }
 }
 
 impl Functions {
@@ -107,6 +122,15 @@ impl Functions {
             globals: RefCell::new(Vec::new()),
             gensym: Cell::new(0),
             rng: RefCell::new(GlibcRandom::new(1)),
+            focus: RefCell::new(Vec::new()),
+        }
+    }
+
+    /// Pushes `module` onto the focus stack unless it is on top already (CLIPS's `focus`).
+    pub fn push_focus(&self, module: ModuleId) {
+        let mut focus = self.focus.borrow_mut();
+        if focus.last() != Some(&module) {
+            focus.push(module);
         }
     }
 
@@ -625,9 +649,13 @@ pub(crate) struct Network {
     alpha_share: FxMap<String, AlphaId>,
     fact_alphas: FactAlphas,
     toks: Arena,
-    /// The activations on the agenda: terminal token and serial (a token id alone could name a
-    /// later token in the same slot).
-    agenda: Agenda<(TokenId, u64)>,
+    /// The activations on the agendas, one per module (CLIPS modules; a `.rules` program has
+    /// `MAIN`'s alone): terminal token and serial (a token id alone could name a later token in
+    /// the same slot).
+    agendas: Vec<Agenda<(TokenId, u64)>>,
+    /// By rule id: the module whose agenda takes its activations, and whether an activation
+    /// pushes that module onto the focus stack (`auto-focus`).
+    rule_modules: Vec<(ModuleId, bool)>,
     pub strategy: Strategy,
     /// The stamp of the working-memory change being propagated.
     pub stamp: u64,
@@ -939,7 +967,8 @@ impl Network {
             alpha_share: FxMap::default(),
             fact_alphas: FactAlphas::default(),
             toks: Arena::new(),
-            agenda: Agenda::default(),
+            agendas: vec![Agenda::default()],
+            rule_modules: Vec::new(),
             strategy: Strategy::Depth,
             stamp: 0,
             next_serial: 0,
@@ -983,10 +1012,26 @@ impl Network {
         ctx: &Ctx,
     ) -> Result<RuleNet, String> {
         self.discard_parked(ctx);
+        self.note_module(id, rule);
         let built = self.build_rule(id, rule, program, ctx);
         // Whatever was built, even on an error part of the way.
         self.refresh_reads();
         built
+    }
+
+    /// Records the rule's module (and gives the module an agenda).
+    pub(crate) fn note_module(&mut self, id: RuleId, rule: &Rule) {
+        if self.rule_modules.len() <= id.index() {
+            self.rule_modules.resize(id.index() + 1, (ModuleId::MAIN, false));
+        }
+        self.rule_modules[id.index()] = (rule.module, rule.auto_focus);
+        if self.agendas.len() <= rule.module.index() {
+            self.agendas.resize_with(rule.module.index() + 1, Agenda::default);
+        }
+    }
+
+    fn module_of(&self, rule: RuleId) -> (ModuleId, bool) {
+        self.rule_modules.get(rule.index()).copied().unwrap_or((ModuleId::MAIN, false))
     }
 
     fn build_rule(
@@ -1525,7 +1570,9 @@ impl Network {
         self.parked.clear();
         self.toks.get_mut(ROOT_TOKEN).mem_pos = 0;
         self.node_mut(ROOT).memory.tokens.push(ROOT_TOKEN);
-        self.agenda.clear();
+        for agenda in &mut self.agendas {
+            agenda.clear();
+        }
         self.supports.clear();
         self.lost_support.clear();
         self.fact_alphas.clear();
@@ -1805,7 +1852,7 @@ impl Network {
                 if parked {
                     self.toks.get_mut(t).serial = 0;
                 } else {
-                    self.queue(t, rule, salience, ctx.facts);
+                    self.queue(t, rule, salience, ctx);
                 }
             }
             let tok = self.toks.get(t);
@@ -2420,18 +2467,23 @@ impl Network {
 
     // ---------------------------------------------------------------- agenda
 
-    /// Puts terminal token `t` on the agenda as a new activation (a new serial, this change's
-    /// stamp); leaves the tags in `tag_buf`.
-    fn queue(&mut self, t: TokenId, rule: RuleId, salience: i32, facts: &FactStore) {
+    /// Puts terminal token `t` on its module's agenda as a new activation (a new serial, this
+    /// change's stamp), focusing the module for an `auto-focus` rule; leaves the tags in
+    /// `tag_buf`.
+    fn queue(&mut self, t: TokenId, rule: RuleId, salience: i32, ctx: &Ctx) {
         self.tag_buf.clear();
-        self.tag_buf.extend(self.toks.get(t).facts.iter().map(|&f| facts.tag(f)));
+        self.tag_buf.extend(self.toks.get(t).facts.iter().map(|&f| ctx.facts.tag(f)));
         agenda_key_into(self.strategy, salience, rule, self.stamp, &self.tag_buf, &mut self.key_buf);
         self.next_serial += 1;
         let tok = self.toks.get_mut(t);
         tok.serial = self.next_serial;
         tok.stamp = self.stamp;
         tok.queued = true;
-        self.agenda.insert_words(&self.key_buf, (t, self.next_serial));
+        let (module, auto_focus) = self.module_of(rule);
+        self.agendas[module.index()].insert_words(&self.key_buf, (t, self.next_serial));
+        if auto_focus {
+            ctx.fns.push_focus(module);
+        }
     }
 
     fn activate(&mut self, n: NodeId, t: TokenId, ctx: &Ctx) {
@@ -2445,7 +2497,7 @@ impl Network {
         if self.toks.get(a).parked {
             return;
         }
-        self.queue(a, rule, salience, ctx.facts);
+        self.queue(a, rule, salience, ctx);
         if self.watch_activations {
             let facts = self.toks.get(a).facts.to_vec();
             self.activation_log.push(ActivationChange {
@@ -2464,7 +2516,8 @@ impl Network {
         let serial = tok.serial;
         if std::mem::replace(&mut tok.queued, false) {
             let toks = &self.toks;
-            self.agenda.remove(|(t, serial)| toks.queued(t, serial));
+            let module = self.rule_modules.get(rule.index()).map_or(ModuleId::MAIN, |m| m.0);
+            self.agendas[module.index()].remove(|(t, serial)| toks.queued(t, serial));
             if self.watch_activations {
                 let tok = self.toks.get(t);
                 self.activation_log.push(ActivationChange {
@@ -2482,12 +2535,12 @@ impl Network {
         }
     }
 
-    /// Takes the next activation off the agenda, leaving it in its terminal (refraction).
-    /// Returns the rule, the token (id and facts) and the activation's serial (its TMS
-    /// identity).
-    pub fn pop(&mut self) -> Option<(RuleId, TokenId, Tok, u64)> {
+    /// Takes the next activation off `module`'s agenda, leaving it in its terminal
+    /// (refraction). Returns the rule, the token (id and facts) and the activation's serial
+    /// (its TMS identity).
+    pub fn pop(&mut self, module: ModuleId) -> Option<(RuleId, TokenId, Tok, u64)> {
         let toks = &self.toks;
-        let (t, _) = self.agenda.pop(|(t, serial)| toks.queued(t, serial))?;
+        let (t, _) = self.agendas.get_mut(module.index())?.pop(|(t, serial)| toks.queued(t, serial))?;
         let tok = self.toks.get_mut(t);
         tok.queued = false;
         let Kind::Terminal { rule, .. } = self.nodes[tok.node.0 as usize].as_ref()?.kind else {
@@ -2496,8 +2549,13 @@ impl Network {
         Some((rule, t, Tok::from_slice(&tok.facts), tok.serial))
     }
 
+    /// Activations on every module's agenda.
     pub fn agenda_len(&self) -> usize {
-        self.agenda.len()
+        self.agendas.iter().map(Agenda::len).sum()
+    }
+
+    pub fn module_agenda_len(&self, module: ModuleId) -> usize {
+        self.agendas.get(module.index()).map_or(0, Agenda::len)
     }
 
     /// Whether the activation `serial` (held by token `t`) still exists.
@@ -2505,11 +2563,11 @@ impl Network {
         serial != 0 && self.toks.toks.get(t.0 as usize).is_some_and(|tok| tok.serial == serial)
     }
 
-    /// The agenda in firing order: rule, salience, token.
+    /// The agendas, module by module, each in firing order: rule, salience, token.
     pub fn agenda_entries(&self) -> Vec<(RuleId, i32, Tok)> {
-        self.agenda
-            .sorted(|(t, serial)| self.toks.queued(t, serial))
-            .into_iter()
+        self.agendas
+            .iter()
+            .flat_map(|agenda| agenda.sorted(|(t, serial)| self.toks.queued(t, serial)))
             .filter_map(|(t, _)| {
                 let tok = self.toks.get(t);
                 match &self.node(tok.node).kind {
@@ -2523,19 +2581,21 @@ impl Network {
     pub fn set_strategy(&mut self, strategy: Strategy, facts: &FactStore) {
         self.strategy = strategy;
         let (toks, nodes) = (&self.toks, &self.nodes);
-        self.agenda.rekey(|(t, serial)| {
-            if !toks.queued(t, serial) {
-                return None;
-            }
-            let tok = toks.get(t);
-            let Some(Kind::Terminal { rule, salience }) =
-                nodes[tok.node.0 as usize].as_ref().map(|n| &n.kind)
-            else {
-                return None;
-            };
-            let tags: ActTags = tok.facts.iter().map(|&f| facts.tag(f)).collect();
-            Some(agenda_key(strategy, *salience, *rule, tok.stamp, &tags))
-        });
+        for agenda in &mut self.agendas {
+            agenda.rekey(|(t, serial)| {
+                if !toks.queued(t, serial) {
+                    return None;
+                }
+                let tok = toks.get(t);
+                let Some(Kind::Terminal { rule, salience }) =
+                    nodes[tok.node.0 as usize].as_ref().map(|n| &n.kind)
+                else {
+                    return None;
+                };
+                let tags: ActTags = tok.facts.iter().map(|&f| facts.tag(f)).collect();
+                Some(agenda_key(strategy, *salience, *rule, tok.stamp, &tags))
+            });
+        }
     }
 
     // ---------------------------------------------------------------- inspection

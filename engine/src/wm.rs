@@ -191,6 +191,15 @@ impl FactStore {
         self.last_tag
     }
 
+    pub fn last_tag(&self) -> u64 {
+        self.last_tag
+    }
+
+    /// Makes the next tag follow `last` at the earliest: tags stay increasing, with a gap.
+    pub fn skip_tags_to(&mut self, last: u64) {
+        self.last_tag = self.last_tag.max(last);
+    }
+
     pub fn add(
         &mut self,
         template: TemplateId,

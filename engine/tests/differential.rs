@@ -143,6 +143,8 @@ fn random_rule(rng: &mut Rng, name: String) -> Rule {
         conditions,
         actions: Vec::new(),
         span: Span::default(),
+        module: prodc_ir::ModuleId::MAIN,
+        auto_focus: false,
     }
 }
 
@@ -176,6 +178,8 @@ fn empty_rule() -> Rule {
         conditions: vec![Condition::Not(Vec::new(), Span::default())],
         actions: Vec::new(),
         span: Span::default(),
+        module: prodc_ir::ModuleId::MAIN,
+        auto_focus: false,
     }
 }
 

@@ -57,6 +57,18 @@ pub trait Env {
     fn set_gensym(&self, next: u64) -> Result<(), EvalError> {
         self.outer().ok_or(EvalError::Unavailable("gensym"))?.set_gensym(next)
     }
+    /// Pushes a module onto the focus stack, unless it is already on top.
+    fn focus(&self, module: crate::ModuleId) -> Result<(), EvalError> {
+        self.outer().ok_or(EvalError::Unavailable("the focus stack"))?.focus(module)
+    }
+    /// Takes the top module off the focus stack: its name, `None` when the stack is empty.
+    fn pop_focus(&self) -> Result<Option<String>, EvalError> {
+        self.outer().ok_or(EvalError::Unavailable("the focus stack"))?.pop_focus()
+    }
+    /// The focus stack's modules by name, top first.
+    fn focus_stack(&self) -> Result<Vec<String>, EvalError> {
+        self.outer().ok_or(EvalError::Unavailable("the focus stack"))?.focus_stack()
+    }
 }
 
 #[derive(Clone, Debug, PartialEq)]

@@ -101,6 +101,14 @@ pub enum Func {
     StringToField,
     Random,
     Seed,
+    // the focus stack (CLIPS modules): arguments of `focus` are module ids (`Value::Int`)
+    /// `(focus M1 M2)`: pushes M2, then M1 (M1 on top); a module already on top is not pushed
+    /// again. Gives `TRUE`.
+    Focus,
+    /// `(pop-focus)`: the module taken off the top, by name, or `FALSE`.
+    PopFocus,
+    /// `(get-focus-stack)`: the modules' names, top first.
+    GetFocusStack,
 }
 
 impl Func {
@@ -179,6 +187,9 @@ impl Func {
         ("gensym*", Func::GensymStar),
         ("random", Func::Random),
         ("seed", Func::Seed),
+        ("focus", Func::Focus),
+        ("pop-focus", Func::PopFocus),
+        ("get-focus-stack", Func::GetFocusStack),
     ];
 
     pub fn by_name(name: &str) -> Option<Func> {
@@ -200,7 +211,8 @@ impl Func {
             Mod | StrIndex | StrCompare | Nth | Member | Subsetp => (2, Some(2)),
             SubString | Subseq | DeleteRange => (3, Some(3)),
             InsertAt | ReplaceRange => (3, None),
-            Gensym | GensymStar | Pi => (0, Some(0)),
+            Gensym | GensymStar | Pi | PopFocus | GetFocusStack => (0, Some(0)),
+            Focus => (1, None),
             If => (3, Some(3)),
             Pow => (2, Some(2)),
             Random => (0, Some(2)),
@@ -583,6 +595,20 @@ pub fn call(f: Func, args: &[Value], env: &dyn Env) -> Res {
                     return Ok(Value::Symbol(s.intern(&name)));
                 }
             }
+        }
+        Focus => {
+            for m in args.iter().rev() {
+                env.focus(crate::ModuleId(int(m)? as u32))?;
+            }
+            Ok(Value::Symbol(env.symbols()?.truth(true)))
+        }
+        PopFocus => match env.pop_focus()? {
+            Some(name) => Ok(Value::Symbol(env.symbols()?.intern(&name))),
+            None => Ok(Value::Symbol(env.symbols()?.truth(false))),
+        },
+        GetFocusStack => {
+            let s = env.symbols()?;
+            Ok(Value::Multi(env.focus_stack()?.iter().map(|n| Value::Symbol(s.intern(n))).collect()))
         }
         Random => {
             let r = env.random()?;

@@ -24,7 +24,7 @@ pub use funcs::Func;
 pub use value::{Symbol, Symbols, Type, Value};
 
 /// Version of the IR's serialized form; bumped on every incompatible change.
-pub const IR_VERSION: u32 = 4;
+pub const IR_VERSION: u32 = 5;
 
 macro_rules! handle {
     ($($(#[$doc:meta])* $name:ident),* $(,)?) => {$(
@@ -69,7 +69,20 @@ handle!(
     ProcId,
     /// A [`Global`] in [`Program::globals`].
     GlobalId,
+    /// A [`Module`] in [`Program::modules`]; `ModuleId::MAIN` is the first.
+    ModuleId,
 );
+
+impl ModuleId {
+    /// The module every program has: the only one of a `.rules` program.
+    pub const MAIN: ModuleId = ModuleId(0);
+}
+
+impl Default for ModuleId {
+    fn default() -> ModuleId {
+        ModuleId::MAIN
+    }
+}
 
 /// A byte range in a source file.
 #[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Hash, Serialize, Deserialize)]
@@ -107,6 +120,10 @@ pub struct Program {
     /// Global variables (CLIPS `defglobal`), set to their initial values at every reset.
     #[serde(default)]
     pub globals: Vec<Global>,
+    /// CLIPS modules, `MAIN` first; empty means `MAIN` alone. Each has its own agenda, and the
+    /// engine fires from the module on top of the focus stack.
+    #[serde(default)]
+    pub modules: Vec<Module>,
 }
 
 impl Program {
@@ -127,6 +144,21 @@ impl Program {
     }
     pub fn template_by_name(&self, name: &str) -> Option<TemplateId> {
         position(&self.templates, |t| t.name == name).map(TemplateId)
+    }
+    /// How many agendas a session keeps: one per module, at least `MAIN`'s.
+    pub fn module_count(&self) -> usize {
+        self.modules.len().max(1)
+    }
+    /// A module's name (`MAIN` for a program without modules).
+    pub fn module_name(&self, id: ModuleId) -> &str {
+        self.modules.get(id.index()).map_or("MAIN", |m| m.name.as_str())
+    }
+    pub fn module_by_name(&self, name: &str) -> Option<ModuleId> {
+        match position(&self.modules, |m| m.name == name) {
+            Some(i) => Some(ModuleId(i)),
+            None if name == "MAIN" => Some(ModuleId::MAIN),
+            None => None,
+        }
     }
     pub fn rule_by_name(&self, name: &str) -> Option<RuleId> {
         position(&self.rules, |r| r.name == name).map(RuleId)
@@ -348,6 +380,19 @@ pub struct Rule {
     pub conditions: Vec<Condition>,
     pub actions: Vec<Action>,
     pub span: Span,
+    /// The module whose agenda holds the rule's activations.
+    #[serde(default)]
+    pub module: ModuleId,
+    /// CLIPS `auto-focus`: an activation pushes the rule's module onto the focus stack.
+    #[serde(default)]
+    pub auto_focus: bool,
+}
+
+/// A CLIPS module: a name for a group of rules with their own agenda.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct Module {
+    pub name: String,
+    pub span: Span,
 }
 
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
@@ -511,8 +556,9 @@ pub enum Action {
     /// `result` receives the fact's address (CLIPS's `(bind ?f (assert ...))`), or `FALSE` when
     /// an equal fact existed.
     Insert { template: TemplateId, slots: Vec<(SlotId, Expr)>, logical: bool, result: Option<VarId> },
-    /// `modify ?f { slot: e }`: changes slots in place; the fact keeps its identity.
-    Modify { fact: VarId, slots: Vec<(SlotId, Expr)> },
+    /// `modify ?f { slot: e }`: changes slots in place; the fact keeps its identity (and gets
+    /// a new time tag). `result` receives its new address (CLIPS's value of `modify`).
+    Modify { fact: VarId, slots: Vec<(SlotId, Expr)>, result: Option<VarId> },
     /// `retract ?f`
     Retract { fact: VarId },
     /// `rewrite t { slot: e }`: modify the one fact of the template (insert it when there is
@@ -553,7 +599,8 @@ pub enum Action {
     /// `(printout router e ...)`: the values go to the host, which renders and routes them.
     Write { router: String, parts: Vec<Expr> },
     /// `(duplicate ?f (slot e))`: a copy of the fact with changed slots, asserted as new.
-    Duplicate { fact: VarId, slots: Vec<(SlotId, Expr)> },
+    /// `result` receives the copy's address, or `FALSE` when an equal fact existed.
+    Duplicate { fact: VarId, slots: Vec<(SlotId, Expr)>, result: Option<VarId> },
 }
 
 /// `table name { rule ... }`: rules meant to cover every combination of their enum and bool

@@ -138,4 +138,20 @@ As in CLIPS, a deffunction must be defined before the rules and functions that c
 
 Fix: check the spelling, or define the deffunction earlier in the file.",
     },
+    CodeInfo {
+        code: "P0712",
+        title: "CLIPS module not defined, or construct not visible in it",
+        explanation: "\
+A name is qualified with a module no defmodule defined (`M::rule`, `(focus M)`, `(import M
+...)`), or a rule or fact in one module uses a deftemplate of another module that the other
+module does not export or this module does not import.
+
+    (defmodule A)
+    (deftemplate A::sensor (slot v))
+    (defmodule B)
+    (defrule B::r (sensor (v ?v)) => )   ; error: `sensor` is A's and B does not import it
+
+Fix: define the module first; export the template from its module (`(export deftemplate
+sensor)`) and import it where it is used (`(import A deftemplate sensor)`).",
+    },
 ];

@@ -15,9 +15,9 @@ use std::sync::Arc;
 
 use prodc_ir::eval::{self, Env, EvalError};
 use prodc_ir::{
-    Action, CmpOp, Condition, Constraint as IrConstraint, Expr, Fact, Func, Global, GlobalId, Part,
-    Pattern as IrPattern, ProcId, Procedure, Program, Rule, SlotDef, SlotId, SlotView, Span, Symbols,
-    Template, TemplateId, Type, Value, VarDef, VarId,
+    Action, CmpOp, Condition, Constraint as IrConstraint, Expr, Fact, Func, Global, GlobalId, Module,
+    ModuleId, Part, Pattern as IrPattern, ProcId, Procedure, Program, Rule, SlotDef, SlotId, SlotView, Span,
+    Symbols, Template, TemplateId, Type, Value, VarDef, VarId,
 };
 
 use super::ast::*;
@@ -39,6 +39,52 @@ pub struct ClipsInfo {
     /// CLIPS's `+j`/`=j` join notation for rules.
     pub defined: Vec<(String, String, String)>,
     pub initial_fact: TemplateId,
+    /// By module (as `Program::modules`): what it exports and imports.
+    pub modules: Vec<ModuleScope>,
+    /// By template: the module of its deftemplate; `None` for ordered relations and
+    /// `initial-fact`, which every module sees.
+    pub template_modules: Vec<Option<ModuleId>>,
+}
+
+/// A module's `export` and `import` specifications, for deftemplates (the constructs whose
+/// visibility shows: in patterns, `assert` and `(facts)`).
+#[derive(Clone, Debug, Default)]
+pub struct ModuleScope {
+    pub exports: Vec<Names>,
+    pub imports: Vec<(ModuleId, Names)>,
+}
+
+/// The deftemplates an `export` or `import` names.
+#[derive(Clone, Debug, PartialEq)]
+pub enum Names {
+    All,
+    These(Vec<String>),
+}
+
+impl Names {
+    fn covers(&self, name: &str) -> bool {
+        match self {
+            Names::All => true,
+            Names::These(names) => names.iter().any(|n| n == name),
+        }
+    }
+}
+
+impl ClipsInfo {
+    /// Whether module `m` sees template `t`: its own, or imported from a module exporting it.
+    pub fn visible(&self, program: &Program, m: ModuleId, t: TemplateId) -> bool {
+        let Some(Some(home)) = self.template_modules.get(t.index()).copied() else { return true };
+        if home == m {
+            return true;
+        }
+        let name = &program.template(t).name;
+        let exported = |from: ModuleId| {
+            self.modules.get(from.index()).is_some_and(|s| s.exports.iter().any(|n| n.covers(name)))
+        };
+        self.modules.get(m.index()).is_some_and(|scope| {
+            scope.imports.iter().any(|(from, names)| *from == home && names.covers(name) && exported(home))
+        })
+    }
 }
 
 impl Default for ClipsInfo {
@@ -48,6 +94,8 @@ impl Default for ClipsInfo {
             shapes: Vec::new(),
             defined: Vec::new(),
             initial_fact: TemplateId(0),
+            modules: Vec::new(),
+            template_modules: Vec::new(),
         }
     }
 }
@@ -67,15 +115,24 @@ pub fn lower(forms: &[&Form], implied: &[String], symbols: Symbols) -> Lowered {
     let mut l = Lowerer::default();
     l.program.symbols = symbols;
     l.program.symbols.intern("nil");
+    l.program.modules.push(Module { name: "MAIN".into(), span: Span::default() });
+    l.info.modules.push(ModuleScope::default());
     let initial = l.implied_template(INITIAL_FACT, Span::default());
     l.program.templates[initial.index()].slots.clear();
     l.info.initial_fact = initial;
+    // Like a deftemplate of MAIN: other modules see it when MAIN exports it.
+    l.info.template_modules = vec![Some(ModuleId::MAIN)];
     l.program.facts.push(Fact { template: initial, slots: Vec::new(), span: Span::default() });
+    // Modules and templates first (a rule may name a template defined after it); each
+    // construct belongs to the module of the last defmodule before it, unless qualified.
     for form in forms {
-        if let FormKind::Deftemplate(t) = &form.kind {
-            l.deftemplate(t);
+        match &form.kind {
+            FormKind::Defmodule { name, specs } => l.defmodule(name, specs),
+            FormKind::Deftemplate(t) => l.deftemplate(t),
+            _ => {}
         }
     }
+    l.current = ModuleId::MAIN;
     for name in implied {
         if !l.templates.contains_key(name) {
             l.implied_template(name, Span::default());
@@ -84,15 +141,19 @@ pub fn lower(forms: &[&Form], implied: &[String], symbols: Symbols) -> Lowered {
     for form in forms {
         match &form.kind {
             FormKind::Deftemplate(t) => {
-                l.info.defined.push(("deftemplate".into(), t.name.text.clone(), String::new()))
+                let (_, short) = l.qualified(&t.name);
+                l.info.defined.push(("deftemplate".into(), short, String::new()))
             }
             FormKind::Deffacts { name, facts } => {
+                let (module, short) = l.qualified(name);
+                let outer = std::mem::replace(&mut l.current, module);
                 for f in facts {
                     if let Some(fact) = l.constant_fact(f) {
                         l.program.facts.push(fact);
                     }
                 }
-                l.info.defined.push(("deffacts".into(), name.text.clone(), String::new()));
+                l.current = outer;
+                l.info.defined.push(("deffacts".into(), short, String::new()));
             }
             FormKind::Defglobal { globals, .. } => {
                 for (name, init) in globals {
@@ -101,18 +162,24 @@ pub fn lower(forms: &[&Form], implied: &[String], symbols: Symbols) -> Lowered {
                 }
             }
             FormKind::Deffunction { name, params, body } => {
-                l.deffunction(name, params, body);
-                l.info.defined.push(("deffunction".into(), name.text.clone(), String::new()));
+                let (module, short) = l.qualified(name);
+                let outer = std::mem::replace(&mut l.current, module);
+                l.deffunction(&Name { text: short.clone(), span: name.span }, params, body);
+                l.current = outer;
+                l.info.defined.push(("deffunction".into(), short, String::new()));
             }
             FormKind::Defrule(r) => {
-                let joins = l.defrule(r);
-                l.info.defined.push(("defrule".into(), r.name.text.clone(), joins));
+                let (module, short) = l.qualified(&r.name);
+                let outer = std::mem::replace(&mut l.current, module);
+                let joins = l.defrule(r, module, &short);
+                l.current = outer;
+                l.info.defined.push(("defrule".into(), short, joins));
             }
             FormKind::Defmodule { name, .. } => {
+                l.current = l.program.module_by_name(&name.text).unwrap_or(ModuleId::MAIN);
                 if name.text != "MAIN" {
-                    l.error("P0705", name.span, "modules other than MAIN are not supported yet", "defmodule");
+                    l.info.defined.push(("defmodule".into(), name.text.clone(), String::new()));
                 }
-                l.info.defined.push(("defmodule".into(), name.text.clone(), String::new()));
             }
             FormKind::Unsupported { .. } | FormKind::Command(_) => {}
         }
@@ -122,6 +189,7 @@ pub fn lower(forms: &[&Form], implied: &[String], symbols: Symbols) -> Lowered {
     let mut seen = std::collections::HashSet::new();
     diagnostics.retain(|d| seen.insert((d.code, d.span().start, d.span().end, d.message.clone())));
     info.ordered.resize(program.templates.len(), false);
+    info.template_modules.resize(program.templates.len(), None);
     Lowered { program, info, diagnostics }
 }
 
@@ -140,6 +208,10 @@ struct Lowerer {
     /// While a rule's joins are keyed: patterns seen and where each variable was bound.
     key_patterns: u32,
     key_locations: HashMap<VarId, String>,
+    /// The module constructs go into (and whose view of templates names resolve in).
+    current: ModuleId,
+    /// `(defmodule MAIN ...)` was seen: MAIN may be given its specifications once.
+    main_defined: bool,
 }
 
 /// The variables of the rule or procedure being lowered.
@@ -226,15 +298,31 @@ impl Lowerer {
         id
     }
 
+    /// The template a pattern or fact names, visible from the current module (reported when
+    /// not); an unknown relation gets its implied template.
     fn template_of(&mut self, relation: &Name) -> TemplateId {
         match self.templates.get(&relation.text) {
-            Some(&t) => t,
+            Some(&t) => {
+                // `initial-fact` stands in for the patterns of a rule without any, anywhere.
+                if t != self.info.initial_fact && !self.info.visible(&self.program, self.current, t) {
+                    let home = self.info.template_modules[t.index()].unwrap_or_default();
+                    let message = format!(
+                        "deftemplate `{}` belongs to module {}, which module {} does not import it from",
+                        relation.text,
+                        self.program.module_name(home),
+                        self.program.module_name(self.current)
+                    );
+                    self.error("P0712", relation.span, message, "not visible here");
+                }
+                t
+            }
             None => self.implied_template(&relation.text, relation.span),
         }
     }
 
     fn deftemplate(&mut self, t: &Deftemplate) {
-        if self.templates.contains_key(&t.name.text) {
+        let (module, short) = self.qualified(&t.name);
+        if self.templates.contains_key(&short) {
             self.error(
                 "P0706",
                 t.name.span,
@@ -245,9 +333,82 @@ impl Lowerer {
         }
         let slots = t.slots.iter().map(|s| self.slot_def(s)).collect();
         let id = TemplateId(self.program.templates.len() as u32);
-        self.program.templates.push(Template::new(t.name.text.as_str(), slots, t.name.span));
-        self.templates.insert(t.name.text.clone(), id);
+        self.program.templates.push(Template::new(short.as_str(), slots, t.name.span));
+        self.templates.insert(short, id);
         self.info.ordered.resize(id.index() + 1, false);
+        self.info.template_modules.resize(id.index() + 1, None);
+        self.info.template_modules[id.index()] = Some(module);
+    }
+
+    /// `(defmodule NAME (export ...) (import MODULE ...))`: a new module becomes the current
+    /// one (`MAIN` exists from the start; defining it again gives it its specifications).
+    fn defmodule(&mut self, name: &Name, specs: &[Sexpr]) {
+        let id = match self.program.module_by_name(&name.text) {
+            Some(ModuleId::MAIN) if !std::mem::replace(&mut self.main_defined, true) => ModuleId::MAIN,
+            Some(_) => {
+                let message = format!("module `{}` is defined twice", name.text);
+                return self.error("P0706", name.span, message, "defined again here");
+            }
+            None => {
+                let id = ModuleId(self.program.modules.len() as u32);
+                self.program.modules.push(Module { name: name.text.clone(), span: name.span });
+                self.info.modules.push(ModuleScope::default());
+                id
+            }
+        };
+        self.current = id;
+        for spec in specs {
+            let Sexpr::Call(call) = spec else {
+                continue; // a comment string
+            };
+            let words: Vec<&str> = call
+                .args
+                .iter()
+                .filter_map(|a| match a {
+                    Sexpr::Atom(Atom::Symbol(s), _) => Some(s.as_str()),
+                    Sexpr::Atom(Atom::Variable(s), _) if s == "ALL" => Some("?ALL"),
+                    Sexpr::Atom(Atom::Variable(s), _) if s == "NONE" => Some("?NONE"),
+                    _ => None,
+                })
+                .collect();
+            match call.function.text.as_str() {
+                "export" => {
+                    let names = templates_named(&words);
+                    self.info.modules[id.index()].exports.push(names);
+                }
+                "import" => {
+                    let Some((from, rest)) = words.split_first() else {
+                        return self.error("P0710", call.span, "`import` needs a module name", "here");
+                    };
+                    let Some(from_id) = self.program.module_by_name(from) else {
+                        let message = format!("no module `{from}` is defined before this import");
+                        return self.error("P0712", call.span, message, "here");
+                    };
+                    let names = templates_named(rest);
+                    self.info.modules[id.index()].imports.push((from_id, names));
+                }
+                other => {
+                    let message = format!("`{other}`: a module specification is `export` or `import`");
+                    self.error("P0710", call.span, message, "here");
+                }
+            }
+        }
+    }
+
+    /// A construct's module and its name without the module: `M::name`, or `name` in the
+    /// current module. An undefined module is reported (the construct goes to the current one).
+    fn qualified(&mut self, name: &Name) -> (ModuleId, String) {
+        match name.text.split_once("::") {
+            Some((module, short)) => match self.program.module_by_name(module) {
+                Some(m) => (m, short.to_string()),
+                None => {
+                    let message = format!("no module `{module}` is defined");
+                    self.error("P0712", name.span, message, "in this name");
+                    (self.current, short.to_string())
+                }
+            },
+            None => (self.current, name.text.clone()),
+        }
     }
 
     /// A slot's default, as CLIPS derives it: `(default v)`, else the first allowed value, the
@@ -432,7 +593,7 @@ impl Lowerer {
     // ------------------------------------------------------------------ rules
 
     /// Lowers a rule (one IR rule per alternative of its `or`s); returns its join notation.
-    fn defrule(&mut self, r: &Defrule) -> String {
+    fn defrule(&mut self, r: &Defrule, module: ModuleId, short: &str) -> String {
         let salience = match &r.salience {
             None => 0,
             Some(e) => match self.constant(e) {
@@ -457,6 +618,15 @@ impl Lowerer {
             }
         };
         let logical = r.lhs.iter().any(|c| matches!(c, Ce::Logical(..)));
+        let auto_focus = match &r.auto_focus {
+            None => false,
+            Some(n) if n.text == "TRUE" => true,
+            Some(n) if n.text == "FALSE" => false,
+            Some(n) => {
+                self.error("P0707", n.span, "auto-focus is TRUE or FALSE", "here");
+                false
+            }
+        };
         let mut notation = String::new();
         for (i, lhs) in alternatives.iter().enumerate() {
             if i > 0 {
@@ -489,8 +659,14 @@ impl Lowerer {
             if !ok {
                 continue;
             }
+            // Rules of other modules are named `M::r` in the IR (names are unique there); the
+            // shell shows them as CLIPS does, without the module.
+            let name = match module {
+                ModuleId::MAIN => short.to_string(),
+                m => format!("{}::{short}", self.program.module_name(m)),
+            };
             self.program.rules.push(Rule {
-                name: r.name.text.clone(),
+                name,
                 doc: None,
                 salience,
                 task: None,
@@ -499,6 +675,8 @@ impl Lowerer {
                 conditions,
                 actions,
                 span: r.name.span,
+                module,
+                auto_focus,
             });
             self.info.shapes.push(shape);
         }
@@ -1074,15 +1252,7 @@ impl Lowerer {
                 }
             }
             "modify" | "duplicate" => {
-                let Some(v) = args.first().and_then(|a| self.fact_var(a, vars)) else { return };
-                let mut pre = Vec::new();
-                let Some(slots) = self.slot_changes(v, &args[1..], vars, &mut pre) else { return };
-                out.extend(pre);
-                out.push(if call.function.text == "modify" {
-                    Action::Modify { fact: v, slots }
-                } else {
-                    Action::Duplicate { fact: v, slots }
-                });
+                self.modify(call, vars, out, None);
             }
             "printout" => {
                 let Some(router) = args.first() else {
@@ -1166,11 +1336,11 @@ impl Lowerer {
             }
             "break" => out.push(Action::Break),
             "halt" => out.push(Action::Halt),
-            "focus" | "pop-focus" | "set-current-module" => self.error(
+            "set-current-module" => self.error(
                 "P0705",
                 span,
-                format!("`{}` needs modules, which are not supported yet", call.function.text),
-                "here",
+                "`set-current-module` inside a rule or function is not supported yet",
+                "use it at the top level",
             ),
             _ => {
                 // A function called for its effect (a deffunction) or for nothing.
@@ -1221,6 +1391,28 @@ impl Lowerer {
                 None
             }
         }
+    }
+
+    /// `(modify ?f (slot e) ...)` / `(duplicate ...)`, into `out`, its value into `result`;
+    /// returns the fact's template.
+    fn modify(
+        &mut self,
+        call: &Call,
+        vars: &mut Vars,
+        out: &mut Vec<Action>,
+        result: Option<VarId>,
+    ) -> Option<TemplateId> {
+        let fact = call.args.first().and_then(|a| self.fact_var(a, vars))?;
+        let template = vars.fact_templates.get(&fact).copied();
+        let mut pre = Vec::new();
+        let slots = self.slot_changes(fact, &call.args[1..], vars, &mut pre)?;
+        out.extend(pre);
+        out.push(if call.function.text == "modify" {
+            Action::Modify { fact, slots, result }
+        } else {
+            Action::Duplicate { fact, slots, result }
+        });
+        template
     }
 
     fn if_action(&mut self, call: &Call, vars: &mut Vars, out: &mut Vec<Action>, tail: Option<Tail>) {
@@ -1571,6 +1763,14 @@ impl Lowerer {
             pre.push(Action::Insert { template, slots, logical: false, result: Some(t) });
             return Some(Expr::Var(t));
         }
+        if name == "modify" || name == "duplicate" {
+            // Its value is the (new) fact's address, of the same template.
+            let t = vars.hidden(Some(Type::Any), call.span);
+            vars.bound[t.index()] = true;
+            let template = self.modify(call, vars, pre, Some(t))?;
+            vars.fact_templates.insert(t, template);
+            return Some(Expr::Var(t));
+        }
         if name == "bind" {
             let action = self.bind(call, vars, pre)?;
             let target = match &action {
@@ -1583,6 +1783,31 @@ impl Lowerer {
         }
         if name == "and" || name == "or" {
             return self.and_or(name == "and", &call.args, vars, pre);
+        }
+        if name == "get-current-module" {
+            // The module of the construct being lowered: a rule's own, as CLIPS sets it while
+            // the rule fires, or the shell's current module for a top-level command.
+            let module = self.program.module_name(self.current).to_string();
+            return Some(Expr::Const(Value::Symbol(self.program.symbols.intern(&module))));
+        }
+        if name == "focus" {
+            let mut modules = Vec::new();
+            for a in &call.args {
+                let Sexpr::Atom(Atom::Symbol(m), span) = a else {
+                    self.error("P0710", a.span(), "`focus` takes module names", "not a module name");
+                    return None;
+                };
+                let Some(id) = self.program.module_by_name(m) else {
+                    self.error("P0712", *span, format!("no module `{m}` is defined"), "here");
+                    return None;
+                };
+                modules.push(Expr::Const(Value::Int(id.0 as i64)));
+            }
+            if modules.is_empty() {
+                self.error("P0710", call.span, "`focus` needs at least one module", "here");
+                return None;
+            }
+            return Some(Expr::Fn(Func::Focus, modules));
         }
         if let Some(f) = Func::by_name(name) {
             let args = self.args(&call.args, vars, pre)?;
@@ -1601,8 +1826,6 @@ impl Lowerer {
         let known_action = [
             "assert",
             "retract",
-            "modify",
-            "duplicate",
             "printout",
             "if",
             "while",
@@ -1613,8 +1836,6 @@ impl Lowerer {
             "return",
             "break",
             "halt",
-            "focus",
-            "pop-focus",
         ];
         if known_action.contains(&name) {
             self.error(
@@ -1713,6 +1934,18 @@ struct PatternOut {
 /// `(< ?field e)`, `(> e ?field)`, `(eq ?field e)`...: the comparison of the field with an
 /// expression that does not read the field, as (op, e) with the field on the left. Numeric `=`
 /// and `<>` stay tests (slot equality is by identity).
+/// The deftemplates an `export` / `import` specification names (after the module of an
+/// import): `?ALL`, `deftemplate ?ALL`, `deftemplate a b`; other construct kinds name none.
+fn templates_named(words: &[&str]) -> Names {
+    match words {
+        ["?ALL"] | ["deftemplate", "?ALL"] => Names::All,
+        ["deftemplate", names @ ..] => {
+            Names::These(names.iter().filter(|n| !n.starts_with('?')).map(|n| n.to_string()).collect())
+        }
+        _ => Names::These(Vec::new()),
+    }
+}
+
 fn field_comparison(test: &Expr, field: VarId) -> Option<(CmpOp, Expr)> {
     let Expr::Fn(f, args) = test else { return None };
     let [a, b] = args.as_slice() else { return None };

@@ -67,6 +67,8 @@ impl Lowerer<'_> {
             conditions,
             actions,
             span,
+            module: prodc_ir::ModuleId::MAIN,
+            auto_focus: false,
         });
         Some(id)
     }

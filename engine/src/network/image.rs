@@ -287,6 +287,9 @@ impl Network {
             }
         }
         net.refresh_reads();
+        for (i, _) in image.rules.iter().enumerate().filter(|(_, r)| r.is_some()) {
+            net.note_module(RuleId(i as u32), &program.rules[i]);
+        }
         Ok((net, image.rules))
     }
 }

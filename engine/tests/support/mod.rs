@@ -188,6 +188,8 @@ impl ProgramBuilder {
                 conditions: Vec::new(),
                 actions: Vec::new(),
                 span: Span::default(),
+                module: prodc_ir::ModuleId::MAIN,
+                auto_focus: false,
             },
             stack: vec![Vec::new()],
         }
@@ -320,7 +322,7 @@ impl RuleBuilder<'_> {
         let t = self.pb.tid(template);
         let fact = self.var(fact_var, None);
         let slots = self.slot_exprs(t, slots);
-        self.rule.actions.push(Action::Modify { fact, slots });
+        self.rule.actions.push(Action::Modify { fact, slots, result: None });
         self
     }
 

@@ -179,6 +179,8 @@ impl B {
             conditions,
             actions,
             span,
+            module: prodc_ir::ModuleId::MAIN,
+            auto_focus: false,
         });
         let id = RuleId(self.p.rules.len() as u32 - 1);
         if let Some(t) = task {

@@ -202,6 +202,8 @@ fn program(g: &mut Gen) -> Program {
                 conditions,
                 actions: g.list(2, action),
                 span: g.span(),
+                module: prodc_ir::ModuleId::MAIN,
+                auto_focus: false,
             }
         })
         .collect();
@@ -223,8 +225,7 @@ fn program(g: &mut Gen) -> Program {
         tables,
         tasks,
         facts: vec![],
-        procedures: vec![],
-        globals: vec![],
+        ..Program::default()
     }
 }
 
