@@ -265,6 +265,15 @@ impl Shell {
             Some(b) => {
                 let name_of = |f: &prodc_engine::Fact| b.program.template(f.template).name.clone();
                 session.carry_facts_from(&b.session, |f| program.template_by_name(&name_of(f)));
+                // Refraction survives: a match of an unchanged rule that is not on the old
+                // agenda has fired.
+                let pending: std::collections::HashSet<(String, Vec<u64>)> =
+                    b.session.agenda().into_iter().map(|a| (a.name, a.tags)).collect();
+                session.refract_where(|rule, tags| {
+                    let new = &program.rules[rule.index()];
+                    let unchanged = b.program.rules.iter().any(|old| old == new);
+                    unchanged && !pending.contains(&(new.name.clone(), tags.to_vec()))
+                });
             }
             None => {
                 if let Some(t) = program.template_by_name(clips::INITIAL_FACT) {
@@ -345,6 +354,10 @@ impl Shell {
                 self.retract_indices(&call.args);
             }
             "agenda" => self.list_agenda(arg_text(0).as_deref()),
+            "refresh" => match arg_text(0) {
+                Some(rule) => self.refresh(&rule),
+                None => self.error("`(refresh)` needs a rule name"),
+            },
             "focus" => {
                 self.top_level(call);
                 // CLIPS: the module focused (the first named, on top) becomes the current one.
@@ -530,6 +543,31 @@ impl Shell {
             self.run_error(e);
         }
         self.current_module = "MAIN".into();
+        self.flush_trace();
+    }
+
+    /// `(refresh RULE)`: the rule's fired matches go back on the agenda.
+    fn refresh(&mut self, rule: &str) {
+        if !self.ensure_built() {
+            return;
+        }
+        let b = self.built.as_mut().expect("built");
+        let ids: Vec<_> = (0..b.program.rules.len() as u32)
+            .map(prodc_ir::RuleId)
+            .filter(|r| {
+                let name = &b.program.rules[r.index()].name;
+                name == rule || short_name(name) == rule
+            })
+            .collect();
+        if ids.is_empty() {
+            return self.error(format!("no rule `{rule}` is defined"));
+        }
+        b.session.set_watch(watch_of(self.watch));
+        for id in ids {
+            if let Err(e) = b.session.refresh(id) {
+                return self.run_error(e);
+            }
+        }
         self.flush_trace();
     }
 

@@ -322,6 +322,7 @@ impl Session {
         self.fns.gensym.set(other.fns.gensym.get());
         *self.fns.rng.borrow_mut() = other.fns.rng.borrow().clone();
         self.fns.focus.borrow_mut().clone_from(&other.fns.focus.borrow());
+        self.fns.duplication.set(other.fns.duplication.get());
     }
 
     /// Asserts the facts of `other` (a session of an earlier version of the program) with
@@ -343,6 +344,33 @@ impl Session {
         }
         self.facts.skip_tags_to(other.facts.last_tag());
         refused
+    }
+
+    /// Takes the activations for which `fired` holds off the agenda as if they had fired
+    /// (refraction): with [`Session::carry_facts_from`], a rebuilt session's agenda can be the
+    /// old one's. `fired` sees the rule and the time tags of the activation's facts.
+    pub fn refract_where(&mut self, fired: impl Fn(RuleId, &[u64]) -> bool) {
+        let facts = &self.facts;
+        self.net.refract_where(|rule, tok| {
+            let tags: Vec<u64> = tok.iter().map(|&f| facts.tag(f)).collect();
+            fired(rule, &tags)
+        });
+    }
+
+    /// Puts the matches of `rule` that already fired back on the agenda (CLIPS `refresh`).
+    pub fn refresh(&mut self, rule: RuleId) -> Result<(), EngineError> {
+        let terminal = self
+            .rules
+            .get(rule.index())
+            .and_then(Option::as_ref)
+            .ok_or(EngineError::UnknownRule(rule.0))?
+            .net
+            .terminal;
+        self.net.stamp += 1;
+        let ctx = Ctx { facts: &self.facts, fns: &self.fns };
+        self.net.refresh(terminal, &ctx);
+        self.flush_activations();
+        Ok(())
     }
 
     /// The focus stack, top first (CLIPS modules; a `.rules` program has only `MAIN`).
@@ -536,8 +564,14 @@ impl Session {
     }
 
     /// Asserts (or finds the duplicate of) a fact; `logical` is the supporting activation.
+    /// With fact duplication on (CLIPS `set-fact-duplication`), an equal fact is asserted
+    /// again as a fact of its own.
     fn assert_fact(&mut self, template: TemplateId, slots: Vec<Value>, logical: Option<u64>) -> FactId {
-        if let Some(dup) = self.facts.find_duplicate(template, &slots) {
+        let duplicate = match self.fns.duplication.get() {
+            false => self.facts.find_duplicate(template, &slots),
+            true => None,
+        };
+        if let Some(dup) = duplicate {
             if let Some(e) = self.facts.get_mut(dup) {
                 match logical {
                     None => e.unconditional = true,

@@ -68,6 +68,9 @@ pub(crate) struct Functions {
     pub rng: RefCell<GlibcRandom>,
     /// The focus stack (CLIPS modules), top last.
     pub focus: RefCell<Vec<ModuleId>>,
+    /// Whether a fact equal to a live one is asserted again (CLIPS `set-fact-duplication`;
+    /// off by default, as in CLIPS).
+    pub duplication: Cell<bool>,
 }
 
 impl Env for Functions {
@@ -108,6 +111,12 @@ impl Env for Functions {
     fn pop_focus(&self) -> Result<Option<String>, EvalError> {
         Ok(self.focus.borrow_mut().pop().map(|m| self.program.module_name(m).to_string()))
     }
+    fn fact_duplication(&self, set: Option<bool>) -> Result<bool, EvalError> {
+        Ok(match set {
+            Some(on) => self.duplication.replace(on),
+            None => self.duplication.get(),
+        })
+    }
     fn focus_stack(&self) -> Result<Vec<String>, EvalError> {
         Ok(self.focus.borrow().iter().rev().map(|&m| self.program.module_name(m).to_string()).collect())
     }
@@ -123,6 +132,7 @@ impl Functions {
             gensym: Cell::new(0),
             rng: RefCell::new(GlibcRandom::new(1)),
             focus: RefCell::new(Vec::new()),
+            duplication: Cell::new(false),
         }
     }
 
@@ -2565,17 +2575,70 @@ impl Network {
 
     /// The agendas, module by module, each in firing order: rule, salience, token.
     pub fn agenda_entries(&self) -> Vec<(RuleId, i32, Tok)> {
+        self.agenda_tokens()
+            .into_iter()
+            .map(|(t, rule, salience)| (rule, salience, self.toks.get(t).facts.clone()))
+            .collect()
+    }
+
+    /// `agenda_entries`, by terminal token.
+    fn agenda_tokens(&self) -> Vec<(TokenId, RuleId, i32)> {
         self.agendas
             .iter()
             .flat_map(|agenda| agenda.sorted(|(t, serial)| self.toks.queued(t, serial)))
-            .filter_map(|(t, _)| {
-                let tok = self.toks.get(t);
-                match &self.node(tok.node).kind {
-                    Kind::Terminal { rule, salience } => Some((*rule, *salience, tok.facts.clone())),
-                    _ => None,
-                }
+            .filter_map(|(t, _)| match &self.node(self.toks.get(t).node).kind {
+                Kind::Terminal { rule, salience } => Some((t, *rule, *salience)),
+                _ => None,
             })
             .collect()
+    }
+
+    /// Takes the activations for which `fired` holds off the agenda as if they had fired
+    /// (refraction; they keep supporting their logical facts). `fired` sees the rule and the
+    /// token's facts.
+    pub fn refract_where(&mut self, fired: impl Fn(RuleId, &[FactId]) -> bool) {
+        for (t, rule, _) in self.agenda_tokens() {
+            if !fired(rule, &self.toks.get(t).facts) {
+                continue;
+            }
+            self.toks.get_mut(t).queued = false;
+            let (module, _) = self.module_of(rule);
+            let toks = &self.toks;
+            self.agendas[module.index()].remove(|(t, serial)| toks.queued(t, serial));
+        }
+    }
+
+    /// Puts the activations of `terminal` that fired back on the agenda, as new activations
+    /// of the current change (CLIPS `refresh`).
+    pub fn refresh(&mut self, terminal: NodeId, ctx: &Ctx) {
+        let Some(&Kind::Terminal { rule, salience }) =
+            self.nodes.get(terminal.0 as usize).and_then(Option::as_ref).map(|n| &n.kind)
+        else {
+            return;
+        };
+        let fired: Vec<TokenId> = self
+            .node(terminal)
+            .memory
+            .tokens
+            .iter()
+            .copied()
+            .filter(|&t| {
+                let tok = self.toks.get(t);
+                !tok.queued && !tok.parked
+            })
+            .collect();
+        for t in fired {
+            self.queue(t, rule, salience, ctx);
+            if self.watch_activations {
+                let facts = self.toks.get(t).facts.to_vec();
+                self.activation_log.push(ActivationChange {
+                    added: true,
+                    rule,
+                    facts,
+                    tags: self.tag_buf.clone(),
+                });
+            }
+        }
     }
 
     pub fn set_strategy(&mut self, strategy: Strategy, facts: &FactStore) {

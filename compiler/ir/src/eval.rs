@@ -65,6 +65,11 @@ pub trait Env {
     fn pop_focus(&self) -> Result<Option<String>, EvalError> {
         self.outer().ok_or(EvalError::Unavailable("the focus stack"))?.pop_focus()
     }
+    /// Whether equal facts may be asserted (CLIPS's fact duplication); with `Some`, sets it.
+    /// Gives the setting before.
+    fn fact_duplication(&self, set: Option<bool>) -> Result<bool, EvalError> {
+        self.outer().ok_or(EvalError::Unavailable("fact duplication"))?.fact_duplication(set)
+    }
     /// The focus stack's modules by name, top first.
     fn focus_stack(&self) -> Result<Vec<String>, EvalError> {
         self.outer().ok_or(EvalError::Unavailable("the focus stack"))?.focus_stack()

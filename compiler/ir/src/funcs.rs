@@ -109,6 +109,11 @@ pub enum Func {
     PopFocus,
     /// `(get-focus-stack)`: the modules' names, top first.
     GetFocusStack,
+    /// `(get-fact-duplication)`: whether equal facts may be asserted.
+    GetFactDuplication,
+    /// `(set-fact-duplication BOOL)`: sets it (anything but `FALSE` is on); gives the old
+    /// setting.
+    SetFactDuplication,
 }
 
 impl Func {
@@ -190,6 +195,8 @@ impl Func {
         ("focus", Func::Focus),
         ("pop-focus", Func::PopFocus),
         ("get-focus-stack", Func::GetFocusStack),
+        ("get-fact-duplication", Func::GetFactDuplication),
+        ("set-fact-duplication", Func::SetFactDuplication),
     ];
 
     pub fn by_name(name: &str) -> Option<Func> {
@@ -211,7 +218,7 @@ impl Func {
             Mod | StrIndex | StrCompare | Nth | Member | Subsetp => (2, Some(2)),
             SubString | Subseq | DeleteRange => (3, Some(3)),
             InsertAt | ReplaceRange => (3, None),
-            Gensym | GensymStar | Pi | PopFocus | GetFocusStack => (0, Some(0)),
+            Gensym | GensymStar | Pi | PopFocus | GetFocusStack | GetFactDuplication => (0, Some(0)),
             Focus => (1, None),
             If => (3, Some(3)),
             Pow => (2, Some(2)),
@@ -606,6 +613,11 @@ pub fn call(f: Func, args: &[Value], env: &dyn Env) -> Res {
             Some(name) => Ok(Value::Symbol(env.symbols()?.intern(&name))),
             None => Ok(Value::Symbol(env.symbols()?.truth(false))),
         },
+        GetFactDuplication => truth(env.fact_duplication(None)?, env),
+        SetFactDuplication => {
+            let on = !matches!(arg(0), Value::Symbol(s) if *s == env.symbols()?.truth(false));
+            truth(env.fact_duplication(Some(on))?, env)
+        }
         GetFocusStack => {
             let s = env.symbols()?;
             Ok(Value::Multi(env.focus_stack()?.iter().map(|n| Value::Symbol(s.intern(n))).collect()))
