@@ -257,12 +257,15 @@ impl<T: Ord + Copy> Agenda<T> {
         self.live
     }
 
-    pub fn insert(&mut self, key: &AgendaKey, id: T) {
-        self.insert_words(&key.0, id);
+    pub fn insert(&mut self, key: &AgendaKey, id: T, is_live: impl Fn(T) -> bool) {
+        self.insert_words(&key.0, id, is_live);
     }
 
-    /// `insert` of a key's words (from `agenda_key_into`).
-    pub fn insert_words(&mut self, key: &[u64], id: T) {
+    /// `insert` of a key's words (from `agenda_key_into`). `is_live` tells live ids from dead
+    /// ones, as for `pop`: a hot group that is replaced with only dead entries left is dropped
+    /// at once instead of going into the map (a modify loop's change removes the previous
+    /// change's one activation and makes one: without this, each left a dead group behind).
+    pub fn insert_words(&mut self, key: &[u64], id: T, is_live: impl Fn(T) -> bool) {
         let mut group = [0; GROUP];
         group.copy_from_slice(&key[..GROUP]);
         let rest = &key[GROUP..];
@@ -279,10 +282,12 @@ impl<T: Ord + Copy> Agenda<T> {
         let mut g = self.spare.pop().unwrap_or_default();
         g.push(rest, id);
         if let Some((k, old)) = self.hot.replace((group, g)) {
-            if old.entries.is_empty() {
-                keep_spare(&mut self.spare, old);
-            } else {
+            // Each group stops being the hot one once: its entries are looked at once here.
+            if old.entries.iter().any(|e| is_live(e.id)) {
                 self.groups.insert(k, old);
+            } else {
+                self.entries -= old.entries.len();
+                keep_spare(&mut self.spare, old);
             }
         }
     }
@@ -353,7 +358,8 @@ impl<T: Ord + Copy> Agenda<T> {
         for (_, group) in old.into_iter().chain(hot) {
             for e in group.entries {
                 if let Some(k) = key(e.id) {
-                    self.insert(&k, e.id);
+                    // Only live entries are given keys.
+                    self.insert(&k, e.id, |_| true);
                 }
             }
         }
@@ -438,7 +444,7 @@ mod tests {
         let mut agenda: Agenda<u32> = Agenda::default();
         let mut live = std::collections::BTreeSet::new();
         for i in 0..200u32 {
-            agenda.insert(&key(Strategy::Depth, u64::from(i % 7), &[u64::from(i)]), i);
+            agenda.insert(&key(Strategy::Depth, u64::from(i % 7), &[u64::from(i)]), i, |_| true);
             live.insert(i);
         }
         for i in (0..200u32).filter(|i| i % 3 != 0) {

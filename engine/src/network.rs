@@ -2431,7 +2431,8 @@ impl Network {
         tok.serial = self.next_serial;
         tok.stamp = self.stamp;
         tok.queued = true;
-        self.agenda.insert_words(&self.key_buf, (t, self.next_serial));
+        let toks = &self.toks;
+        self.agenda.insert_words(&self.key_buf, (t, self.next_serial), |(t, serial)| toks.queued(t, serial));
     }
 
     fn activate(&mut self, n: NodeId, t: TokenId, ctx: &Ctx) {
