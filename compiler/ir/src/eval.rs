@@ -225,6 +225,8 @@ fn int_arith(op: BinOp, x: i64, y: i64) -> Result<i64, EvalError> {
 /// compare only with values of their own type (ordering by [`Value`]'s total order).
 pub fn compare(op: CmpOp, a: &Value, b: &Value) -> Result<bool, EvalError> {
     let ord = match (a, b) {
+        // The common case first: no type check, no call into `Value::cmp`.
+        (Value::Int(x), Value::Int(y)) => x.cmp(y),
         (Value::Int(x), Value::Float(y)) => (*x as f64).total_cmp(y),
         (Value::Float(x), Value::Int(y)) => x.total_cmp(&(*y as f64)),
         _ if a.ty() == b.ty() => a.cmp(b),
