@@ -225,6 +225,30 @@ impl<'a> SlotValues<'a> {
     }
 }
 
+/// How a fact fares against an alpha memory's tests.
+enum AlphaOutcome {
+    Pass,
+    /// A constant test was false, after constant tests that held: re-running them (pure) could
+    /// find no error to report.
+    Fail,
+    /// Failed otherwise (an error, a missing slot, or after an expression was evaluated):
+    /// `Network::alpha_errors` runs the tests again to report what they meet.
+    Recheck,
+}
+
+fn alpha_outcome(mem: &AlphaMem, slots: SlotValues, ctx: &Ctx) -> AlphaOutcome {
+    let mut pure = true;
+    for t in &mem.tests {
+        pure &= matches!(t.rhs, AlphaRhs::Const(_));
+        match alpha_test(t, slots, ctx) {
+            Some(Ok(true)) => {}
+            Some(Ok(false)) if pure => return AlphaOutcome::Fail,
+            _ => return AlphaOutcome::Recheck,
+        }
+    }
+    AlphaOutcome::Pass
+}
+
 /// One alpha test on a fact's values: `None` if the fact lacks the slot, else the comparison's
 /// outcome.
 fn alpha_test(t: &AlphaTest, slots: SlotValues, ctx: &Ctx) -> Option<Result<bool, EvalError>> {
@@ -252,10 +276,43 @@ struct AlphaMem {
     rule: RuleId,
 }
 
+/// A template's alpha memories, as a fact of it visits them: the unindexed ones, then by slot
+/// (in slot order) the ones whose constant equals the fact's value; each list in creation
+/// order.
 #[derive(Default)]
 struct TemplateDispatch {
     unindexed: Vec<AlphaId>,
-    indexed: BTreeMap<SlotId, FxMap<Value, Vec<AlphaId>>>,
+    /// Sorted by slot: few templates have more than one or two dispatch slots.
+    indexed: Vec<(SlotId, FxMap<Value, Vec<AlphaId>>)>,
+}
+
+impl TemplateDispatch {
+    fn add(&mut self, dispatch: Option<(SlotId, Value)>, a: AlphaId) {
+        let Some((slot, value)) = dispatch else {
+            self.unindexed.push(a);
+            return;
+        };
+        let i = match self.indexed.binary_search_by_key(&slot, |e| e.0) {
+            Ok(i) => i,
+            Err(i) => {
+                self.indexed.insert(i, (slot, FxMap::default()));
+                i
+            }
+        };
+        self.indexed[i].1.entry(value).or_default().push(a);
+    }
+
+    fn remove(&mut self, dispatch: &Option<(SlotId, Value)>, a: AlphaId) {
+        match dispatch {
+            Some((slot, value)) => {
+                let by_value = self.indexed.iter_mut().find(|e| e.0 == *slot).map(|e| &mut e.1);
+                if let Some(list) = by_value.and_then(|m| m.get_mut(value)) {
+                    list.retain(|&x| x != a);
+                }
+            }
+            None => self.unindexed.retain(|&x| x != a),
+        }
+    }
 }
 
 /// `slot op rhs` between the candidate fact and the token.
@@ -620,7 +677,8 @@ pub(crate) struct RuleNet {
 pub(crate) struct Network {
     nodes: Vec<Option<Node>>,
     alphas: Vec<Option<AlphaMem>>,
-    dispatch: BTreeMap<TemplateId, TemplateDispatch>,
+    /// By template index.
+    dispatch: Vec<TemplateDispatch>,
     share: FxMap<String, NodeId>,
     alpha_share: FxMap<String, AlphaId>,
     fact_alphas: FactAlphas,
@@ -934,7 +992,7 @@ impl Network {
         let mut net = Network {
             nodes: vec![Some(root)],
             alphas: Vec::new(),
-            dispatch: BTreeMap::new(),
+            dispatch: Vec::new(),
             share: FxMap::default(),
             alpha_share: FxMap::default(),
             fact_alphas: FactAlphas::default(),
@@ -964,6 +1022,14 @@ impl Network {
     fn node_mut(&mut self, n: NodeId) -> &mut Node {
         self.nodes[n.0 as usize].as_mut().expect("live node id")
     }
+    fn dispatch_mut(&mut self, template: TemplateId) -> &mut TemplateDispatch {
+        let i = template.index();
+        if self.dispatch.len() <= i {
+            self.dispatch.resize_with(i + 1, TemplateDispatch::default);
+        }
+        &mut self.dispatch[i]
+    }
+
     fn alpha(&self, a: AlphaId) -> &AlphaMem {
         self.alphas[a.0 as usize].as_ref().expect("live alpha id")
     }
@@ -1249,11 +1315,7 @@ impl Network {
         }
         self.alphas.push(Some(mem));
         self.alpha_share.insert(key, id);
-        let d = self.dispatch.entry(template).or_default();
-        match dispatch {
-            Some((slot, value)) => d.indexed.entry(slot).or_default().entry(value).or_default().push(id),
-            None => d.unindexed.push(id),
-        }
+        self.dispatch_mut(template).add(dispatch, id);
         b.alphas.push(id);
         id
     }
@@ -1480,16 +1542,7 @@ impl Network {
             for f in mem.facts.as_slice() {
                 self.fact_alphas.slot(*f).retain(|x| *x != a);
             }
-            if let Some(d) = self.dispatch.get_mut(&mem.template) {
-                match &mem.dispatch {
-                    Some((slot, value)) => {
-                        if let Some(list) = d.indexed.get_mut(slot).and_then(|m| m.get_mut(value)) {
-                            list.retain(|&x| x != a);
-                        }
-                    }
-                    None => d.unindexed.retain(|&x| x != a),
-                }
-            }
+            self.dispatch_mut(mem.template).remove(&mem.dispatch, a);
         }
         self.refresh_reads();
     }
@@ -1561,29 +1614,29 @@ impl Network {
         }
     }
 
-    /// The alpha memories `fact` belongs in, and the candidates whose tests it failed (where
-    /// an evaluation error is to be reported).
+    /// The alpha memories `fact` belongs in, and the candidates whose tests it failed where an
+    /// evaluation error may be to report.
     fn alpha_memberships(
         &self,
         template: TemplateId,
         slots: SlotValues,
         ctx: &Ctx,
     ) -> (AlphaList, AlphaList) {
-        let mut candidates = AlphaList::new();
-        if let Some(d) = self.dispatch.get(&template) {
-            candidates.extend_from_slice(&d.unindexed);
-            for (slot, by_value) in &d.indexed {
-                if let Some(list) = slots.get(*slot).and_then(|v| by_value.get(v)) {
-                    candidates.extend_from_slice(list);
+        let (mut mems, mut failed) = (AlphaList::new(), AlphaList::new());
+        let Some(d) = self.dispatch.get(template.index()) else { return (mems, failed) };
+        let mut visit = |list: &[AlphaId]| {
+            for &a in list {
+                match alpha_outcome(self.alpha(a), slots, ctx) {
+                    AlphaOutcome::Pass => mems.push(a),
+                    AlphaOutcome::Fail => {}
+                    AlphaOutcome::Recheck => failed.push(a),
                 }
             }
-        }
-        let (mut mems, mut failed) = (AlphaList::new(), AlphaList::new());
-        for a in candidates {
-            if self.alpha_tests_pass(self.alpha(a), slots, ctx) {
-                mems.push(a);
-            } else {
-                failed.push(a);
+        };
+        visit(&d.unindexed);
+        for (slot, by_value) in &d.indexed {
+            if let Some(list) = slots.get(*slot).and_then(|v| by_value.get(v)) {
+                visit(list);
             }
         }
         (mems, failed)

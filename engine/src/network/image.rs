@@ -198,17 +198,11 @@ impl Network {
         }
         // Dispatch lists in memory order, as `alpha_for` appends them (the order facts visit
         // memories in).
-        for (i, a) in net.alphas.iter().enumerate() {
-            let Some(a) = a else { continue };
-            let id = AlphaId(i as u32);
+        for i in 0..net.alphas.len() {
+            let Some(a) = &net.alphas[i] else { continue };
+            let (id, template, dispatch) = (AlphaId(i as u32), a.template, a.dispatch.clone());
             net.alpha_share.insert(a.share_key.clone(), id);
-            let d = net.dispatch.entry(a.template).or_default();
-            match &a.dispatch {
-                Some((slot, value)) => {
-                    d.indexed.entry(*slot).or_default().entry(value.clone()).or_default().push(id)
-                }
-                None => d.unindexed.push(id),
-            }
+            net.dispatch_mut(template).add(dispatch, id);
         }
         // Nodes in creation order: what `new_node` derives (depth, length, child and successor
         // lists) is derived the same way here.
