@@ -141,6 +141,8 @@ pub struct Session {
     watch: Watch,
     trace: Vec<TraceEvent>,
     in_firing: bool,
+    /// A spare slot vector for the next modify (see `changed_slots`).
+    slot_buf: Vec<Value>,
 }
 
 /// Inline for rules of up to 8 variables: firing allocates nothing for them.
@@ -262,6 +264,7 @@ impl Session {
             watch: Watch::default(),
             trace: Vec::new(),
             in_firing: false,
+            slot_buf: Vec::new(),
         };
         // Globals first: the root token's flow may evaluate tests that read them.
         s.reset_globals()?;
@@ -283,6 +286,7 @@ impl Session {
             watch: Watch::default(),
             trace: Vec::new(),
             in_firing: false,
+            slot_buf: Vec::new(),
         };
         s.reset_globals()?;
         for &id in ids {
@@ -459,11 +463,20 @@ impl Session {
         Ok(())
     }
 
-    fn changed_slots(&self, fact: FactId, changes: &[(SlotId, Value)]) -> Result<Vec<Value>, EngineError> {
+    /// The fact's slots with `changes` applied, type-checked, in the session's spare buffer
+    /// (a modify then allocates nothing: the store hands the replaced slots back as the next
+    /// buffer).
+    fn changed_slots(
+        &mut self,
+        fact: FactId,
+        changes: &[(SlotId, Value)],
+    ) -> Result<Vec<Value>, EngineError> {
         let f = self.facts.fact(fact).ok_or(EngineError::UnknownFact(fact))?;
-        let mut slots = f.slots.clone();
-        self.apply_changes(f.template, &mut slots, changes)?;
-        self.validate(f.template, &slots)?;
+        let mut slots = std::mem::take(&mut self.slot_buf);
+        slots.clone_from(&f.slots);
+        let template = f.template;
+        self.apply_changes(template, &mut slots, changes)?;
+        self.validate(template, &slots)?;
         Ok(slots)
     }
 
@@ -484,7 +497,8 @@ impl Session {
 
     /// Asserts (or finds the duplicate of) a fact; `logical` is the supporting activation.
     fn assert_fact(&mut self, template: TemplateId, slots: Vec<Value>, logical: Option<u64>) -> FactId {
-        if let Some(dup) = self.facts.find_duplicate(template, &slots) {
+        let content = wm::content_hash(template, &slots);
+        if let Some(dup) = self.facts.find_duplicate(template, &slots, content) {
             if let Some(e) = self.facts.get_mut(dup) {
                 match logical {
                     None => e.unconditional = true,
@@ -499,7 +513,7 @@ impl Session {
         }
         self.net.stamp += 1;
         let views = self.views(template, &slots);
-        let id = self.facts.add(template, slots, views, logical.is_none());
+        let id = self.facts.add(template, slots, views, logical.is_none(), content);
         if let Some(serial) = logical {
             if let Some(e) = self.facts.get_mut(id) {
                 e.support = 1;
@@ -535,7 +549,8 @@ impl Session {
     fn modify_fact(&mut self, id: FactId, slots: Vec<Value>) -> FactId {
         let Some(entry) = self.facts.get(id) else { return id };
         let template = entry.fact.template;
-        if let Some(dup) = self.facts.find_duplicate(template, &slots)
+        let content = wm::content_hash(template, &slots);
+        if let Some(dup) = self.facts.find_duplicate(template, &slots, content)
             && dup != id
         {
             self.retract_fact(id);
@@ -548,11 +563,11 @@ impl Session {
         let ctx = Ctx { facts: &self.facts, fns: &self.fns };
         let views = self.views(template, &slots);
         if self.net.modify_in_place(id, &slots, &ctx) {
-            self.facts.update(id, slots, views);
+            self.slot_buf = self.facts.update(id, slots, views, content);
             self.net.reissue_activations(id, &Ctx { facts: &self.facts, fns: &self.fns });
         } else {
             self.net.remove_for_modify(id, &ctx);
-            self.facts.update(id, slots, views);
+            self.slot_buf = self.facts.update(id, slots, views, content);
             let ctx = Ctx { facts: &self.facts, fns: &self.fns };
             self.net.add_fact(id, &ctx);
         }

@@ -1,6 +1,7 @@
 //! Working memory: the fact store (Set + Handle, generational ids), time tags, the duplicate
 //! index and the bookkeeping of truth maintenance.
 
+use std::collections::hash_map::Entry as MapEntry;
 use std::hash::{Hash, Hasher};
 
 use prodc_ir::{SlotId, TemplateId, Value};
@@ -146,7 +147,9 @@ pub(crate) struct FactStore {
     last_tag: u64,
 }
 
-fn content_hash(template: TemplateId, slots: &[Value]) -> u64 {
+/// What a fact is filed under for the duplicate check. Callers compute it once per change and
+/// hand it to both the check and the store.
+pub(crate) fn content_hash(template: TemplateId, slots: &[Value]) -> u64 {
     let mut h = FxHasher::default();
     template.hash(&mut h);
     slots.hash(&mut h);
@@ -179,8 +182,9 @@ impl FactStore {
         self.fact(id).map_or(0, |f| f.time_tag)
     }
 
-    pub fn find_duplicate(&self, template: TemplateId, slots: &[Value]) -> Option<FactId> {
-        let ids = self.by_content.get(&content_hash(template, slots))?;
+    /// A live fact with these contents; `hash` is their `content_hash`.
+    pub fn find_duplicate(&self, template: TemplateId, slots: &[Value], hash: u64) -> Option<FactId> {
+        let ids = self.by_content.get(&hash)?;
         ids.iter()
             .copied()
             .find(|&id| self.fact(id).is_some_and(|f| f.template == template && f.slots == slots))
@@ -197,6 +201,7 @@ impl FactStore {
         slots: Vec<Value>,
         views: Vec<Value>,
         unconditional: bool,
+        content: u64,
     ) -> FactId {
         let time_tag = self.next_tag();
         let index = match self.free.pop() {
@@ -207,7 +212,7 @@ impl FactStore {
             }
         };
         let id = FactId { index, generation: self.slots[index as usize].generation };
-        let content = content_hash(template, &slots);
+        debug_assert_eq!(content, content_hash(template, &slots));
         self.by_content.entry(content).or_default().push(id);
         self.by_tag.push(time_tag, id);
         self.template_facts(template).push(time_tag, id);
@@ -231,10 +236,10 @@ impl FactStore {
     fn unindex(&mut self, id: FactId) {
         let Some(entry) = self.get(id) else { return };
         let (template, tag, hash) = (entry.fact.template, entry.fact.time_tag, entry.content);
-        if let Some(ids) = self.by_content.get_mut(&hash) {
-            ids.retain(|x| *x != id);
-            if ids.is_empty() {
-                self.by_content.remove(&hash);
+        if let MapEntry::Occupied(mut ids) = self.by_content.entry(hash) {
+            ids.get_mut().retain(|x| *x != id);
+            if ids.get().is_empty() {
+                ids.remove();
             }
         }
         self.by_tag.remove(tag);
@@ -243,26 +248,34 @@ impl FactStore {
         }
     }
 
-    fn reindex(&mut self, id: FactId) {
+    fn reindex(&mut self, id: FactId, hash: u64) {
         let Some(entry) = self.get_mut(id) else { return };
         let (template, tag) = (entry.fact.template, entry.fact.time_tag);
-        let hash = content_hash(template, &entry.fact.slots);
+        debug_assert_eq!(hash, content_hash(template, &entry.fact.slots));
         entry.content = hash;
         self.by_content.entry(hash).or_default().push(id);
         self.by_tag.push(tag, id);
         self.template_facts(template).push(tag, id);
     }
 
-    /// Replaces the slots of a live fact and gives it a new time tag.
-    pub fn update(&mut self, id: FactId, slots: Vec<Value>, views: Vec<Value>) {
+    /// Replaces the slots of a live fact (`content` is their `content_hash`) and gives it a new
+    /// time tag. Returns the old slots: the caller's buffer for the next change.
+    pub fn update(
+        &mut self,
+        id: FactId,
+        mut slots: Vec<Value>,
+        views: Vec<Value>,
+        content: u64,
+    ) -> Vec<Value> {
         self.unindex(id);
         let tag = self.next_tag();
         if let Some(e) = self.get_mut(id) {
-            e.fact.slots = slots;
+            std::mem::swap(&mut e.fact.slots, &mut slots);
             e.fact.views = views;
             e.fact.time_tag = tag;
         }
-        self.reindex(id);
+        self.reindex(id, content);
+        slots
     }
 
     pub fn remove(&mut self, id: FactId) -> Option<Entry> {
