@@ -125,8 +125,10 @@ pub struct Activation {
     pub tags: Vec<u64>,
 }
 
+/// Rules are shared by reference count (not atomic: a session stays on one thread), so a
+/// firing holds its rule while its actions change the session.
 struct RuleEntry {
-    rule: Arc<Rule>,
+    rule: Rc<Rule>,
     net: RuleNet,
 }
 
@@ -147,15 +149,14 @@ pub struct Session {
 
 /// Inline for rules of up to 8 variables: firing allocates nothing for them.
 type VarValues = smallvec::SmallVec<[Option<Value>; 8]>;
-type FactVars = smallvec::SmallVec<[Option<FactId>; 8]>;
+/// A fact variable's fact, with its time tag when the firing started (what `<Fact-N>` shows).
+type FactVars = smallvec::SmallVec<[Option<(FactId, u64)>; 8]>;
 
 /// The variables of a running rule or procedure (CLIPS binds a rule's variables at the start
 /// of its RHS; `bind` changes them there).
 struct Frame {
     values: VarValues,
     fact_vars: FactVars,
-    /// The time tags of the facts in `fact_vars` when the firing started.
-    tags: smallvec::SmallVec<[u64; 8]>,
     fns: Rc<Functions>,
 }
 
@@ -165,7 +166,7 @@ impl Env for Frame {
             return Ok(v.clone());
         }
         match self.fact_vars.get(var.index()).copied().flatten() {
-            Some(id) => Ok(Value::Fact(id.to_bits(), self.tags.get(var.index()).copied().unwrap_or(0))),
+            Some((id, tag)) => Ok(Value::Fact(id.to_bits(), tag)),
             None => Err(EvalError::Unavailable("unbound variables")),
         }
     }
@@ -183,7 +184,7 @@ enum Flow {
 
 /// The firing that runs actions: for error messages, logical support and `halt`.
 struct Firing {
-    rule: Arc<Rule>,
+    rule: Rc<Rule>,
     token: TokenId,
     serial: u64,
     halted: bool,
@@ -252,7 +253,7 @@ impl Session {
         let rules = nets
             .into_iter()
             .enumerate()
-            .map(|(i, n)| n.map(|net| RuleEntry { rule: Arc::new(program.rules[i].clone()), net }))
+            .map(|(i, n)| n.map(|net| RuleEntry { rule: Rc::new(program.rules[i].clone()), net }))
             .collect();
         let mut s = Session {
             program: program.clone(),
@@ -290,7 +291,7 @@ impl Session {
         };
         s.reset_globals()?;
         for &id in ids {
-            let rule = Arc::new(program.rules[id.index()].clone());
+            let rule = Rc::new(program.rules[id.index()].clone());
             s.install(id, rule)?;
         }
         Ok(s)
@@ -325,7 +326,7 @@ impl Session {
         self.fns.globals.borrow().get(id.index()).cloned()
     }
 
-    fn install(&mut self, id: RuleId, rule: Arc<Rule>) -> Result<(), EngineError> {
+    fn install(&mut self, id: RuleId, rule: Rc<Rule>) -> Result<(), EngineError> {
         let ctx = Ctx { facts: &self.facts, fns: &self.fns };
         let net = self
             .net
@@ -361,10 +362,17 @@ impl Session {
     }
 
     fn template(&self, id: TemplateId) -> Result<&prodc_ir::Template, EngineError> {
-        self.program.templates.get(id.index()).ok_or(EngineError::UnknownTemplate(id.0))
+        self.program.templates.get(id.index()).ok_or_else(|| EngineError::UnknownTemplate(id.0))
     }
 
     fn validate(&self, template: TemplateId, slots: &[Value]) -> Result<(), EngineError> {
+        self.validate_only(template, slots, u64::MAX)
+    }
+
+    /// `validate` of the slots in `mask` (bit i: slot i; slots past the 64th always count), in
+    /// slot order: the first wrong slot is the one a full check reports when the others are
+    /// known to be right.
+    fn validate_only(&self, template: TemplateId, slots: &[Value], mask: u64) -> Result<(), EngineError> {
         let t = self.template(template)?;
         if t.slots.len() != slots.len() {
             return Err(EngineError::Arity {
@@ -373,7 +381,13 @@ impl Session {
                 got: slots.len(),
             });
         }
-        for (def, v) in t.slots.iter().zip(slots) {
+        let checked = t
+            .slots
+            .iter()
+            .zip(slots)
+            .enumerate()
+            .filter(|(i, _)| mask.checked_shr(*i as u32).is_none_or(|m| m & 1 != 0));
+        for (_, (def, v)) in checked {
             if !type_ok(def.ty, v, &self.program) {
                 return Err(EngineError::SlotType {
                     template: t.name.clone(),
@@ -465,18 +479,20 @@ impl Session {
 
     /// The fact's slots with `changes` applied, type-checked, in the session's spare buffer
     /// (a modify then allocates nothing: the store hands the replaced slots back as the next
-    /// buffer).
+    /// buffer). Only the changed slots are checked: a live fact's slots were checked when it
+    /// got them.
     fn changed_slots(
         &mut self,
         fact: FactId,
         changes: &[(SlotId, Value)],
     ) -> Result<Vec<Value>, EngineError> {
-        let f = self.facts.fact(fact).ok_or(EngineError::UnknownFact(fact))?;
+        let f = self.facts.fact(fact).ok_or_else(|| EngineError::UnknownFact(fact))?;
         let mut slots = std::mem::take(&mut self.slot_buf);
         slots.clone_from(&f.slots);
         let template = f.template;
         self.apply_changes(template, &mut slots, changes)?;
-        self.validate(template, &slots)?;
+        let changed = changes.iter().fold(0u64, |m, (s, _)| m | 1u64.checked_shl(s.0).unwrap_or(0));
+        self.validate_only(template, &slots, changed)?;
         Ok(slots)
     }
 
@@ -705,7 +721,7 @@ impl Session {
         vars: &[prodc_ir::VarDef],
         host: &mut dyn Host,
     ) -> Result<bool, EngineError> {
-        let rule = Arc::new(Rule {
+        let rule = Rc::new(Rule {
             name: "top level".into(),
             doc: None,
             salience: 0,
@@ -719,7 +735,6 @@ impl Session {
         let mut frame = Frame {
             values: smallvec::smallvec![None; vars.len()],
             fact_vars: smallvec::smallvec![None; vars.len()],
-            tags: Default::default(),
             fns: self.fns.clone(),
         };
         let mut firing = Firing { rule, token: TokenId::NONE, serial: 0, halted: false, depth: 0 };
@@ -747,7 +762,7 @@ impl Session {
     /// Adds a rule to a running session; it sees the facts already asserted.
     pub fn add_rule(&mut self, rule: Rule) -> Result<RuleId, EngineError> {
         let id = RuleId(self.rules.len() as u32);
-        self.install(id, Arc::new(rule))?;
+        self.install(id, Rc::new(rule))?;
         Ok(id)
     }
 
@@ -840,12 +855,12 @@ impl Session {
             if limit.is_some_and(|l| fired >= l) {
                 return Ok(RunOutcome { fired, reason: StopReason::Limit });
             }
-            let Some((rule, token, tok, serial)) = self.net.pop() else {
+            let Some((rule, token, serial)) = self.net.pop() else {
                 return Ok(RunOutcome { fired, reason: StopReason::Empty });
             };
             fired += 1;
             self.fired += 1;
-            let halted = self.fire(rule, token, &tok, serial, host);
+            let halted = self.fire(rule, token, serial, host);
             self.in_firing = false;
             if halted? {
                 return Ok(RunOutcome { fired, reason: StopReason::Halt });
@@ -857,7 +872,6 @@ impl Session {
         &mut self,
         rule_id: RuleId,
         token: TokenId,
-        tok: &[FactId],
         serial: u64,
         host: &mut dyn Host,
     ) -> Result<bool, EngineError> {
@@ -865,14 +879,18 @@ impl Session {
             return Err(EngineError::UnknownRule(rule_id.0));
         };
         let rule = entry.rule.clone();
-        let mut values: VarValues = smallvec::smallvec![None; rule.vars.len()];
-        let mut fact_vars: FactVars = smallvec::smallvec![None; rule.vars.len()];
+        // Read in place: the token stays in its terminal's memory (refraction).
+        let tok = self.net.token_facts(token);
+        // Built in place: the frame is a few hundred bytes inline, better not moved.
+        let mut frame = Frame { values: VarValues::new(), fact_vars: FactVars::new(), fns: self.fns.clone() };
+        frame.values.resize(rule.vars.len(), None);
+        frame.fact_vars.resize(rule.vars.len(), None);
         for (v, loc) in entry.net.locs.iter().enumerate() {
             let Some(Loc { pos, slot }) = *loc else { continue };
             let Some(&fid) = tok.get(pos as usize) else { continue };
             match slot {
-                None => fact_vars[v] = Some(fid),
-                Some(s) => values[v] = self.facts.fact(fid).and_then(|f| f.slot(s).cloned()),
+                None => frame.fact_vars[v] = Some((fid, self.facts.tag(fid))),
+                Some(s) => frame.values[v] = self.facts.fact(fid).and_then(|f| f.slot(s).cloned()),
             }
         }
         if self.watch.rules {
@@ -880,8 +898,6 @@ impl Session {
             self.trace.push(TraceEvent::Fire { cycle: self.fired, rule: rule.name.clone(), facts });
         }
         self.in_firing = true;
-        let tags = fact_vars.iter().map(|f| f.map_or(0, |f| self.facts.tag(f))).collect();
-        let mut frame = Frame { values, fact_vars, tags, fns: self.fns.clone() };
         let mut firing = Firing { rule: rule.clone(), token, serial, halted: false, depth: 0 };
         self.exec(&rule.actions, &mut frame, &mut firing, host)?;
         Ok(firing.halted)
@@ -1102,8 +1118,7 @@ impl Session {
         for (i, v) in args.into_iter().enumerate() {
             values[i] = Some(v);
         }
-        let mut frame =
-            Frame { values, fact_vars: FactVars::new(), tags: Default::default(), fns: self.fns.clone() };
+        let mut frame = Frame { values, fact_vars: FactVars::new(), fns: self.fns.clone() };
         firing.depth += 1;
         let flow = self.exec(&proc.body, &mut frame, firing, host);
         firing.depth -= 1;
@@ -1124,7 +1139,7 @@ impl Session {
 
     /// The fact a variable names: bound by a pattern (`?f <- ...`), or holding a fact address.
     fn fact_var(&self, frame: &Frame, var: VarId, rule: &Rule) -> Result<FactId, EngineError> {
-        let bound = frame.fact_vars.get(var.index()).copied().flatten();
+        let bound = frame.fact_vars.get(var.index()).copied().flatten().map(|(id, _)| id);
         let held = match frame.values.get(var.index()) {
             Some(Some(Value::Fact(bits, _))) => Some(FactId::from_bits(*bits)),
             _ => None,

@@ -2537,9 +2537,8 @@ impl Network {
     }
 
     /// Takes the next activation off the agenda, leaving it in its terminal (refraction).
-    /// Returns the rule, the token (id and facts) and the activation's serial (its TMS
-    /// identity).
-    pub fn pop(&mut self) -> Option<(RuleId, TokenId, Tok, u64)> {
+    /// Returns the rule, the token and the activation's serial (its TMS identity).
+    pub fn pop(&mut self) -> Option<(RuleId, TokenId, u64)> {
         let toks = &self.toks;
         let (t, _) = self.agenda.pop(|(t, serial)| toks.queued(t, serial))?;
         let tok = self.toks.get_mut(t);
@@ -2547,7 +2546,12 @@ impl Network {
         let Kind::Terminal { rule, .. } = self.nodes[tok.node.0 as usize].as_ref()?.kind else {
             return None;
         };
-        Some((rule, t, Tok::from_slice(&tok.facts), tok.serial))
+        Some((rule, t, tok.serial))
+    }
+
+    /// A live token's facts, in pattern order.
+    pub fn token_facts(&self, t: TokenId) -> &[FactId] {
+        &self.toks.get(t).facts
     }
 
     pub fn agenda_len(&self) -> usize {

@@ -114,6 +114,18 @@ impl TagLog {
         }
     }
 
+    /// `remove(old)` then `push(new, id)`. A fact modified again and again is the newest, last
+    /// in the log: its entry is overwritten (no search, no hole).
+    fn retag(&mut self, old: u64, new: u64, id: FactId) {
+        match self.entries.last_mut() {
+            Some(last) if *last == (old, Some(id)) => last.0 = new,
+            _ => {
+                self.remove(old);
+                self.push(new, id);
+            }
+        }
+    }
+
     fn first(&self) -> Option<FactId> {
         self.entries.get(self.head).and_then(|e| e.1)
     }
@@ -248,16 +260,6 @@ impl FactStore {
         }
     }
 
-    fn reindex(&mut self, id: FactId, hash: u64) {
-        let Some(entry) = self.get_mut(id) else { return };
-        let (template, tag) = (entry.fact.template, entry.fact.time_tag);
-        debug_assert_eq!(hash, content_hash(template, &entry.fact.slots));
-        entry.content = hash;
-        self.by_content.entry(hash).or_default().push(id);
-        self.by_tag.push(tag, id);
-        self.template_facts(template).push(tag, id);
-    }
-
     /// Replaces the slots of a live fact (`content` is their `content_hash`) and gives it a new
     /// time tag. Returns the old slots: the caller's buffer for the next change.
     pub fn update(
@@ -267,14 +269,31 @@ impl FactStore {
         views: Vec<Value>,
         content: u64,
     ) -> Vec<Value> {
-        self.unindex(id);
-        let tag = self.next_tag();
-        if let Some(e) = self.get_mut(id) {
-            std::mem::swap(&mut e.fact.slots, &mut slots);
-            e.fact.views = views;
-            e.fact.time_tag = tag;
+        // Leaving and re-entering the indices in one pass: the entry is looked up once, and
+        // contents that hash the same keep their place in the duplicate index.
+        let Some(e) = self.slots.get_mut(id.index as usize).filter(|s| s.generation == id.generation) else {
+            return slots;
+        };
+        let Some(e) = e.entry.as_mut() else { return slots };
+        debug_assert_eq!(content, content_hash(e.fact.template, &slots));
+        self.last_tag += 1;
+        let tag = self.last_tag;
+        let (template, old_tag, old_content) = (e.fact.template, e.fact.time_tag, e.content);
+        std::mem::swap(&mut e.fact.slots, &mut slots);
+        e.fact.views = views;
+        e.fact.time_tag = tag;
+        e.content = content;
+        if old_content != content {
+            if let MapEntry::Occupied(mut ids) = self.by_content.entry(old_content) {
+                ids.get_mut().retain(|x| *x != id);
+                if ids.get().is_empty() {
+                    ids.remove();
+                }
+            }
+            self.by_content.entry(content).or_default().push(id);
         }
-        self.reindex(id, content);
+        self.by_tag.retag(old_tag, tag, id);
+        self.template_facts(template).retag(old_tag, tag, id);
         slots
     }
 
@@ -348,6 +367,11 @@ mod tests {
         log.remove(3);
         assert_eq!(log.first(), Some(id(6)));
         assert_eq!(log.iter().last(), Some(id(101)));
+        log.retag(101, 102, id(101));
+        assert_eq!(log.entries.last(), Some(&(102, Some(id(101)))), "the newest: overwritten");
+        log.retag(6, 103, id(6));
+        assert_eq!(log.first(), Some(id(9)));
+        assert_eq!(log.iter().last(), Some(id(6)));
         log.clear();
         assert_eq!((log.len(), log.first()), (0, None));
     }
