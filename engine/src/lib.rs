@@ -149,6 +149,8 @@ pub struct Session {
 
 /// Inline for rules of up to 8 variables: firing allocates nothing for them.
 type VarValues = smallvec::SmallVec<[Option<Value>; 8]>;
+type Changes = smallvec::SmallVec<[(SlotId, Value); 4]>;
+
 /// A fact variable's fact, with its time tag when the firing started (what `<Fact-N>` shows).
 type FactVars = smallvec::SmallVec<[Option<(FactId, u64)>; 8]>;
 
@@ -1160,7 +1162,9 @@ impl Session {
         Ok(id)
     }
 
-    fn changes(&self, slots: &[(SlotId, Expr)], env: &Frame) -> Result<Vec<(SlotId, Value)>, EvalError> {
+    /// A modify's or rewrite's slot changes, evaluated; inline for up to four (no allocation
+    /// per action).
+    fn changes(&self, slots: &[(SlotId, Expr)], env: &Frame) -> Result<Changes, EvalError> {
         slots.iter().map(|(s, e)| Ok((*s, eval::eval(e, env)?))).collect()
     }
 

@@ -223,6 +223,8 @@ fn int_arith(op: BinOp, x: i64, y: i64) -> Result<i64, EvalError> {
 
 /// Compares two values. Ints and floats compare numerically with each other; other values
 /// compare only with values of their own type (ordering by [`Value`]'s total order).
+// Inline: the engine's alpha tests call it once per fact and test, across the crate boundary.
+#[inline]
 pub fn compare(op: CmpOp, a: &Value, b: &Value) -> Result<bool, EvalError> {
     let ord = match (a, b) {
         // The common case first: no type check, no call into `Value::cmp`.

@@ -225,8 +225,15 @@ impl Value {
 }
 
 impl PartialEq for Value {
+    #[inline]
     fn eq(&self, other: &Value) -> bool {
-        self.cmp(other) == std::cmp::Ordering::Equal
+        // The common cases without the call into `cmp` (same answers: `cmp` compares these
+        // as plain integers).
+        match (self, other) {
+            (Value::Int(a), Value::Int(b)) => a == b,
+            (Value::Symbol(a), Value::Symbol(b)) => a == b,
+            _ => self.cmp(other) == std::cmp::Ordering::Equal,
+        }
     }
 }
 
