@@ -364,7 +364,11 @@ impl Session {
     }
 
     fn template(&self, id: TemplateId) -> Result<&prodc_ir::Template, EngineError> {
-        self.program.templates.get(id.index()).ok_or_else(|| EngineError::UnknownTemplate(id.0))
+        // Not `ok_or`: the error would be built (and dropped) on every call.
+        match self.program.templates.get(id.index()) {
+            Some(t) => Ok(t),
+            None => Err(EngineError::UnknownTemplate(id.0)),
+        }
     }
 
     fn validate(&self, template: TemplateId, slots: &[Value]) -> Result<(), EngineError> {
@@ -488,7 +492,7 @@ impl Session {
         fact: FactId,
         changes: &[(SlotId, Value)],
     ) -> Result<Vec<Value>, EngineError> {
-        let f = self.facts.fact(fact).ok_or_else(|| EngineError::UnknownFact(fact))?;
+        let Some(f) = self.facts.fact(fact) else { return Err(EngineError::UnknownFact(fact)) };
         let mut slots = std::mem::take(&mut self.slot_buf);
         slots.clone_from(&f.slots);
         let template = f.template;
