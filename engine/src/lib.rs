@@ -125,8 +125,10 @@ pub struct Activation {
     pub tags: Vec<u64>,
 }
 
+/// Rules are shared by reference count (not atomic: a session stays on one thread), so a
+/// firing holds its rule while its actions change the session.
 struct RuleEntry {
-    rule: Arc<Rule>,
+    rule: Rc<Rule>,
     net: RuleNet,
 }
 
@@ -141,19 +143,22 @@ pub struct Session {
     watch: Watch,
     trace: Vec<TraceEvent>,
     in_firing: bool,
+    /// A spare slot vector for the next modify (see `changed_slots`).
+    slot_buf: Vec<Value>,
 }
 
 /// Inline for rules of up to 8 variables: firing allocates nothing for them.
 type VarValues = smallvec::SmallVec<[Option<Value>; 8]>;
-type FactVars = smallvec::SmallVec<[Option<FactId>; 8]>;
+type Changes = smallvec::SmallVec<[(SlotId, Value); 4]>;
+
+/// A fact variable's fact, with its time tag when the firing started (what `<Fact-N>` shows).
+type FactVars = smallvec::SmallVec<[Option<(FactId, u64)>; 8]>;
 
 /// The variables of a running rule or procedure (CLIPS binds a rule's variables at the start
 /// of its RHS; `bind` changes them there).
 struct Frame {
     values: VarValues,
     fact_vars: FactVars,
-    /// The time tags of the facts in `fact_vars` when the firing started.
-    tags: smallvec::SmallVec<[u64; 8]>,
     fns: Rc<Functions>,
 }
 
@@ -163,7 +168,7 @@ impl Env for Frame {
             return Ok(v.clone());
         }
         match self.fact_vars.get(var.index()).copied().flatten() {
-            Some(id) => Ok(Value::Fact(id.to_bits(), self.tags.get(var.index()).copied().unwrap_or(0))),
+            Some((id, tag)) => Ok(Value::Fact(id.to_bits(), tag)),
             None => Err(EvalError::Unavailable("unbound variables")),
         }
     }
@@ -188,7 +193,7 @@ enum Flow {
 
 /// The firing that runs actions: for error messages, logical support and `halt`.
 struct Firing {
-    rule: Arc<Rule>,
+    rule: Rc<Rule>,
     token: TokenId,
     serial: u64,
     halted: bool,
@@ -257,7 +262,7 @@ impl Session {
         let rules = nets
             .into_iter()
             .enumerate()
-            .map(|(i, n)| n.map(|net| RuleEntry { rule: Arc::new(program.rules[i].clone()), net }))
+            .map(|(i, n)| n.map(|net| RuleEntry { rule: Rc::new(program.rules[i].clone()), net }))
             .collect();
         let mut s = Session {
             program: program.clone(),
@@ -269,6 +274,7 @@ impl Session {
             watch: Watch::default(),
             trace: Vec::new(),
             in_firing: false,
+            slot_buf: Vec::new(),
         };
         // Globals first: the root token's flow may evaluate tests that read them.
         s.reset_globals()?;
@@ -290,10 +296,11 @@ impl Session {
             watch: Watch::default(),
             trace: Vec::new(),
             in_firing: false,
+            slot_buf: Vec::new(),
         };
         s.reset_globals()?;
         for &id in ids {
-            let rule = Arc::new(program.rules[id.index()].clone());
+            let rule = Rc::new(program.rules[id.index()].clone());
             s.install(id, rule)?;
         }
         Ok(s)
@@ -400,7 +407,7 @@ impl Session {
         self.fns.globals.borrow().get(id.index()).cloned()
     }
 
-    fn install(&mut self, id: RuleId, rule: Arc<Rule>) -> Result<(), EngineError> {
+    fn install(&mut self, id: RuleId, rule: Rc<Rule>) -> Result<(), EngineError> {
         let ctx = Ctx { facts: &self.facts, fns: &self.fns };
         let net = self
             .net
@@ -438,10 +445,21 @@ impl Session {
     }
 
     fn template(&self, id: TemplateId) -> Result<&prodc_ir::Template, EngineError> {
-        self.program.templates.get(id.index()).ok_or(EngineError::UnknownTemplate(id.0))
+        // Not `ok_or`: the error would be built (and dropped) on every call.
+        match self.program.templates.get(id.index()) {
+            Some(t) => Ok(t),
+            None => Err(EngineError::UnknownTemplate(id.0)),
+        }
     }
 
     fn validate(&self, template: TemplateId, slots: &[Value]) -> Result<(), EngineError> {
+        self.validate_only(template, slots, u64::MAX)
+    }
+
+    /// `validate` of the slots in `mask` (bit i: slot i; slots past the 64th always count), in
+    /// slot order: the first wrong slot is the one a full check reports when the others are
+    /// known to be right.
+    fn validate_only(&self, template: TemplateId, slots: &[Value], mask: u64) -> Result<(), EngineError> {
         let t = self.template(template)?;
         if t.slots.len() != slots.len() {
             return Err(EngineError::Arity {
@@ -450,7 +468,13 @@ impl Session {
                 got: slots.len(),
             });
         }
-        for (def, v) in t.slots.iter().zip(slots) {
+        let checked = t
+            .slots
+            .iter()
+            .zip(slots)
+            .enumerate()
+            .filter(|(i, _)| mask.checked_shr(*i as u32).is_none_or(|m| m & 1 != 0));
+        for (_, (def, v)) in checked {
             if !type_ok(def.ty, v, &self.program) {
                 return Err(EngineError::SlotType {
                     template: t.name.clone(),
@@ -540,11 +564,22 @@ impl Session {
         Ok(())
     }
 
-    fn changed_slots(&self, fact: FactId, changes: &[(SlotId, Value)]) -> Result<Vec<Value>, EngineError> {
-        let f = self.facts.fact(fact).ok_or(EngineError::UnknownFact(fact))?;
-        let mut slots = f.slots.clone();
-        self.apply_changes(f.template, &mut slots, changes)?;
-        self.validate(f.template, &slots)?;
+    /// The fact's slots with `changes` applied, type-checked, in the session's spare buffer
+    /// (a modify then allocates nothing: the store hands the replaced slots back as the next
+    /// buffer). Only the changed slots are checked: a live fact's slots were checked when it
+    /// got them.
+    fn changed_slots(
+        &mut self,
+        fact: FactId,
+        changes: &[(SlotId, Value)],
+    ) -> Result<Vec<Value>, EngineError> {
+        let Some(f) = self.facts.fact(fact) else { return Err(EngineError::UnknownFact(fact)) };
+        let mut slots = std::mem::take(&mut self.slot_buf);
+        slots.clone_from(&f.slots);
+        let template = f.template;
+        self.apply_changes(template, &mut slots, changes)?;
+        let changed = changes.iter().fold(0u64, |m, (s, _)| m | 1u64.checked_shl(s.0).unwrap_or(0));
+        self.validate_only(template, &slots, changed)?;
         Ok(slots)
     }
 
@@ -567,8 +602,9 @@ impl Session {
     /// With fact duplication on (CLIPS `set-fact-duplication`), an equal fact is asserted
     /// again as a fact of its own.
     fn assert_fact(&mut self, template: TemplateId, slots: Vec<Value>, logical: Option<u64>) -> FactId {
+        let content = wm::content_hash(template, &slots);
         let duplicate = match self.fns.duplication.get() {
-            false => self.facts.find_duplicate(template, &slots),
+            false => self.facts.find_duplicate(template, &slots, content),
             true => None,
         };
         if let Some(dup) = duplicate {
@@ -586,7 +622,7 @@ impl Session {
         }
         self.net.stamp += 1;
         let views = self.views(template, &slots);
-        let id = self.facts.add(template, slots, views, logical.is_none());
+        let id = self.facts.add(template, slots, views, logical.is_none(), content);
         if let Some(serial) = logical {
             if let Some(e) = self.facts.get_mut(id) {
                 e.support = 1;
@@ -622,7 +658,8 @@ impl Session {
     fn modify_fact(&mut self, id: FactId, slots: Vec<Value>) -> FactId {
         let Some(entry) = self.facts.get(id) else { return id };
         let template = entry.fact.template;
-        if let Some(dup) = self.facts.find_duplicate(template, &slots)
+        let content = wm::content_hash(template, &slots);
+        if let Some(dup) = self.facts.find_duplicate(template, &slots, content)
             && dup != id
         {
             self.retract_fact(id);
@@ -635,11 +672,11 @@ impl Session {
         let ctx = Ctx { facts: &self.facts, fns: &self.fns };
         let views = self.views(template, &slots);
         if self.net.modify_in_place(id, &slots, &ctx) {
-            self.facts.update(id, slots, views);
+            self.slot_buf = self.facts.update(id, slots, views, content);
             self.net.reissue_activations(id, &Ctx { facts: &self.facts, fns: &self.fns });
         } else {
             self.net.remove_for_modify(id, &ctx);
-            self.facts.update(id, slots, views);
+            self.slot_buf = self.facts.update(id, slots, views, content);
             let ctx = Ctx { facts: &self.facts, fns: &self.fns };
             self.net.add_fact(id, &ctx);
         }
@@ -777,7 +814,7 @@ impl Session {
         vars: &[prodc_ir::VarDef],
         host: &mut dyn Host,
     ) -> Result<bool, EngineError> {
-        let rule = Arc::new(Rule {
+        let rule = Rc::new(Rule {
             name: "top level".into(),
             doc: None,
             salience: 0,
@@ -793,7 +830,6 @@ impl Session {
         let mut frame = Frame {
             values: smallvec::smallvec![None; vars.len()],
             fact_vars: smallvec::smallvec![None; vars.len()],
-            tags: Default::default(),
             fns: self.fns.clone(),
         };
         let mut firing = Firing { rule, token: TokenId::NONE, serial: 0, halted: false, depth: 0 };
@@ -821,7 +857,7 @@ impl Session {
     /// Adds a rule to a running session; it sees the facts already asserted.
     pub fn add_rule(&mut self, rule: Rule) -> Result<RuleId, EngineError> {
         let id = RuleId(self.rules.len() as u32);
-        self.install(id, Arc::new(rule))?;
+        self.install(id, Rc::new(rule))?;
         Ok(id)
     }
 
@@ -922,13 +958,13 @@ impl Session {
             let Some(module) = top else {
                 return Ok(RunOutcome { fired, reason: StopReason::Empty });
             };
-            let Some((rule, token, tok, serial)) = self.net.pop(module) else {
+            let Some((rule, token, serial)) = self.net.pop(module) else {
                 top = self.focus_top(false);
                 continue;
             };
             fired += 1;
             self.fired += 1;
-            let halted = self.fire(rule, token, &tok, serial, host);
+            let halted = self.fire(rule, token, serial, host);
             self.in_firing = false;
             top = self.focus_top(true);
             if halted? {
@@ -941,7 +977,6 @@ impl Session {
         &mut self,
         rule_id: RuleId,
         token: TokenId,
-        tok: &[FactId],
         serial: u64,
         host: &mut dyn Host,
     ) -> Result<bool, EngineError> {
@@ -949,14 +984,18 @@ impl Session {
             return Err(EngineError::UnknownRule(rule_id.0));
         };
         let rule = entry.rule.clone();
-        let mut values: VarValues = smallvec::smallvec![None; rule.vars.len()];
-        let mut fact_vars: FactVars = smallvec::smallvec![None; rule.vars.len()];
+        // Read in place: the token stays in its terminal's memory (refraction).
+        let tok = self.net.token_facts(token);
+        // Built in place: the frame is a few hundred bytes inline, better not moved.
+        let mut frame = Frame { values: VarValues::new(), fact_vars: FactVars::new(), fns: self.fns.clone() };
+        frame.values.resize(rule.vars.len(), None);
+        frame.fact_vars.resize(rule.vars.len(), None);
         for (v, loc) in entry.net.locs.iter().enumerate() {
             let Some(Loc { pos, slot }) = *loc else { continue };
             let Some(&fid) = tok.get(pos as usize) else { continue };
             match slot {
-                None => fact_vars[v] = Some(fid),
-                Some(s) => values[v] = self.facts.fact(fid).and_then(|f| f.slot(s).cloned()),
+                None => frame.fact_vars[v] = Some((fid, self.facts.tag(fid))),
+                Some(s) => frame.values[v] = self.facts.fact(fid).and_then(|f| f.slot(s).cloned()),
             }
         }
         if self.watch.rules {
@@ -964,8 +1003,6 @@ impl Session {
             self.trace.push(TraceEvent::Fire { cycle: self.fired, rule: rule.name.clone(), facts });
         }
         self.in_firing = true;
-        let tags = fact_vars.iter().map(|f| f.map_or(0, |f| self.facts.tag(f))).collect();
-        let mut frame = Frame { values, fact_vars, tags, fns: self.fns.clone() };
         let mut firing = Firing { rule: rule.clone(), token, serial, halted: false, depth: 0 };
         self.exec(&rule.actions, &mut frame, &mut firing, host)?;
         Ok(firing.halted)
@@ -1194,8 +1231,7 @@ impl Session {
         for (i, v) in args.into_iter().enumerate() {
             values[i] = Some(v);
         }
-        let mut frame =
-            Frame { values, fact_vars: FactVars::new(), tags: Default::default(), fns: self.fns.clone() };
+        let mut frame = Frame { values, fact_vars: FactVars::new(), fns: self.fns.clone() };
         firing.depth += 1;
         let flow = self.exec(&proc.body, &mut frame, firing, host);
         firing.depth -= 1;
@@ -1225,7 +1261,7 @@ impl Session {
 
     /// The fact a variable names: bound by a pattern (`?f <- ...`), or holding a fact address.
     fn fact_var(&self, frame: &Frame, var: VarId, rule: &Rule) -> Result<FactId, EngineError> {
-        let bound = frame.fact_vars.get(var.index()).copied().flatten();
+        let bound = frame.fact_vars.get(var.index()).copied().flatten().map(|(id, _)| id);
         let held = match frame.values.get(var.index()) {
             Some(Some(Value::Fact(bits, _))) => Some(FactId::from_bits(*bits)),
             _ => None,
@@ -1246,7 +1282,9 @@ impl Session {
         Ok(id)
     }
 
-    fn changes(&self, slots: &[(SlotId, Expr)], env: &Frame) -> Result<Vec<(SlotId, Value)>, EvalError> {
+    /// A modify's or rewrite's slot changes, evaluated; inline for up to four (no allocation
+    /// per action).
+    fn changes(&self, slots: &[(SlotId, Expr)], env: &Frame) -> Result<Changes, EvalError> {
         slots.iter().map(|(s, e)| Ok((*s, eval::eval(e, env)?))).collect()
     }
 

@@ -240,8 +240,12 @@ fn int_arith(op: BinOp, x: i64, y: i64) -> Result<i64, EvalError> {
 
 /// Compares two values. Ints and floats compare numerically with each other; other values
 /// compare only with values of their own type (ordering by [`Value`]'s total order).
+// Inline: the engine's alpha tests call it once per fact and test, across the crate boundary.
+#[inline]
 pub fn compare(op: CmpOp, a: &Value, b: &Value) -> Result<bool, EvalError> {
     let ord = match (a, b) {
+        // The common case first: no type check, no call into `Value::cmp`.
+        (Value::Int(x), Value::Int(y)) => x.cmp(y),
         (Value::Int(x), Value::Float(y)) => (*x as f64).total_cmp(y),
         (Value::Float(x), Value::Int(y)) => x.total_cmp(&(*y as f64)),
         _ if a.ty() == b.ty() => a.cmp(b),
