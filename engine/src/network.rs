@@ -297,10 +297,14 @@ struct Token {
     next_sibling: u32,
     prev_sibling: u32,
     /// A join token is listed under its own fact (the tuple's last), doubly linked: retracting
-    /// the fact deletes these tokens' subtrees.
+    /// the fact deletes these tokens' subtrees. A `not` / `exists` record has no fact of its
+    /// own: the same links list it under its blocker (`Arena::blocked_by`) instead.
     next_of_fact: u32,
     prev_of_fact: u32,
-    /// `not` / `exists` / NCC records: how many facts (or subnetwork results) match.
+    /// `not` / `exists` records: the one fact that matches the pattern for it, found first and
+    /// kept until that fact goes (CLIPS's blocker), `None` while no fact matches.
+    blocker: Option<FactId>,
+    /// NCC records: how many subnetwork results match.
     count: u32,
     /// While in the memory: the bucket it is in in each of the memory's first two indices
     /// (`NIL` for an index not maintained), so that leaving costs no hashing. Memories with
@@ -326,11 +330,17 @@ struct Arena {
     free: Vec<u32>,
     /// By a fact's slot index: the first join token ending with that fact (`NIL` if none).
     of_fact: Vec<u32>,
+    /// By a fact's slot index: the first `not` / `exists` record (of any node) that the fact
+    /// blocks (`NIL` if none). When the fact goes, only these records look for another blocker.
+    /// One list for all nodes, each node taking its own from it: a vector lookup per blocker
+    /// set or cleared, and a fact rarely blocks records of many nodes.
+    blocked_by: Vec<u32>,
 }
 
 impl Arena {
     fn new() -> Arena {
-        let mut arena = Arena { toks: Vec::new(), free: Vec::new(), of_fact: Vec::new() };
+        let mut arena =
+            Arena { toks: Vec::new(), free: Vec::new(), of_fact: Vec::new(), blocked_by: Vec::new() };
         arena.alloc(ROOT, NIL, Tok::new(), None);
         arena
     }
@@ -369,6 +379,7 @@ impl Arena {
             prev_sibling: NIL,
             next_of_fact,
             prev_of_fact: NIL,
+            blocker: None,
             count: 0,
             buckets: [NIL; BUCKET_IDS],
             dying: false,
@@ -402,9 +413,10 @@ impl Arena {
         TokenId(id)
     }
 
-    /// Unlinks a token from its parent and its fact and frees its slot. Its children must be
-    /// gone already.
+    /// Unlinks a token from its parent and its fact (or its blocker) and frees its slot. Its
+    /// children must be gone already.
     fn release(&mut self, t: TokenId, is_join: bool) {
+        self.unblock(t);
         let tok = &self.toks[t.0 as usize];
         let (parent, prev, next) = (tok.parent, tok.prev_sibling, tok.next_sibling);
         let (prev_f, next_f) = (tok.prev_of_fact, tok.next_of_fact);
@@ -438,6 +450,51 @@ impl Arena {
         self.free.push(t.0);
     }
 
+    /// Makes fact `f` record `rec`'s blocker, listed first among the records `f` blocks.
+    fn block(&mut self, rec: TokenId, f: FactId) {
+        debug_assert!(self.get(rec).blocker.is_none(), "a record has one blocker at a time");
+        let i = f.index() as usize;
+        if self.blocked_by.len() <= i {
+            self.blocked_by.resize(i + 1, NIL);
+        }
+        let next = self.blocked_by[i];
+        if next != NIL {
+            self.toks[next as usize].prev_of_fact = rec.0;
+        }
+        self.blocked_by[i] = rec.0;
+        let tok = self.get_mut(rec);
+        tok.blocker = Some(f);
+        tok.next_of_fact = next;
+        tok.prev_of_fact = NIL;
+    }
+
+    /// Takes record `rec` off its blocker's list (if it has a blocker).
+    fn unblock(&mut self, rec: TokenId) {
+        let tok = self.get_mut(rec);
+        let Some(f) = tok.blocker.take() else { return };
+        let (prev, next) = (tok.prev_of_fact, tok.next_of_fact);
+        tok.prev_of_fact = NIL;
+        tok.next_of_fact = NIL;
+        if prev != NIL {
+            self.toks[prev as usize].next_of_fact = next;
+        } else if let Some(head) = self.blocked_by.get_mut(f.index() as usize)
+            && *head == rec.0
+        {
+            *head = next;
+        }
+        if next != NIL {
+            self.toks[next as usize].prev_of_fact = prev;
+        }
+    }
+
+    /// The first record that fact `f` blocks.
+    fn first_blocked(&self, f: FactId) -> Option<TokenId> {
+        match self.blocked_by.get(f.index() as usize) {
+            Some(&t) if t != NIL => Some(TokenId(t)),
+            _ => None,
+        }
+    }
+
     /// Whether the activation `serial` is token `t`'s and on the agenda.
     fn queued(&self, t: TokenId, serial: u64) -> bool {
         self.toks.get(t.0 as usize).is_some_and(|tok| tok.serial == serial && tok.queued)
@@ -462,13 +519,15 @@ impl Arena {
 enum Kind {
     Root,
     Join(JoinData),
-    /// `recs`: parent token -> this node's record of it (its count; in the memory while the
-    /// condition holds).
+    /// `recs`: parent token -> this node's record of it (its blocker, the first fact found
+    /// that matches the pattern for it; in the memory while the condition holds: no blocker
+    /// for a `not`, one for an `exists`).
     Neg {
         join: JoinData,
         recs: FxMap<TokenId, TokenId>,
         exists: bool,
     },
+    /// `recs`: owner token -> this node's record of it (its count of subnetwork results).
     Ncc {
         partner: NodeId,
         partner_index: usize,
@@ -1925,6 +1984,7 @@ impl Network {
                 self.delete_token(t, ctx);
             }
         }
+        debug_assert!(self.toks.first_blocked(id).is_none(), "a fact gone still blocks a record");
     }
 
     // ---------------------------------------------------------------- beta side
@@ -2034,16 +2094,25 @@ impl Network {
         let mut i = 0;
         while let Some(t) = self.tok_at(&toks, i) {
             i += 1;
+            // A `not` / `exists` record that has a blocker keeps it: only the others are tested.
+            let rec = match is_join {
+                true => None,
+                false => match self.record(n, t) {
+                    Some((rec, exists)) if self.toks.get(rec).blocker.is_none() => Some((rec, exists)),
+                    _ => continue,
+                },
+            };
             let outcome = self.beta_tests(n, &self.toks.get(t).facts, id, ctx);
             if !self.passed(n, outcome) {
                 continue;
             }
-            if is_join {
-                self.join_token(n, t, id, ctx);
-                continue;
+            match rec {
+                None => self.join_token(n, t, id, ctx),
+                Some((rec, exists)) => {
+                    self.toks.block(rec, id);
+                    self.record_changed(n, rec, true, exists, ctx);
+                }
             }
-            let Some((rec, exists)) = self.record(n, t) else { continue };
-            self.count_up(n, rec, exists, ctx);
         }
     }
 
@@ -2069,17 +2138,69 @@ impl Network {
             }
             return;
         }
+        // Only the records the fact blocks here change, each if it finds no other blocker. They
+        // are taken in the order of their parent tokens on the left (the order a scan of the
+        // left bucket would meet them): the order in which they pass on, or stop, is the order
+        // the activations below are made or go.
+        let Kind::Neg { exists, .. } = self.node(n).kind else { return };
         let toks = self.left_bucket(n, fact, hashes, ctx);
+        let mut blocked: SmallVec<[(usize, TokenId); 8]> = SmallVec::new();
+        let mut cur = self.toks.first_blocked(id);
+        while let Some(rec) = cur {
+            let tok = self.toks.get(rec);
+            if tok.node == n {
+                blocked.push((self.position_in(&toks, TokenId(tok.parent)), rec));
+            }
+            cur = (tok.next_of_fact != NIL).then_some(TokenId(tok.next_of_fact));
+        }
+        if blocked.is_empty() {
+            return;
+        }
+        blocked.sort_unstable();
+        // Every record the fact blocks has the fact's join key: one bucket on the right holds
+        // the candidates of them all.
+        let facts = self.right_bucket(n, &self.toks.get(blocked[0].1).facts, &[], ctx);
+        for (_, rec) in blocked {
+            self.toks.unblock(rec);
+            match self.find_blocker(n, rec, &facts, Some(id), ctx) {
+                Some(other) => self.toks.block(rec, other),
+                None => self.record_changed(n, rec, false, exists, ctx),
+            }
+        }
+    }
+
+    /// The first fact among `facts` (but `skip`) that matches the pattern of `not` / `exists`
+    /// node `n` for its record `rec` (whose tuple is its parent's).
+    fn find_blocker(
+        &mut self,
+        n: NodeId,
+        rec: TokenId,
+        facts: &Candidates<AlphaId>,
+        skip: Option<FactId>,
+        ctx: &Ctx,
+    ) -> Option<FactId> {
         let mut i = 0;
-        while let Some(t) = self.tok_at(&toks, i) {
+        while let Some(f) = self.fact_at(facts, i) {
             i += 1;
-            let outcome = self.beta_tests(n, &self.toks.get(t).facts, id, ctx);
-            if !self.passed(n, outcome) {
+            if Some(f) == skip {
                 continue;
             }
-            let Some((rec, exists)) = self.record(n, t) else { continue };
-            self.count_down(n, rec, exists, ctx);
+            let outcome = self.beta_tests(n, &self.toks.get(rec).facts, f, ctx);
+            if self.passed(n, outcome) {
+                return Some(f);
+            }
         }
+        None
+    }
+
+    /// Where token `t` is among the candidates `c` (past the end if it is not there).
+    fn position_in(&self, c: &Candidates<NodeId>, t: TokenId) -> usize {
+        let pos = match c {
+            Candidates::Whole(_) => Some(self.toks.get(t).mem_pos as usize),
+            Candidates::Bucket(n, k, b) => self.node(*n).memory.indices[*k].map.position_in(*b, &t),
+            Candidates::None => None,
+        };
+        pos.unwrap_or(usize::MAX)
     }
 
     /// The first token of join `n` (of any join with `None`) that ends with fact `f`, other
@@ -2117,18 +2238,16 @@ impl Network {
         self.insert_mem(n, child, ctx);
     }
 
-    /// A `not` / `exists` / NCC node's record of parent token `t` with its count; in the memory
-    /// if the condition holds.
-    fn make_record(&mut self, n: NodeId, t: TokenId, count: u32, exists: bool, ctx: &Ctx) {
+    /// A `not` / `exists` / NCC node's record of parent token `t`, filed in the node's `recs`;
+    /// the caller gives it its blocker or count, then puts it in the memory if the condition
+    /// holds.
+    fn new_record(&mut self, n: NodeId, t: TokenId) -> TokenId {
         let facts = Tok::from_slice(&self.toks.get(t).facts);
         let rec = self.toks.alloc(n, t.0, facts, None);
-        self.toks.get_mut(rec).count = count;
         if let Kind::Neg { recs, .. } | Kind::Ncc { recs, .. } = &mut self.node_mut(n).kind {
             recs.insert(t, rec);
         }
-        if (count > 0) == exists {
-            self.insert_mem(n, rec, ctx);
-        }
+        rec
     }
 
     /// `hashes`: token `t`'s keys' hashes in its memory's indices, where known.
@@ -2184,19 +2303,24 @@ impl Network {
                 }
             }
             Step::Neg(exists) => {
-                let mut count = 0;
+                // The first matching fact decides; the others are not looked at until it goes.
                 let facts = self.right_bucket(n, &self.toks.get(t).facts, hashes, ctx);
-                let mut i = 0;
-                while let Some(f) = self.fact_at(&facts, i) {
-                    i += 1;
-                    let outcome = self.beta_tests(n, &self.toks.get(t).facts, f, ctx);
-                    if self.passed(n, outcome) {
-                        count += 1;
-                    }
+                let rec = self.new_record(n, t);
+                let blocker = self.find_blocker(n, rec, &facts, None, ctx);
+                if let Some(f) = blocker {
+                    self.toks.block(rec, f);
                 }
-                self.make_record(n, t, count, exists, ctx);
+                if blocker.is_some() == exists {
+                    self.insert_mem(n, rec, ctx);
+                }
             }
-            Step::Ncc(exists, count) => self.make_record(n, t, count, exists, ctx),
+            Step::Ncc(exists, count) => {
+                let rec = self.new_record(n, t);
+                self.toks.get_mut(rec).count = count;
+                if (count > 0) == exists {
+                    self.insert_mem(n, rec, ctx);
+                }
+            }
             Step::Test(Ok(true)) => {
                 let facts = Tok::from_slice(&self.toks.get(t).facts);
                 let child = self.toks.alloc(n, t.0, facts, None);
@@ -2247,22 +2371,16 @@ impl Network {
         }
     }
 
-    /// One more match for the `not`/`exists` record `rec` of node `n`: its first match lets an
-    /// `exists` token through and stops a `not` token.
+    /// One more subnetwork result for the record `rec` of NCC `n`.
     fn count_up(&mut self, n: NodeId, rec: TokenId, exists: bool, ctx: &Ctx) {
         let count = &mut self.toks.get_mut(rec).count;
         *count += 1;
         if *count == 1 {
-            if exists {
-                self.insert_mem(n, rec, ctx);
-            } else {
-                self.remove_mem(n, rec, ctx);
-            }
+            self.record_changed(n, rec, true, exists, ctx);
         }
     }
 
-    /// One match fewer for `rec`: losing its last match stops an `exists` token and lets a
-    /// `not` token through.
+    /// One subnetwork result fewer for the record `rec` of NCC `n`.
     fn count_down(&mut self, n: NodeId, rec: TokenId, exists: bool, ctx: &Ctx) {
         let count = &mut self.toks.get_mut(rec).count;
         if *count == 0 {
@@ -2270,11 +2388,18 @@ impl Network {
         }
         *count -= 1;
         if *count == 0 {
-            if exists {
-                self.remove_mem(n, rec, ctx);
-            } else {
-                self.insert_mem(n, rec, ctx);
-            }
+            self.record_changed(n, rec, false, exists, ctx);
+        }
+    }
+
+    /// The record `rec` of a `not` / `exists` / NCC node `n` found its first match (`matched`)
+    /// or lost its last one: a match lets an `exists` token through and stops a `not` token;
+    /// losing it does the opposite.
+    fn record_changed(&mut self, n: NodeId, rec: TokenId, matched: bool, exists: bool, ctx: &Ctx) {
+        if matched == exists {
+            self.insert_mem(n, rec, ctx);
+        } else {
+            self.remove_mem(n, rec, ctx);
         }
     }
 
