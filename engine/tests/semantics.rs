@@ -520,6 +520,45 @@ fn unlinking_keeps_insert_cost_flat_in_the_rule_count() {
     assert_eq!(s.agenda().len(), 1);
 }
 
+/// A `not` keeps one blocker per record: a new token stops at the first fact that blocks it, a
+/// new fact is tested only against unblocked records, and a fact that goes makes only the
+/// records it blocked look again. Counting every blocker instead costs about N^2 join tests
+/// for N items here.
+#[test]
+fn not_tests_one_blocker_per_record() {
+    const N: i64 = 200;
+    let mut pb = ProgramBuilder::new();
+    let item = pb.template("item", &[("k", Type::Int)]);
+    pb.function("counted", &[Type::Int], Some(Type::Int));
+    // The smallest item: no item with a smaller key (the test calls the host, which counts).
+    pb.rule("smallest")
+        .pattern("item", &[("k", bind("k"))])
+        .not(|r| {
+            r.pattern("item", &[("k", cmp(CmpOp::Lt, E::Call("counted", vec![v("k")])))]);
+        })
+        .done();
+    let mut s = support::new_session(pb.build()).expect("builds");
+    let tests = std::rc::Rc::new(std::cell::Cell::new(0u64));
+    let counter = tests.clone();
+    s.register_fn("counted", move |args| {
+        counter.set(counter.get() + 1);
+        Ok(args[0].clone())
+    })
+    .expect("declared");
+    let items: Vec<FactId> = (0..N).map(|k| s.insert(item, vec![Value::Int(k)]).expect("insert")).collect();
+    let smallest = |s: &Session| -> Vec<Vec<FactId>> { s.agenda().into_iter().map(|a| a.facts).collect() };
+    assert_eq!(smallest(&s), vec![vec![items[0]]]);
+    // Each item: one test against the only unblocked record (item 0's), one to find its blocker
+    // (item 0, first in the memory).
+    assert!((N as u64..=2 * N as u64).contains(&tests.get()), "{} tests to insert {N} items", tests.get());
+    tests.set(0);
+    // Item 0 blocked every other record: each finds item 1 first, but item 1's own, which
+    // looks through the whole memory and finds none.
+    s.retract(items[0]).expect("retract");
+    assert_eq!(smallest(&s), vec![vec![items[1]]]);
+    assert!(tests.get() <= 2 * N as u64, "{} tests to retract the smallest", tests.get());
+}
+
 #[test]
 fn constants_of_another_numeric_type_compare_numerically() {
     let mut pb = ProgramBuilder::new();
