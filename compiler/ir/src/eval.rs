@@ -162,7 +162,9 @@ pub fn eval(expr: &Expr, env: &dyn Env) -> Result<Value, EvalError> {
             eval(branch, env)
         }
         Expr::Fn(f, args) => {
-            let args = args.iter().map(|a| eval(a, env)).collect::<Result<Vec<_>, _>>()?;
+            // Inline: most calls have a few arguments, and a rule's tests make many calls.
+            let args =
+                args.iter().map(|a| eval(a, env)).collect::<Result<smallvec::SmallVec<[Value; 4]>, _>>()?;
             funcs::call(*f, &args, env)
         }
     }
