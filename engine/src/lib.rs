@@ -37,7 +37,7 @@ pub use report::{MatchesReport, PatternMatches};
 pub use trace::{FactView, TraceEvent, Watch, render_effect, render_fact, render_trace};
 pub use wm::{Fact, FactId};
 
-use network::{Ctx, Functions, Loc, Network, RuleNet, Tok, TokenId};
+use network::{Ctx, Functions, Loc, Network, NodeId, RuleNet, Tok, TokenId};
 use wm::FactStore;
 
 #[derive(Debug, Clone, PartialEq, thiserror::Error)]
@@ -196,6 +196,9 @@ struct Firing {
     rule: Rc<Rule>,
     token: TokenId,
     serial: u64,
+    /// With CLIPS `logical` CEs: the node whose token (the partial match of those CEs) supports
+    /// the firing's logical inserts; `None`: the activation does.
+    support_node: Option<NodeId>,
     halted: bool,
     /// Procedure calls in progress (a bound on recursion).
     depth: u32,
@@ -826,13 +829,15 @@ impl Session {
             span: prodc_ir::Span::default(),
             module: prodc_ir::ModuleId::MAIN,
             auto_focus: false,
+            logical_conditions: 0,
         });
         let mut frame = Frame {
             values: smallvec::smallvec![None; vars.len()],
             fact_vars: smallvec::smallvec![None; vars.len()],
             fns: self.fns.clone(),
         };
-        let mut firing = Firing { rule, token: TokenId::NONE, serial: 0, halted: false, depth: 0 };
+        let mut firing =
+            Firing { rule, token: TokenId::NONE, serial: 0, support_node: None, halted: false, depth: 0 };
         let result = self.exec(actions, &mut frame, &mut firing, host);
         self.in_firing = false;
         result.map(|_| firing.halted)
@@ -1003,7 +1008,11 @@ impl Session {
             self.trace.push(TraceEvent::Fire { cycle: self.fired, rule: rule.name.clone(), facts });
         }
         self.in_firing = true;
-        let mut firing = Firing { rule: rule.clone(), token, serial, halted: false, depth: 0 };
+        let support_node = match rule.logical_conditions as usize {
+            0 => None,
+            k => entry.net.top_nodes.get(k - 1).copied(),
+        };
+        let mut firing = Firing { rule: rule.clone(), token, serial, support_node, halted: false, depth: 0 };
         self.exec(&rule.actions, &mut frame, &mut firing, host)?;
         Ok(firing.halted)
     }
@@ -1038,11 +1047,8 @@ impl Session {
             Action::Insert { template, slots, logical, result } => {
                 let values = self.slot_values(*template, slots, frame).map_err(|e| firing.slot_err(e))?;
                 let stamp = self.net.stamp;
-                // Support that is already gone (the RHS retracted one of its facts) supports
-                // nothing.
                 let id = match *logical {
-                    true if !self.net.activation_alive(firing.token, firing.serial) => None,
-                    true => Some(self.assert_fact(*template, values, Some(firing.serial))),
+                    true => self.support_of(firing).map(|s| self.assert_fact(*template, values, Some(s))),
                     false => Some(self.assert_fact(*template, values, None)),
                 };
                 if let Some(var) = result {
@@ -1244,6 +1250,19 @@ impl Session {
 
     fn values(&self, exprs: &[Expr], frame: &Frame) -> Result<Vec<Value>, EvalError> {
         exprs.iter().map(|e| eval::eval(e, frame)).collect()
+    }
+
+    /// The serial that keys the support of the firing's logical inserts: the activation's, or
+    /// that of the partial match of its `logical` CEs. `None` when that is already gone (the
+    /// RHS retracted one of its facts): it supports nothing.
+    fn support_of(&mut self, firing: &Firing) -> Option<u64> {
+        if !self.net.activation_alive(firing.token, firing.serial) {
+            return None;
+        }
+        match firing.support_node {
+            None => Some(firing.serial),
+            Some(node) => self.net.support_serial(firing.token, node),
+        }
     }
 
     fn fact_address(&self, id: FactId) -> Value {

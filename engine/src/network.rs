@@ -1611,6 +1611,11 @@ impl Network {
                 }
             }
             let is_join = matches!(node.kind, Kind::Join(_));
+            if !matches!(node.kind, Kind::Terminal { .. }) {
+                for &t in &toks {
+                    self.drop_support(self.toks.get(t).serial);
+                }
+            }
             for t in toks {
                 self.free_quietly(t, is_join);
             }
@@ -1976,6 +1981,10 @@ impl Network {
                 } else {
                     self.queue(t, rule, salience, ctx);
                 }
+            } else if self.toks.get(t).serial != 0 {
+                // A supporting partial match whose fact changed: CLIPS's modify retracts it.
+                let serial = std::mem::take(&mut self.toks.get_mut(t).serial);
+                self.drop_support(serial);
             }
             let tok = self.toks.get(t);
             if tok.first_child != NIL {
@@ -2618,7 +2627,7 @@ impl Network {
         let tok = self.toks.get_mut(t);
         tok.dying = true;
         let (n, parent) = (tok.node, tok.parent);
-        let mut is_join = false;
+        let (mut is_join, mut is_terminal) = (false, false);
         match &mut self.node_mut(n).kind {
             Kind::Join(_) => is_join = true,
             Kind::Neg { recs, .. } | Kind::Ncc { recs, .. } => {
@@ -2626,9 +2635,14 @@ impl Network {
             }
             Kind::Terminal { rule, .. } => {
                 let rule = *rule;
+                is_terminal = true;
                 self.drop_activation(rule, t, ctx.facts);
             }
             _ => {}
+        }
+        // A partial match of `logical` CEs that supports facts.
+        if !is_terminal && self.toks.get(t).serial != 0 {
+            self.drop_support(self.toks.get(t).serial);
         }
         if self.toks.get(t).mem_pos != NIL {
             self.remove_mem(n, t, ctx);
@@ -2699,6 +2713,27 @@ impl Network {
         }
     }
 
+    /// The serial keying the support given by token `t`'s ancestor at node `at` (a partial
+    /// match of CLIPS `logical` CEs), given one at first use. Such a token's support goes when
+    /// it is deleted or its facts change (`reissue_below`), as an activation's does.
+    pub fn support_serial(&mut self, t: TokenId, at: NodeId) -> Option<u64> {
+        let a = self.ancestor_at(t, at)?;
+        if self.toks.get(a).serial == 0 {
+            self.next_serial += 1;
+            self.toks.get_mut(a).serial = self.next_serial;
+        }
+        Some(self.toks.get(a).serial)
+    }
+
+    /// The facts the support `serial` held lose it.
+    fn drop_support(&mut self, serial: u64) {
+        if !self.supports.is_empty()
+            && let Some(facts) = self.supports.remove(&serial)
+        {
+            self.lost_support.extend(facts);
+        }
+    }
+
     /// The activation of terminal token `t` leaves the agenda (if still on it) and stops
     /// supporting its logical facts.
     fn drop_activation(&mut self, rule: RuleId, t: TokenId, facts: &FactStore) {
@@ -2718,11 +2753,7 @@ impl Network {
                 });
             }
         }
-        if !self.supports.is_empty()
-            && let Some(facts) = self.supports.remove(&serial)
-        {
-            self.lost_support.extend(facts);
-        }
+        self.drop_support(serial);
     }
 
     /// Takes the next activation off `module`'s agenda, leaving it in its terminal

@@ -145,6 +145,7 @@ fn random_rule(rng: &mut Rng, name: String) -> Rule {
         span: Span::default(),
         module: prodc_ir::ModuleId::MAIN,
         auto_focus: false,
+        logical_conditions: 0,
     }
 }
 
@@ -180,6 +181,7 @@ fn empty_rule() -> Rule {
         span: Span::default(),
         module: prodc_ir::ModuleId::MAIN,
         auto_focus: false,
+        logical_conditions: 0,
     }
 }
 

@@ -386,6 +386,12 @@ pub struct Rule {
     /// CLIPS `auto-focus`: an activation pushes the rule's module onto the focus stack.
     #[serde(default)]
     pub auto_focus: bool,
+    /// CLIPS `logical` CEs: a logical insert is supported by the match of the first
+    /// `logical_conditions` top-level conditions alone, and loses that support when they stop
+    /// matching (not when later conditions do). 0: by the whole activation (`.rules`'s
+    /// `insert logical`).
+    #[serde(default)]
+    pub logical_conditions: u32,
 }
 
 /// A CLIPS module: a name for a group of rules with their own agenda.

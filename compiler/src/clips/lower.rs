@@ -642,6 +642,7 @@ impl Lowerer {
                 lhs.insert(0, Ce::Pattern { binding: None, pattern, span: r.name.span });
             }
             let mut ok = true;
+            let mut logical_conditions = 0;
             for ce in &lhs {
                 match ce {
                     Ce::Pattern { .. } => shape.push(true),
@@ -649,6 +650,9 @@ impl Lowerer {
                     _ => {}
                 }
                 ok &= self.ce(ce, &mut vars, &mut conditions);
+                if matches!(ce, Ce::Logical(..)) {
+                    logical_conditions = conditions.len() as u32;
+                }
             }
             notation.push_str(&self.join_notation(&conditions));
             let mut actions = Vec::new();
@@ -677,6 +681,7 @@ impl Lowerer {
                 span: r.name.span,
                 module,
                 auto_focus,
+                logical_conditions,
             });
             self.info.shapes.push(shape);
         }

@@ -69,6 +69,7 @@ impl Lowerer<'_> {
             span,
             module: prodc_ir::ModuleId::MAIN,
             auto_focus: false,
+            logical_conditions: 0,
         });
         Some(id)
     }

@@ -190,6 +190,7 @@ impl ProgramBuilder {
                 span: Span::default(),
                 module: prodc_ir::ModuleId::MAIN,
                 auto_focus: false,
+                logical_conditions: 0,
             },
             stack: vec![Vec::new()],
         }

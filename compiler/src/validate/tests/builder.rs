@@ -181,6 +181,7 @@ impl B {
             span,
             module: prodc_ir::ModuleId::MAIN,
             auto_focus: false,
+            logical_conditions: 0,
         });
         let id = RuleId(self.p.rules.len() as u32 - 1);
         if let Some(t) = task {

@@ -204,6 +204,7 @@ fn program(g: &mut Gen) -> Program {
                 span: g.span(),
                 module: prodc_ir::ModuleId::MAIN,
                 auto_focus: false,
+                logical_conditions: 0,
             }
         })
         .collect();
