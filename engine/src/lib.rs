@@ -37,7 +37,7 @@ pub use report::{MatchesReport, PatternMatches};
 pub use trace::{FactView, TraceEvent, Watch, render_effect, render_fact, render_trace};
 pub use wm::{Fact, FactId};
 
-use network::{Ctx, Functions, Loc, Network, RuleNet, Tok, TokenId};
+use network::{Ctx, Functions, Loc, ModifyPath, Network, RuleNet, Tok, TokenId};
 use wm::FactStore;
 
 #[derive(Debug, Clone, PartialEq, thiserror::Error)]
@@ -671,14 +671,23 @@ impl Session {
         self.net.stamp += 1;
         let ctx = Ctx { facts: &self.facts, fns: &self.fns };
         let views = self.views(template, &slots);
-        if self.net.modify_in_place(id, &slots, &ctx) {
-            self.slot_buf = self.facts.update(id, slots, views, content);
-            self.net.reissue_activations(id, &Ctx { facts: &self.facts, fns: &self.fns });
-        } else {
-            self.net.remove_for_modify(id, &ctx);
-            self.slot_buf = self.facts.update(id, slots, views, content);
-            let ctx = Ctx { facts: &self.facts, fns: &self.fns };
-            self.net.add_fact(id, &ctx);
+        match self.net.modify_in_place(id, &slots, &ctx) {
+            ModifyPath::InPlace => {
+                self.slot_buf = self.facts.update(id, slots, views, content);
+                self.net.reissue_activations(id, &Ctx { facts: &self.facts, fns: &self.fns });
+            }
+            ModifyPath::Rematch(found) => {
+                self.net.remove_for_modify(id, &ctx);
+                // The memberships were found without the views: reused only for a template
+                // without any.
+                let found = found.filter(|_| views.is_empty());
+                self.slot_buf = self.facts.update(id, slots, views, content);
+                let ctx = Ctx { facts: &self.facts, fns: &self.fns };
+                match found {
+                    Some(found) => self.net.add_fact_to(id, found, &ctx),
+                    None => self.net.add_fact(id, &ctx),
+                }
+            }
         }
         if tracing {
             let fact = self.view(id).expect("live");

@@ -310,6 +310,23 @@ struct AlphaMem {
     rule: RuleId,
 }
 
+impl AlphaMem {
+    /// Whether every test compares with a constant (evaluates nothing).
+    fn pure(&self) -> bool {
+        self.tests.iter().all(|t| matches!(t.rhs, AlphaRhs::Const(_)))
+    }
+}
+
+/// What [`Network::modify_in_place`] found.
+pub(crate) enum ModifyPath {
+    /// Done in place: the caller updates the store, then calls
+    /// [`Network::reissue_activations`].
+    InPlace,
+    /// Retract and assert; with the new contents' alpha memberships when the assert half may
+    /// reuse them ([`Network::add_fact_to`]).
+    Rematch(Option<(AlphaList, AlphaList)>),
+}
+
 /// A template's alpha memories, as a fact of it visits them: the unindexed ones, then by slot
 /// (in slot order) the ones whose constant equals the fact's value; each list in creation
 /// order.
@@ -318,10 +335,14 @@ struct TemplateDispatch {
     unindexed: Vec<AlphaId>,
     /// Sorted by slot: few templates have more than one or two dispatch slots.
     indexed: Vec<(SlotId, FxMap<Value, Vec<AlphaId>>)>,
+    /// How many of the memories test an expression (not only constants): with none, a fact's
+    /// memberships depend on its slots alone.
+    impure: u32,
 }
 
 impl TemplateDispatch {
-    fn add(&mut self, dispatch: Option<(SlotId, Value)>, a: AlphaId) {
+    fn add(&mut self, dispatch: Option<(SlotId, Value)>, a: AlphaId, pure: bool) {
+        self.impure += u32::from(!pure);
         let Some((slot, value)) = dispatch else {
             self.unindexed.push(a);
             return;
@@ -336,7 +357,8 @@ impl TemplateDispatch {
         self.indexed[i].1.entry(value).or_default().push(a);
     }
 
-    fn remove(&mut self, dispatch: &Option<(SlotId, Value)>, a: AlphaId) {
+    fn remove(&mut self, dispatch: &Option<(SlotId, Value)>, a: AlphaId, pure: bool) {
+        self.impure -= u32::from(!pure);
         match dispatch {
             Some((slot, value)) => {
                 let by_value = self.indexed.iter_mut().find(|e| e.0 == *slot).map(|e| &mut e.1);
@@ -726,7 +748,7 @@ impl<T: Ord + Copy> SortedSet<T> {
 #[derive(Default)]
 struct FactAlphas(Vec<AlphaList>);
 
-type AlphaList = SmallVec<[AlphaId; 4]>;
+pub(crate) type AlphaList = SmallVec<[AlphaId; 4]>;
 
 impl FactAlphas {
     fn slot(&mut self, f: FactId) -> &mut AlphaList {
@@ -1429,7 +1451,8 @@ impl Network {
         }
         self.alphas.push(Some(mem));
         self.alpha_share.insert(key, id);
-        self.dispatch_mut(template).add(dispatch, id);
+        let pure = self.alpha(id).pure();
+        self.dispatch_mut(template).add(dispatch, id, pure);
         b.alphas.push(id);
         id
     }
@@ -1656,7 +1679,8 @@ impl Network {
             for f in mem.facts.as_slice() {
                 self.fact_alphas.slot(*f).retain(|x| *x != a);
             }
-            self.dispatch_mut(mem.template).remove(&mem.dispatch, a);
+            let pure = mem.pure();
+            self.dispatch_mut(mem.template).remove(&mem.dispatch, a, pure);
         }
         self.refresh_reads();
     }
@@ -1760,7 +1784,14 @@ impl Network {
 
     pub fn add_fact(&mut self, id: FactId, ctx: &Ctx) {
         let Some(fact) = ctx.facts.fact(id) else { return };
-        let (mems, failed) = self.alpha_memberships(fact.template, SlotValues::of(fact), ctx);
+        let found = self.alpha_memberships(fact.template, SlotValues::of(fact), ctx);
+        self.add_fact_to(id, found, ctx);
+    }
+
+    /// `add_fact` with the fact's alpha memberships (and the failed memories to re-check for
+    /// errors) already worked out, by [`Network::modify_in_place`].
+    pub fn add_fact_to(&mut self, id: FactId, (mems, failed): (AlphaList, AlphaList), ctx: &Ctx) {
+        let Some(fact) = ctx.facts.fact(id) else { return };
         for a in failed {
             self.alpha_errors(a, SlotValues::of(fact), ctx);
         }
@@ -1842,32 +1873,48 @@ impl Network {
     /// change), or tests below (errors they would report again). On true, the alpha tests'
     /// errors are recorded as the assert would record them; the caller updates the store, then
     /// calls [`Network::reissue_activations`].
-    pub fn modify_in_place(&mut self, id: FactId, slots: &[Value], ctx: &Ctx) -> bool {
+    ///
+    /// Otherwise the caller retracts and asserts; with the template's tests all constants, the
+    /// memberships found here are what the assert would find (they depend on the slots alone)
+    /// and come back for [`Network::add_fact_to`]: the tests are not run twice.
+    pub fn modify_in_place(&mut self, id: FactId, slots: &[Value], ctx: &Ctx) -> ModifyPath {
+        use ModifyPath::Rematch;
         if self.watch_activations || !self.supports.is_empty() {
-            return false;
+            return Rematch(None);
         }
-        let Some(old) = ctx.facts.fact(id) else { return false };
+        let Some(old) = ctx.facts.fact(id) else { return Rematch(None) };
         // Views (parts of multifields) change with their slots: such facts take the usual path.
         if old.slots.len() != slots.len() || slots.len() > 64 || !old.views.is_empty() {
-            return false;
+            return Rematch(None);
         }
         let new = SlotValues { slots, views: &[] };
         let changed = old.slots.iter().zip(slots).enumerate().filter(|(_, (a, b))| a != b);
         let changed: u64 = changed.fold(0, |m, (i, _)| m | 1 << i);
         let (mems, failed) = self.alpha_memberships(old.template, new, ctx);
+        if !self.stays_in_place(id, &mems, changed) {
+            let pure = self.dispatch.get(old.template.index()).is_some_and(|d| d.impure == 0);
+            return Rematch(pure.then_some((mems, failed)));
+        }
+        for a in failed {
+            self.alpha_errors(a, new, ctx);
+        }
+        ModifyPath::InPlace
+    }
+
+    /// The checks of `modify_in_place` on the new memberships `mems` and the changed slots.
+    fn stays_in_place(&self, id: FactId, mems: &AlphaList, changed: u64) -> bool {
         let current = self.fact_alphas.0.get(id.index() as usize);
-        if current.is_none_or(|c| *c != mems) {
+        if current.is_none_or(|c| c != mems) {
             return false;
         }
-        for &a in &mems {
+        for &a in mems {
             let mem = self.alpha(a);
             let keyed =
                 mem.indices.iter().any(|idx| idx.spec.iter().any(|s| changed & (1 << s.index()) != 0));
             if keyed {
                 return false;
             }
-            for i in 0..self.alpha(a).successors.len() {
-                let j = self.alpha(a).successors[i];
+            for &j in &mem.successors {
                 if !matches!(self.node(j).kind, Kind::Join(_)) {
                     return false;
                 }
@@ -1875,9 +1922,6 @@ impl Network {
                     return false;
                 }
             }
-        }
-        for a in failed {
-            self.alpha_errors(a, new, ctx);
         }
         true
     }

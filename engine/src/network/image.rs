@@ -200,9 +200,10 @@ impl Network {
         // memories in).
         for i in 0..net.alphas.len() {
             let Some(a) = &net.alphas[i] else { continue };
-            let (id, template, dispatch) = (AlphaId(i as u32), a.template, a.dispatch.clone());
+            let (id, template, dispatch, pure) =
+                (AlphaId(i as u32), a.template, a.dispatch.clone(), a.pure());
             net.alpha_share.insert(a.share_key.clone(), id);
-            net.dispatch_mut(template).add(dispatch, id);
+            net.dispatch_mut(template).add(dispatch, id, pure);
         }
         // Nodes in creation order: what `new_node` derives (depth, length, child and successor
         // lists) is derived the same way here.
