@@ -602,9 +602,9 @@ impl Session {
     /// With fact duplication on (CLIPS `set-fact-duplication`), an equal fact is asserted
     /// again as a fact of its own.
     fn assert_fact(&mut self, template: TemplateId, slots: Vec<Value>, logical: Option<u64>) -> FactId {
-        let content = wm::content_hash(template, &slots);
+        let content = self.facts.content_key(template, &slots);
         let duplicate = match self.fns.duplication.get() {
-            false => self.facts.find_duplicate(template, &slots, content),
+            false => self.facts.find_duplicate(template, &slots, content, None),
             true => None,
         };
         if let Some(dup) = duplicate {
@@ -658,10 +658,8 @@ impl Session {
     fn modify_fact(&mut self, id: FactId, slots: Vec<Value>) -> FactId {
         let Some(entry) = self.facts.get(id) else { return id };
         let template = entry.fact.template;
-        let content = wm::content_hash(template, &slots);
-        if let Some(dup) = self.facts.find_duplicate(template, &slots, content)
-            && dup != id
-        {
+        let content = self.facts.content_key(template, &slots);
+        if let Some(dup) = self.facts.find_duplicate(template, &slots, content, Some(id)) {
             self.retract_fact(id);
             return dup;
         }

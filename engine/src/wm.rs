@@ -68,7 +68,7 @@ pub(crate) struct Entry {
     /// How many live activations support the fact through `insert logical`.
     pub support: u32,
     /// The content hash it is filed under for the duplicate check (kept: leaving that index
-    /// costs no hashing).
+    /// costs no hashing); 0 while its template's facts are not hashed.
     content: u64,
 }
 
@@ -154,8 +154,13 @@ pub(crate) struct FactStore {
     /// template".
     by_template: Vec<TagLog>,
     /// Content hash -> facts with that hash: the duplicate check. Collisions are rare: one id
-    /// inline, no allocation per fact.
+    /// inline, no allocation per fact. Only the facts of templates in `hashed`.
     by_content: FxMap<u64, SmallVec<[FactId; 1]>>,
+    /// Per template (by index): whether its facts are in `by_content`. A template's facts are
+    /// hashed from when it first has two live facts (until `clear`): before, the duplicate
+    /// check compares with the one fact directly, and modifying it (a `rewrite`d sensor or
+    /// phase fact) costs no hashing and no map update.
+    hashed: Vec<bool>,
     last_tag: u64,
 }
 
@@ -169,6 +174,16 @@ pub(crate) fn content_hash(template: TemplateId, slots: &[Value]) -> u64 {
 }
 
 impl FactStore {
+    /// The key to hand `find_duplicate`, `add` and `update` for a fact of `template` with
+    /// these slots: its `content_hash` if the template's facts are hashed, else `None`.
+    pub fn content_key(&self, template: TemplateId, slots: &[Value]) -> Option<u64> {
+        self.is_hashed(template).then(|| content_hash(template, slots))
+    }
+
+    fn is_hashed(&self, template: TemplateId) -> bool {
+        self.hashed.get(template.index()).copied().unwrap_or(false)
+    }
+
     pub fn get(&self, id: FactId) -> Option<&Entry> {
         let slot = self.slots.get(id.index as usize)?;
         if slot.generation != id.generation {
@@ -194,12 +209,24 @@ impl FactStore {
         self.fact(id).map_or(0, |f| f.time_tag)
     }
 
-    /// A live fact with these contents; `hash` is their `content_hash`.
-    pub fn find_duplicate(&self, template: TemplateId, slots: &[Value], hash: u64) -> Option<FactId> {
-        let ids = self.by_content.get(&hash)?;
-        ids.iter()
-            .copied()
-            .find(|&id| self.fact(id).is_some_and(|f| f.template == template && f.slots == slots))
+    /// The first live fact with these contents (`key` is their `content_key`), unless that is
+    /// `except` (a modified fact is not its own duplicate).
+    pub fn find_duplicate(
+        &self,
+        template: TemplateId,
+        slots: &[Value],
+        key: Option<u64>,
+        except: Option<FactId>,
+    ) -> Option<FactId> {
+        let same = |&id: &FactId| self.fact(id).is_some_and(|f| f.template == template && f.slots == slots);
+        let first = match key {
+            Some(hash) => self.by_content.get(&hash)?.iter().copied().find(same),
+            // Not hashed: the template has at most one live fact, not compared if `except`.
+            None => {
+                self.by_template.get(template.index())?.first().filter(|&id| Some(id) != except && same(&id))
+            }
+        };
+        first.filter(|&id| Some(id) != except)
     }
 
     pub fn next_tag(&mut self) -> u64 {
@@ -222,7 +249,7 @@ impl FactStore {
         slots: Vec<Value>,
         views: Vec<Value>,
         unconditional: bool,
-        content: u64,
+        key: Option<u64>,
     ) -> FactId {
         let time_tag = self.next_tag();
         let index = match self.free.pop() {
@@ -233,17 +260,38 @@ impl FactStore {
             }
         };
         let id = FactId { index, generation: self.slots[index as usize].generation };
-        debug_assert_eq!(content, content_hash(template, &slots));
-        self.by_content.entry(content).or_default().push(id);
+        debug_assert_eq!(key, self.content_key(template, &slots));
+        if let Some(hash) = key {
+            self.by_content.entry(hash).or_default().push(id);
+        }
         self.by_tag.push(time_tag, id);
         self.template_facts(template).push(time_tag, id);
         self.slots[index as usize].entry = Some(Entry {
             fact: Fact { template, slots, views, time_tag },
             unconditional,
             support: 0,
-            content,
+            content: key.unwrap_or(0),
         });
+        if key.is_none() && self.template_facts(template).len() > 1 {
+            self.start_hashing(template);
+        }
         id
+    }
+
+    /// Files every fact of `template` in the duplicate index (it now has two live facts).
+    fn start_hashing(&mut self, template: TemplateId) {
+        let i = template.index();
+        if self.hashed.len() <= i {
+            self.hashed.resize(i + 1, false);
+        }
+        self.hashed[i] = true;
+        let ids: Vec<FactId> = self.of_template(template).collect();
+        for id in ids {
+            let Some(e) = self.get_mut(id) else { continue };
+            let hash = content_hash(template, &e.fact.slots);
+            e.content = hash;
+            self.by_content.entry(hash).or_default().push(id);
+        }
     }
 
     fn template_facts(&mut self, template: TemplateId) -> &mut TagLog {
@@ -257,7 +305,9 @@ impl FactStore {
     fn unindex(&mut self, id: FactId) {
         let Some(entry) = self.get(id) else { return };
         let (template, tag, hash) = (entry.fact.template, entry.fact.time_tag, entry.content);
-        if let MapEntry::Occupied(mut ids) = self.by_content.entry(hash) {
+        if self.is_hashed(template)
+            && let MapEntry::Occupied(mut ids) = self.by_content.entry(hash)
+        {
             ids.get_mut().retain(|x| *x != id);
             if ids.get().is_empty() {
                 ids.remove();
@@ -269,14 +319,14 @@ impl FactStore {
         }
     }
 
-    /// Replaces the slots of a live fact (`content` is their `content_hash`) and gives it a new
+    /// Replaces the slots of a live fact (`key` is their `content_key`) and gives it a new
     /// time tag. Returns the old slots: the caller's buffer for the next change.
     pub fn update(
         &mut self,
         id: FactId,
         mut slots: Vec<Value>,
         views: Vec<Value>,
-        content: u64,
+        key: Option<u64>,
     ) -> Vec<Value> {
         // Leaving and re-entering the indices in one pass: the entry is looked up once, and
         // contents that hash the same keep their place in the duplicate index.
@@ -284,7 +334,9 @@ impl FactStore {
             return slots;
         };
         let Some(e) = e.entry.as_mut() else { return slots };
-        debug_assert_eq!(content, content_hash(e.fact.template, &slots));
+        debug_assert_eq!(key.is_some(), self.hashed.get(e.fact.template.index()).copied().unwrap_or(false));
+        debug_assert!(key.is_none_or(|k| k == content_hash(e.fact.template, &slots)));
+        let content = key.unwrap_or(0);
         self.last_tag += 1;
         let tag = self.last_tag;
         let (template, old_tag, old_content) = (e.fact.template, e.fact.time_tag, e.content);
@@ -292,7 +344,7 @@ impl FactStore {
         e.fact.views = views;
         e.fact.time_tag = tag;
         e.content = content;
-        if old_content != content {
+        if key.is_some() && old_content != content {
             if let MapEntry::Occupied(mut ids) = self.by_content.entry(old_content) {
                 ids.get_mut().retain(|x| *x != id);
                 if ids.get().is_empty() {
@@ -344,6 +396,7 @@ impl FactStore {
         self.by_tag.clear();
         self.by_template.iter_mut().for_each(TagLog::clear);
         self.by_content.clear();
+        self.hashed.clear();
         self.last_tag = 0;
     }
 }
