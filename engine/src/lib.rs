@@ -1107,7 +1107,13 @@ impl Session {
                 self.effect(Effect::Set { var: *var, value }, host, &firing.rule)?;
             }
             Action::Call { func, args } => {
-                let args = self.values(args, frame).map_err(|e| firing.eval_err(e))?;
+                let mut values = prodc_ir::eval::CallArgs::new();
+                // A loop, not `collect` into a `Result`: that pushes through an adapter that
+                // costs more than the evaluation.
+                for e in args {
+                    values.push(eval(e, frame).map_err(|e| firing.eval_err(e))?);
+                }
+                let args = values;
                 self.effect(Effect::Call { func: *func, args }, host, &firing.rule)?;
             }
             Action::Print { parts } => {

@@ -358,7 +358,7 @@ fn effects_reach_the_host_with_defaults_filled() {
         host.0,
         vec![
             Effect::Post { signal: prodc_ir::SignalId(0), args: vec![Value::Float(5.0), Value::Int(0)] },
-            Effect::Call { func: prodc_ir::FnId(1), args: vec![Value::Int(2)] },
+            Effect::Call { func: prodc_ir::FnId(1), args: [Value::Int(2)].into_iter().collect() },
             Effect::Print("reading 0.5".into()),
         ]
     );

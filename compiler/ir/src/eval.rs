@@ -102,6 +102,10 @@ impl fmt::Display for EvalError {
 
 impl std::error::Error for EvalError {}
 
+/// A host call's arguments: inline for up to two (the common case: a rule's `call` then
+/// allocates nothing); a slice to read, `into_vec` to keep.
+pub type CallArgs = smallvec::SmallVec<[Value; 2]>;
+
 /// An evaluated action that leaves the working memory: what the engine hands its host (the
 /// runtime, or a test) when a rule fires, and what the runtime's task actions produce.
 #[derive(Clone, Debug, PartialEq)]
@@ -115,7 +119,7 @@ pub enum Effect {
     /// `set self.var = e`
     Set { var: TaskVarId, value: Value },
     /// `call f(args)`
-    Call { func: FnId, args: Vec<Value> },
+    Call { func: FnId, args: CallArgs },
     /// `print ...`: the parts rendered and joined.
     Print(String),
     /// `(printout router ...)`: the values, for the host to render and route.
