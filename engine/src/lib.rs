@@ -578,8 +578,15 @@ impl Session {
         slots.clone_from(&f.slots);
         let template = f.template;
         self.apply_changes(template, &mut slots, changes)?;
-        let changed = changes.iter().fold(0u64, |m, (s, _)| m | 1u64.checked_shl(s.0).unwrap_or(0));
-        self.validate_only(template, &slots, changed)?;
+        // Usually all right: each changed slot checked on its own; only if one is wrong does
+        // `validate_only` find the first wrong one in slot order, to report it.
+        let t = self.template(template)?;
+        let all_ok = t.slots.len() == slots.len()
+            && changes.iter().all(|(s, _)| type_ok(t.slots[s.index()].ty, &slots[s.index()], &self.program));
+        if !all_ok {
+            let changed = changes.iter().fold(0u64, |m, (s, _)| m | 1u64.checked_shl(s.0).unwrap_or(0));
+            self.validate_only(template, &slots, changed)?;
+        }
         Ok(slots)
     }
 
@@ -995,8 +1002,12 @@ impl Session {
         let tok = self.net.token_facts(token);
         // Built in place: the frame is a few hundred bytes inline, better not moved.
         let mut frame = Frame { values: VarValues::new(), fact_vars: FactVars::new(), fns: self.fns.clone() };
-        frame.values.resize(rule.vars.len(), None);
-        frame.fact_vars.resize(rule.vars.len(), None);
+        // Pushes, not `resize` or `extend`: for a rule's few variables their set-up costs
+        // more than the values.
+        for _ in 0..rule.vars.len() {
+            frame.values.push(None);
+            frame.fact_vars.push(None);
+        }
         for (v, loc) in entry.net.locs.iter().enumerate() {
             let Some(Loc { pos, slot }) = *loc else { continue };
             let Some(&fid) = tok.get(pos as usize) else { continue };
@@ -1298,7 +1309,12 @@ impl Session {
     /// A modify's or rewrite's slot changes, evaluated; inline for up to four (no allocation
     /// per action).
     fn changes(&self, slots: &[(SlotId, Expr)], env: &Frame) -> Result<Changes, EvalError> {
-        slots.iter().map(|(s, e)| Ok((*s, eval::eval(e, env)?))).collect()
+        // A loop, not `collect` into a `Result` (see `Action::Call`).
+        let mut changes = Changes::new();
+        for (s, e) in slots {
+            changes.push((*s, eval::eval(e, env)?));
+        }
+        Ok(changes)
     }
 
     /// A template's defaults overridden by the action's slot expressions, type-checked.
