@@ -37,7 +37,7 @@ pub use report::{MatchesReport, PatternMatches};
 pub use trace::{FactView, TraceEvent, Watch, render_effect, render_fact, render_trace};
 pub use wm::{Fact, FactId};
 
-use network::{Ctx, Functions, Loc, Network, NodeId, RuleNet, Tok, TokenId};
+use network::{Ctx, Functions, Loc, ModifyPath, Network, NodeId, RuleNet, Tok, TokenId};
 use wm::FactStore;
 
 #[derive(Debug, Clone, PartialEq, thiserror::Error)]
@@ -581,8 +581,15 @@ impl Session {
         slots.clone_from(&f.slots);
         let template = f.template;
         self.apply_changes(template, &mut slots, changes)?;
-        let changed = changes.iter().fold(0u64, |m, (s, _)| m | 1u64.checked_shl(s.0).unwrap_or(0));
-        self.validate_only(template, &slots, changed)?;
+        // Usually all right: each changed slot checked on its own; only if one is wrong does
+        // `validate_only` find the first wrong one in slot order, to report it.
+        let t = self.template(template)?;
+        let all_ok = t.slots.len() == slots.len()
+            && changes.iter().all(|(s, _)| type_ok(t.slots[s.index()].ty, &slots[s.index()], &self.program));
+        if !all_ok {
+            let changed = changes.iter().fold(0u64, |m, (s, _)| m | 1u64.checked_shl(s.0).unwrap_or(0));
+            self.validate_only(template, &slots, changed)?;
+        }
         Ok(slots)
     }
 
@@ -605,9 +612,9 @@ impl Session {
     /// With fact duplication on (CLIPS `set-fact-duplication`), an equal fact is asserted
     /// again as a fact of its own.
     fn assert_fact(&mut self, template: TemplateId, slots: Vec<Value>, logical: Option<u64>) -> FactId {
-        let content = wm::content_hash(template, &slots);
+        let content = self.facts.content_key(template, &slots);
         let duplicate = match self.fns.duplication.get() {
-            false => self.facts.find_duplicate(template, &slots, content),
+            false => self.facts.find_duplicate(template, &slots, content, None),
             true => None,
         };
         if let Some(dup) = duplicate {
@@ -661,10 +668,8 @@ impl Session {
     fn modify_fact(&mut self, id: FactId, slots: Vec<Value>) -> FactId {
         let Some(entry) = self.facts.get(id) else { return id };
         let template = entry.fact.template;
-        let content = wm::content_hash(template, &slots);
-        if let Some(dup) = self.facts.find_duplicate(template, &slots, content)
-            && dup != id
-        {
+        let content = self.facts.content_key(template, &slots);
+        if let Some(dup) = self.facts.find_duplicate(template, &slots, content, Some(id)) {
             self.retract_fact(id);
             return dup;
         }
@@ -674,14 +679,23 @@ impl Session {
         self.net.stamp += 1;
         let ctx = Ctx { facts: &self.facts, fns: &self.fns };
         let views = self.views(template, &slots);
-        if self.net.modify_in_place(id, &slots, &ctx) {
-            self.slot_buf = self.facts.update(id, slots, views, content);
-            self.net.reissue_activations(id, &Ctx { facts: &self.facts, fns: &self.fns });
-        } else {
-            self.net.remove_for_modify(id, &ctx);
-            self.slot_buf = self.facts.update(id, slots, views, content);
-            let ctx = Ctx { facts: &self.facts, fns: &self.fns };
-            self.net.add_fact(id, &ctx);
+        match self.net.modify_in_place(id, &slots, &ctx) {
+            ModifyPath::InPlace => {
+                self.slot_buf = self.facts.update(id, slots, views, content);
+                self.net.reissue_activations(id, &Ctx { facts: &self.facts, fns: &self.fns });
+            }
+            ModifyPath::Rematch(found) => {
+                self.net.remove_for_modify(id, &ctx);
+                // The memberships were found without the views: reused only for a template
+                // without any.
+                let found = found.filter(|_| views.is_empty());
+                self.slot_buf = self.facts.update(id, slots, views, content);
+                let ctx = Ctx { facts: &self.facts, fns: &self.fns };
+                match found {
+                    Some(found) => self.net.add_fact_to(id, found, &ctx),
+                    None => self.net.add_fact(id, &ctx),
+                }
+            }
         }
         if tracing {
             let fact = self.view(id).expect("live");
@@ -993,8 +1007,12 @@ impl Session {
         let tok = self.net.token_facts(token);
         // Built in place: the frame is a few hundred bytes inline, better not moved.
         let mut frame = Frame { values: VarValues::new(), fact_vars: FactVars::new(), fns: self.fns.clone() };
-        frame.values.resize(rule.vars.len(), None);
-        frame.fact_vars.resize(rule.vars.len(), None);
+        // Pushes, not `resize` or `extend`: for a rule's few variables their set-up costs
+        // more than the values.
+        for _ in 0..rule.vars.len() {
+            frame.values.push(None);
+            frame.fact_vars.push(None);
+        }
         for (v, loc) in entry.net.locs.iter().enumerate() {
             let Some(Loc { pos, slot }) = *loc else { continue };
             let Some(&fid) = tok.get(pos as usize) else { continue };
@@ -1106,7 +1124,13 @@ impl Session {
                 self.effect(Effect::Set { var: *var, value }, host, &firing.rule)?;
             }
             Action::Call { func, args } => {
-                let args = self.values(args, frame).map_err(|e| firing.eval_err(e))?;
+                let mut values = prodc_ir::eval::CallArgs::new();
+                // A loop, not `collect` into a `Result`: that pushes through an adapter that
+                // costs more than the evaluation.
+                for e in args {
+                    values.push(eval(e, frame).map_err(|e| firing.eval_err(e))?);
+                }
+                let args = values;
                 self.effect(Effect::Call { func: *func, args }, host, &firing.rule)?;
             }
             Action::Print { parts } => {
@@ -1304,7 +1328,12 @@ impl Session {
     /// A modify's or rewrite's slot changes, evaluated; inline for up to four (no allocation
     /// per action).
     fn changes(&self, slots: &[(SlotId, Expr)], env: &Frame) -> Result<Changes, EvalError> {
-        slots.iter().map(|(s, e)| Ok((*s, eval::eval(e, env)?))).collect()
+        // A loop, not `collect` into a `Result` (see `Action::Call`).
+        let mut changes = Changes::new();
+        for (s, e) in slots {
+            changes.push((*s, eval::eval(e, env)?));
+        }
+        Ok(changes)
     }
 
     /// A template's defaults overridden by the action's slot expressions, type-checked.
