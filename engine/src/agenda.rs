@@ -12,12 +12,14 @@
 //!
 //! "Recency" below means the token's time tags sorted newest first and compared
 //! lexicographically, a token that runs out of tags first losing to the longer one (OPS5 LEX).
-//! "Pattern-order recency" compares the tags in pattern order instead, newest first, the longer
-//! token again winning a tie on the shorter one's length.
+//! "Creation order" is the order in which CLIPS 6.30 would make one change's activations: the
+//! network's `creation_key`, passed in as `tie` (docs/engine.md, "Creation order"). CLIPS gives
+//! each activation an increasing time tag and takes the newest first (depth) or the oldest
+//! (breadth); the engine propagates in another order, so it computes CLIPS's instead.
 //!
-//! - `Depth` (default, as CLIPS): newest stamp first; among activations of one change, by
-//!   pattern-order recency. With it, Miss Manners seats every guest exactly as CLIPS 6.30 does.
-//! - `Breadth`: oldest stamp first; among activations of one change, the reverse of `Depth`.
+//! - `Depth` (default, as CLIPS): newest stamp first; among activations of one change, the
+//!   reverse of creation order. With it, Miss Manners seats every guest exactly as CLIPS 6.30.
+//! - `Breadth`: oldest stamp first; among activations of one change, creation order.
 //! - `Lex`: recency, then newest stamp first (CLIPS's `lex` order).
 //! - `Mea`: the time tag of the first pattern's fact first (newest first), then as `Lex`.
 
@@ -61,9 +63,10 @@ pub(crate) fn agenda_key(
     rule: RuleId,
     stamp: u64,
     tags: &[u64],
+    tie: &[u64],
 ) -> AgendaKey {
     let mut order = Vec::new();
-    agenda_key_into(strategy, salience, rule, stamp, tags, &mut order);
+    agenda_key_into(strategy, salience, rule, stamp, tags, tie, &mut order);
     AgendaKey(order)
 }
 
@@ -74,6 +77,7 @@ pub(crate) fn agenda_key_into(
     rule: RuleId,
     stamp: u64,
     tags: &[u64],
+    tie: &[u64],
     order: &mut Vec<u64>,
 ) {
     // Lex and MEA compare the tags sorted; depth and breadth do not need the copy.
@@ -88,12 +92,15 @@ pub(crate) fn agenda_key_into(
     match strategy {
         Strategy::Depth => {
             order.push(u64::MAX - stamp);
-            recency(tags, order);
+            // Reversed creation order. The terminator keeps keys apart from the rule id; a tie
+            // word can be u64::MAX too, which makes no order less total or deterministic.
+            order.extend(tie.iter().map(|w| u64::MAX - w));
+            order.push(u64::MAX);
         }
         Strategy::Breadth => {
             order.push(stamp);
-            order.extend(tags.iter().map(|t| t + 1));
-            order.push(0);
+            order.extend(tie);
+            order.push(u64::MAX);
         }
         Strategy::Lex => {
             recency(&sorted_desc(), order);
@@ -395,14 +402,14 @@ mod tests {
     use super::*;
 
     fn key(s: Strategy, stamp: u64, tags: &[u64]) -> AgendaKey {
-        agenda_key(s, 0, RuleId(0), stamp, tags)
+        agenda_key(s, 0, RuleId(0), stamp, tags, tags)
     }
 
     #[test]
-    fn depth_prefers_newer_changes_then_pattern_order_recency() {
+    fn depth_prefers_newer_changes_then_later_creation() {
         assert!(key(Strategy::Depth, 5, &[1]) < key(Strategy::Depth, 4, &[9]));
         assert!(key(Strategy::Depth, 5, &[7, 3]) < key(Strategy::Depth, 5, &[7]));
-        // Pattern order, not sorted: the first pattern's newer fact decides.
+        // The tie words (here the tags) compare in order, reversed for depth.
         assert!(key(Strategy::Depth, 5, &[7, 1]) < key(Strategy::Depth, 5, &[2, 7]));
         assert!(key(Strategy::Breadth, 5, &[2, 7]) < key(Strategy::Breadth, 5, &[7, 1]));
     }
@@ -412,7 +419,7 @@ mod tests {
         assert!(key(Strategy::Breadth, 4, &[9]) < key(Strategy::Breadth, 5, &[1]));
         assert!(key(Strategy::Lex, 1, &[9]) < key(Strategy::Lex, 5, &[8, 7]));
         assert!(key(Strategy::Mea, 1, &[9, 1]) < key(Strategy::Mea, 1, &[8, 10]));
-        let high = agenda_key(Strategy::Depth, 10, RuleId(3), 0, &[]);
+        let high = agenda_key(Strategy::Depth, 10, RuleId(3), 0, &[], &[]);
         assert!(high < key(Strategy::Depth, 99, &[99]));
     }
 
@@ -421,18 +428,14 @@ mod tests {
     #[test]
     fn packed_keys_compare_field_by_field() {
         for s in [Strategy::Depth, Strategy::Breadth, Strategy::Lex, Strategy::Mea] {
-            let a = agenda_key(s, 0, RuleId(1), 5, &[7, 3]);
-            let b = agenda_key(s, 0, RuleId(0), 5, &[7, 3]);
+            let a = agenda_key(s, 0, RuleId(1), 5, &[7, 3], &[7, 3]);
+            let b = agenda_key(s, 0, RuleId(0), 5, &[7, 3], &[7, 3]);
             assert!(b < a, "{s:?}: rule id breaks the tie");
             // A longer token with a later rule: the order decides before the rule id is reached.
-            let long = agenda_key(s, 0, RuleId(9), 5, &[7, 3]);
-            let short = agenda_key(s, 0, RuleId(0), 5, &[7]);
-            if s == Strategy::Breadth {
-                assert!(short < long, "{s:?}");
-            } else {
-                assert!(long < short, "{s:?}");
-            }
-            assert!(agenda_key(s, 0, RuleId(0), 5, &[1]) < agenda_key(s, -1, RuleId(0), 5, &[1]));
+            let long = agenda_key(s, 0, RuleId(9), 5, &[7, 3], &[7, 3]);
+            let short = agenda_key(s, 0, RuleId(0), 5, &[7], &[7]);
+            assert!(long < short, "{s:?}");
+            assert!(agenda_key(s, 0, RuleId(0), 5, &[1], &[1]) < agenda_key(s, -1, RuleId(0), 5, &[1], &[1]));
         }
         assert!(key(Strategy::Depth, 5, &[7, 3]) < key(Strategy::Depth, 5, &[7]));
         assert!(key(Strategy::Lex, 5, &[7, 3]) < key(Strategy::Lex, 5, &[7]));

@@ -412,6 +412,9 @@ struct Token {
     serial: u64,
     stamp: u64,
     queued: bool,
+    /// Terminal tokens: the node the change that made the activation entered the network at
+    /// (`NIL` when unknown): part of its place among that change's activations (`creation_key`).
+    entry: u32,
 }
 
 /// The token arena: slots reused through a free list, so tokens cost no allocation once the
@@ -476,6 +479,7 @@ impl Arena {
             dying: false,
             parked,
             serial: 0,
+            entry: NIL,
             stamp: 0,
             queued: false,
         };
@@ -802,6 +806,9 @@ pub(crate) struct Network {
     /// Reused buffers for an activation's time tags and agenda key.
     tag_buf: Vec<u64>,
     key_buf: Vec<u64>,
+    tie_buf: Vec<u64>,
+    /// The node the change being propagated entered at (a fact's right activation or removal).
+    entry: Option<NodeId>,
 }
 
 const ROOT: NodeId = NodeId(0);
@@ -1099,6 +1106,8 @@ impl Network {
             strategy: Strategy::Depth,
             stamp: 0,
             next_serial: 0,
+            tie_buf: Vec::new(),
+            entry: None,
             supports: FxMap::default(),
             lost_support: Vec::new(),
             watch_activations: false,
@@ -1789,8 +1798,10 @@ impl Network {
         }
         let succ: Nodes = self.alpha(a).linked.0.iter().map(|&(_, n)| n).collect();
         for n in succ {
+            self.entry = Some(n);
             self.right_activate(n, id, fact, &hashes, ctx);
         }
+        self.entry = None;
     }
 
     /// Left unlinking: a join whose alpha memory is empty is not told about new tokens.
@@ -2067,7 +2078,9 @@ impl Network {
             let mut cursor: Option<(Reverse<u32>, NodeId)> = None;
             while let Some(next) = self.alpha(a).linked.last_below(cursor) {
                 cursor = Some(next);
+                self.entry = Some(next.1);
                 self.right_remove(next.1, id, fact, &hashes, modifying, ctx);
+                self.entry = None;
             }
             let mem = self.alpha_mut(a);
             mem.facts.remove(&id);
@@ -2655,13 +2668,123 @@ impl Network {
 
     // ---------------------------------------------------------------- agenda
 
+    /// Where CLIPS 6.30 would create the activation of terminal `node` with time tags `tags`
+    /// among the activations of one change, as a key (ascending: created earlier), into `out`
+    /// (cleared first); returns the entry node used (`entry` if it is on the rule's path).
+    ///
+    /// CLIPS propagates a change depth first: a fact's alpha nodes newest first (an alpha node
+    /// is an alpha memory with one join hashing: `alpha_rank`), each one's joins newest first;
+    /// a join entered from the right walks its left memory newest token first, and each match
+    /// goes on to the join's children newest first, a child join walking its alpha memory
+    /// oldest fact first. A left token was made by the change of its newest fact, in that
+    /// change's order, so the left memory's order is the reverse of the same key for the
+    /// token's own path (a change's tokens are the newest). Node ids stand for creation order.
+    fn creation_key(
+        &self,
+        node: NodeId,
+        tags: &[u64],
+        entry: Option<NodeId>,
+        out: &mut Vec<u64>,
+    ) -> Option<NodeId> {
+        out.clear();
+        let mut path: SmallVec<[NodeId; 16]> = SmallVec::new();
+        let mut cur = Some(node);
+        while let Some(n) = cur.filter(|&n| n != ROOT) {
+            path.push(n);
+            cur = self.node(n).parent;
+        }
+        path.reverse();
+        // A join's fact is in the token: the join of its newest fact's first position is the
+        // entry however the engine propagated (a modify in place, one fact in two patterns).
+        // Only a `not` / `exists` entered by a fact needs telling.
+        let entry = match entry.filter(|&e| !self.is_join(e)) {
+            Some(e) => path.iter().position(|&n| n == e),
+            None => None,
+        }
+        .or_else(|| self.newest_join(&path, tags));
+        self.creation_key_on(&path, tags, entry, false, out);
+        entry.map(|e| path[e])
+    }
+
+    /// The index in `path` of the join of the newest fact's first position (a fact in two
+    /// patterns of a rule enters at the first, the later join meeting it in its alpha memory).
+    fn newest_join(&self, path: &[NodeId], tags: &[u64]) -> Option<usize> {
+        let newest = tags.iter().max()?;
+        let pos = tags.iter().position(|t| t == newest)?;
+        let mut joins = 0;
+        path.iter().position(|&n| {
+            let hit = self.is_join(n) && joins == pos;
+            joins += self.is_join(n) as usize;
+            hit
+        })
+    }
+
+    fn is_join(&self, n: NodeId) -> bool {
+        matches!(self.node(n).kind, Kind::Join(_))
+    }
+
+    /// `creation_key` for the token of `path`'s last node with `tags`, entered at `path[entry]`
+    /// (by this change) or, with `None`, made by the change of its newest fact; `flip` reverses
+    /// the order (a memory walked newest first).
+    fn creation_key_on(
+        &self,
+        path: &[NodeId],
+        tags: &[u64],
+        entry: Option<usize>,
+        flip: bool,
+        out: &mut Vec<u64>,
+    ) {
+        let w = |x: u64| if flip { u64::MAX - x } else { x };
+        let e = match entry {
+            Some(e) => e,
+            None => {
+                let Some(e) = self.newest_join(path, tags) else { return };
+                out.push(w(*tags.iter().max().expect("a tag per join")));
+                e
+            }
+        };
+        out.push(w(u64::MAX - self.alpha_rank(path[e]) as u64));
+        out.push(w(u64::MAX - path[e].0 as u64));
+        let left = path[..e].iter().filter(|&&n| self.is_join(n)).count();
+        self.creation_key_on(&path[..e], &tags[..left], None, !flip, out);
+        let mut t = left;
+        for (i, &n) in path.iter().enumerate().skip(e) {
+            if i > e {
+                out.push(w(u64::MAX - n.0 as u64));
+            }
+            if self.is_join(n) {
+                if i > e {
+                    out.push(w(tags[t]));
+                }
+                t += 1;
+            }
+        }
+    }
+
+    /// The creation order of the CLIPS alpha node that join (or `not` / `exists`) `n` reads:
+    /// the first node with its alpha memory and right-hand join hashing.
+    fn alpha_rank(&self, n: NodeId) -> u32 {
+        let key = |k: &Kind| match k {
+            Kind::Join(j) | Kind::Neg { join: j, .. } => Some((j.alpha, j.right_index)),
+            _ => None,
+        };
+        let Some((a, r)) = key(&self.node(n).kind) else { return n.0 };
+        let same = |s: &NodeId| key(&self.node(*s).kind) == Some((a, r));
+        self.alpha(a).successors.iter().filter(|s| same(s)).map(|s| s.0).min().unwrap_or(n.0)
+    }
+
     /// Puts terminal token `t` on its module's agenda as a new activation (a new serial, this
     /// change's stamp), focusing the module for an `auto-focus` rule; leaves the tags in
     /// `tag_buf`.
     fn queue(&mut self, t: TokenId, rule: RuleId, salience: i32, ctx: &Ctx) {
         self.tag_buf.clear();
         self.tag_buf.extend(self.toks.get(t).facts.iter().map(|&f| ctx.facts.tag(f)));
-        agenda_key_into(self.strategy, salience, rule, self.stamp, &self.tag_buf, &mut self.key_buf);
+        let node = self.toks.get(t).node;
+        let mut tie = std::mem::take(&mut self.tie_buf);
+        let entry = self.creation_key(node, &self.tag_buf, self.entry, &mut tie);
+        self.toks.get_mut(t).entry = entry.map_or(NIL, |n| n.0);
+        agenda_key_into(self.strategy, salience, rule, self.stamp, &self.tag_buf, &tie, &mut self.key_buf);
+        self.tie_buf = tie;
         self.next_serial += 1;
         let tok = self.toks.get_mut(t);
         tok.serial = self.next_serial;
@@ -2828,8 +2951,10 @@ impl Network {
 
     pub fn set_strategy(&mut self, strategy: Strategy, facts: &FactStore) {
         self.strategy = strategy;
-        let (toks, nodes) = (&self.toks, &self.nodes);
-        for agenda in &mut self.agendas {
+        let mut agendas = std::mem::take(&mut self.agendas);
+        let net = &*self;
+        let (toks, nodes) = (&net.toks, &net.nodes);
+        for agenda in &mut agendas {
             agenda.rekey(|(t, serial)| {
                 if !toks.queued(t, serial) {
                     return None;
@@ -2841,9 +2966,13 @@ impl Network {
                     return None;
                 };
                 let tags: ActTags = tok.facts.iter().map(|&f| facts.tag(f)).collect();
-                Some(agenda_key(strategy, *salience, *rule, tok.stamp, &tags))
+                let entry = (tok.entry != NIL).then_some(NodeId(tok.entry));
+                let mut tie = Vec::new();
+                net.creation_key(tok.node, &tags, entry, &mut tie);
+                Some(agenda_key(strategy, *salience, *rule, tok.stamp, &tags, &tie))
             });
         }
+        self.agendas = agendas;
     }
 
     // ---------------------------------------------------------------- inspection

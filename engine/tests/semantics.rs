@@ -162,8 +162,8 @@ fn strategy_program() -> Arc<Program> {
     pb.build()
 }
 
-/// The `Lex` and `Mea` orders are CLIPS 6.30's `(agenda)` for the same rules and facts; `Depth`
-/// and `Breadth` differ from CLIPS only among the activations of one change (docs/engine.md).
+/// All four orders are CLIPS 6.30's `(agenda)` for the same rules and facts (`Depth` and
+/// `Breadth` through CLIPS's creation order among one change's activations: docs/engine.md).
 #[test]
 fn strategies_order_the_agenda_as_documented() {
     let p = strategy_program();
