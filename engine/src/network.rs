@@ -793,6 +793,71 @@ pub(crate) struct RuleNet {
     pub top_nodes: Vec<NodeId>,
 }
 
+/// What `Network::creation_key` needs of a terminal's path from the root, worked out once per
+/// network shape (`Network::tie_plans`, dropped when rules come or go).
+struct TiePlan {
+    /// The path's nodes, the root's child first.
+    steps: Box<[TieStep]>,
+    /// The index in `steps` of each join, in order: a token has one fact per join.
+    joins: SmallVec<[usize; 8]>,
+}
+
+struct TieStep {
+    node: NodeId,
+    /// `Network::alpha_rank`.
+    rank: u32,
+    join: bool,
+}
+
+impl TiePlan {
+    /// The index in `steps` of the join of the newest fact's first position (a fact in two
+    /// patterns of a rule enters at the first, the later join meeting it in its alpha memory).
+    fn newest_join(&self, tags: &[u64]) -> Option<usize> {
+        let newest = tags.iter().max()?;
+        let pos = tags.iter().position(|t| t == newest)?;
+        self.joins.get(pos).copied()
+    }
+
+    /// The creation key of the token of `steps[..len]` with `tags`, entered at `steps[entry]`
+    /// (by this change) or, with `None`, made by the change of its newest fact; `flip` reverses
+    /// the order (a memory walked newest first).
+    fn creation_key_on(
+        &self,
+        len: usize,
+        tags: &[u64],
+        entry: Option<usize>,
+        flip: bool,
+        out: &mut Vec<u64>,
+    ) {
+        let w = |x: u64| if flip { u64::MAX - x } else { x };
+        let e = match entry {
+            Some(e) => e,
+            None => {
+                let Some(e) = self.newest_join(tags) else { return };
+                out.push(w(*tags.iter().max().expect("a tag per join")));
+                e
+            }
+        };
+        let step = &self.steps[e];
+        out.push(w(u64::MAX - step.rank as u64));
+        out.push(w(u64::MAX - step.node.0 as u64));
+        let left = self.joins.partition_point(|&j| j < e);
+        self.creation_key_on(e, &tags[..left], None, !flip, out);
+        let mut t = left;
+        for (i, s) in self.steps[..len].iter().enumerate().skip(e) {
+            if i > e {
+                out.push(w(u64::MAX - s.node.0 as u64));
+            }
+            if s.join {
+                if i > e {
+                    out.push(w(tags[t]));
+                }
+                t += 1;
+            }
+        }
+    }
+}
+
 pub(crate) struct Network {
     nodes: Vec<Option<Node>>,
     alphas: Vec<Option<AlphaMem>>,
@@ -829,6 +894,8 @@ pub(crate) struct Network {
     tag_buf: Vec<u64>,
     key_buf: Vec<u64>,
     tie_buf: Vec<u64>,
+    /// Terminal node id -> its `TiePlan`, made on first use.
+    tie_plans: Vec<Option<Rc<TiePlan>>>,
     /// The node the change being propagated entered at (a fact's right activation or removal).
     entry: Option<NodeId>,
 }
@@ -1129,6 +1196,7 @@ impl Network {
             stamp: 0,
             next_serial: 0,
             tie_buf: Vec::new(),
+            tie_plans: Vec::new(),
             entry: None,
             supports: FxMap::default(),
             lost_support: Vec::new(),
@@ -1178,6 +1246,7 @@ impl Network {
         ctx: &Ctx,
     ) -> Result<RuleNet, String> {
         self.discard_parked(ctx);
+        self.tie_plans.clear();
         self.note_module(id, rule);
         let built = self.build_rule(id, rule, program, ctx);
         // Whatever was built, even on an error part of the way.
@@ -1623,6 +1692,7 @@ impl Network {
     /// Removes a rule: its activations leave the agenda (and stop supporting logical facts),
     /// and the nodes and alpha memories no other rule uses are deleted.
     pub fn remove_rule(&mut self, rn: &RuleNet, facts: &FactStore) {
+        self.tie_plans.clear();
         for &n in rn.nodes.iter().rev() {
             let node = self.node_mut(n);
             node.refs -= 1;
@@ -2738,85 +2808,48 @@ impl Network {
     /// change's order, so the left memory's order is the reverse of the same key for the
     /// token's own path (a change's tokens are the newest). Node ids stand for creation order.
     fn creation_key(
-        &self,
-        node: NodeId,
+        plan: &TiePlan,
         tags: &[u64],
         entry: Option<NodeId>,
         out: &mut Vec<u64>,
     ) -> Option<NodeId> {
         out.clear();
-        let mut path: SmallVec<[NodeId; 16]> = SmallVec::new();
-        let mut cur = Some(node);
-        while let Some(n) = cur.filter(|&n| n != ROOT) {
-            path.push(n);
-            cur = self.node(n).parent;
-        }
-        path.reverse();
         // A join's fact is in the token: the join of its newest fact's first position is the
         // entry however the engine propagated (a modify in place, one fact in two patterns).
         // Only a `not` / `exists` entered by a fact needs telling.
-        let entry = match entry.filter(|&e| !self.is_join(e)) {
-            Some(e) => path.iter().position(|&n| n == e),
-            None => None,
+        let entry = entry
+            .and_then(|e| plan.steps.iter().position(|s| s.node == e && !s.join))
+            .or_else(|| plan.newest_join(tags));
+        plan.creation_key_on(plan.steps.len(), tags, entry, false, out);
+        entry.map(|e| plan.steps[e].node)
+    }
+
+    /// The plan of terminal `node`'s path, from the cache when the network has not changed
+    /// since it was made.
+    fn tie_plan(&mut self, node: NodeId) -> Rc<TiePlan> {
+        let i = node.0 as usize;
+        if let Some(Some(plan)) = self.tie_plans.get(i) {
+            return plan.clone();
         }
-        .or_else(|| self.newest_join(&path, tags));
-        self.creation_key_on(&path, tags, entry, false, out);
-        entry.map(|e| path[e])
-    }
-
-    /// The index in `path` of the join of the newest fact's first position (a fact in two
-    /// patterns of a rule enters at the first, the later join meeting it in its alpha memory).
-    fn newest_join(&self, path: &[NodeId], tags: &[u64]) -> Option<usize> {
-        let newest = tags.iter().max()?;
-        let pos = tags.iter().position(|t| t == newest)?;
-        let mut joins = 0;
-        path.iter().position(|&n| {
-            let hit = self.is_join(n) && joins == pos;
-            joins += self.is_join(n) as usize;
-            hit
-        })
-    }
-
-    fn is_join(&self, n: NodeId) -> bool {
-        matches!(self.node(n).kind, Kind::Join(_))
-    }
-
-    /// `creation_key` for the token of `path`'s last node with `tags`, entered at `path[entry]`
-    /// (by this change) or, with `None`, made by the change of its newest fact; `flip` reverses
-    /// the order (a memory walked newest first).
-    fn creation_key_on(
-        &self,
-        path: &[NodeId],
-        tags: &[u64],
-        entry: Option<usize>,
-        flip: bool,
-        out: &mut Vec<u64>,
-    ) {
-        let w = |x: u64| if flip { u64::MAX - x } else { x };
-        let e = match entry {
-            Some(e) => e,
-            None => {
-                let Some(e) = self.newest_join(path, tags) else { return };
-                out.push(w(*tags.iter().max().expect("a tag per join")));
-                e
-            }
-        };
-        out.push(w(u64::MAX - self.alpha_rank(path[e]) as u64));
-        out.push(w(u64::MAX - path[e].0 as u64));
-        let left = path[..e].iter().filter(|&&n| self.is_join(n)).count();
-        self.creation_key_on(&path[..e], &tags[..left], None, !flip, out);
-        let mut t = left;
-        for (i, &n) in path.iter().enumerate().skip(e) {
-            if i > e {
-                out.push(w(u64::MAX - n.0 as u64));
-            }
-            if self.is_join(n) {
-                if i > e {
-                    out.push(w(tags[t]));
-                }
-                t += 1;
-            }
+        let plan = Rc::new(self.make_tie_plan(node));
+        if self.tie_plans.len() <= i {
+            self.tie_plans.resize(i + 1, None);
         }
+        self.tie_plans[i] = Some(plan.clone());
+        plan
+    }
+
+    fn make_tie_plan(&self, node: NodeId) -> TiePlan {
+        let mut steps = Vec::new();
+        let mut cur = Some(node);
+        while let Some(n) = cur.filter(|&n| n != ROOT) {
+            let join = matches!(self.node(n).kind, Kind::Join(_));
+            steps.push(TieStep { node: n, rank: self.alpha_rank(n), join });
+            cur = self.node(n).parent;
+        }
+        steps.reverse();
+        let joins = steps.iter().enumerate().filter(|(_, s)| s.join).map(|(i, _)| i).collect();
+        TiePlan { steps: steps.into(), joins }
     }
 
     /// The creation order of the CLIPS alpha node that join (or `not` / `exists`) `n` reads:
@@ -2837,12 +2870,18 @@ impl Network {
     fn queue(&mut self, t: TokenId, rule: RuleId, salience: i32, ctx: &Ctx) {
         self.tag_buf.clear();
         self.tag_buf.extend(self.toks.get(t).facts.iter().map(|&f| ctx.facts.tag(f)));
-        let node = self.toks.get(t).node;
-        let mut tie = std::mem::take(&mut self.tie_buf);
-        let entry = self.creation_key(node, &self.tag_buf, self.entry, &mut tie);
+        let plan = self.tie_plan(self.toks.get(t).node);
+        let entry = Self::creation_key(&plan, &self.tag_buf, self.entry, &mut self.tie_buf);
         self.toks.get_mut(t).entry = entry.map_or(NIL, |n| n.0);
-        agenda_key_into(self.strategy, salience, rule, self.stamp, &self.tag_buf, &tie, &mut self.key_buf);
-        self.tie_buf = tie;
+        agenda_key_into(
+            self.strategy,
+            salience,
+            rule,
+            self.stamp,
+            &self.tag_buf,
+            &self.tie_buf,
+            &mut self.key_buf,
+        );
         self.next_serial += 1;
         let tok = self.toks.get_mut(t);
         tok.serial = self.next_serial;
@@ -3042,8 +3081,17 @@ impl Network {
                 };
                 let tags: ActTags = tok.facts.iter().map(|&f| facts.tag(f)).collect();
                 let entry = (tok.entry != NIL).then_some(NodeId(tok.entry));
+                let cached = net.tie_plans.get(tok.node.0 as usize).and_then(Option::as_ref);
+                let made;
+                let plan = match cached {
+                    Some(plan) => plan,
+                    None => {
+                        made = net.make_tie_plan(tok.node);
+                        &made
+                    }
+                };
                 let mut tie = Vec::new();
-                net.creation_key(tok.node, &tags, entry, &mut tie);
+                Self::creation_key(plan, &tags, entry, &mut tie);
                 Some(agenda_key(strategy, *salience, *rule, tok.stamp, &tags, &tie))
             });
         }
