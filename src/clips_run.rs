@@ -597,15 +597,19 @@ impl Shell {
             let stack = b.session.focus_stack();
             b.program.module_name(stack.last().copied().unwrap_or_default()).to_string()
         };
+        // CLIPS 6.30 samples the fact and activation counts before the run and after each
+        // firing, and prints each mean rounded over those `fired + 1` samples.
+        if watch.statistics {
+            let s = &self.built.as_ref().expect("built").session;
+            (sum_facts, max_facts, sum_acts, max_acts) =
+                (s.fact_count(), s.fact_count(), s.agenda_len(), s.agenda_len());
+        }
         let mut cycle = 0;
         loop {
             if limit.is_some_and(|l| fired >= l) {
                 break;
             }
             let b = self.built.as_mut().expect("built");
-            // CLIPS counts the activations before a firing (the one to fire included) and the
-            // facts after it.
-            let activations = b.session.agenda_len();
             let program = b.program.clone();
             let outcome = if any_watch(watch) {
                 b.session.run(Some(1), &mut Silent)
@@ -625,7 +629,8 @@ impl Shell {
             }
             fired += 1;
             if watch.statistics {
-                let (f, a) = (self.built.as_ref().expect("built").session.fact_count(), activations);
+                let s = &self.built.as_ref().expect("built").session;
+                let (f, a) = (s.fact_count(), s.agenda_len());
                 sum_facts += f;
                 max_facts = max_facts.max(f);
                 sum_acts += a;
@@ -652,17 +657,7 @@ impl Shell {
             None => bottom,
         };
         if watch.statistics {
-            let b = self.built.as_ref().expect("built");
-            if fired == 0 {
-                (sum_facts, max_facts, sum_acts, max_acts) = (
-                    b.session.fact_count(),
-                    b.session.fact_count(),
-                    b.session.agenda_len(),
-                    b.session.agenda_len(),
-                );
-            }
-            let n = fired.max(1) as usize;
-            let mean = |sum: usize| sum / n;
+            let mean = |sum: usize| (sum as f64 / (fired + 1) as f64 + 0.5) as u64;
             let _ = writeln!(self.out, "{fired} rules fired");
             let _ = writeln!(self.out, "{} mean number of facts ({max_facts} maximum).", mean(sum_facts));
             let _ = writeln!(self.out, "1 mean number of instances (1 maximum).");
