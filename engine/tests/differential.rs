@@ -245,21 +245,9 @@ fn check(seed: u64) -> Result<(), TestCaseError> {
     for step in 0..30 {
         let live: Vec<FactId> = session.facts().map(|(id, _)| id).collect();
         let roll = rng.below(20);
-        let t = TemplateId(rng.below(TEMPLATES as u64) as u32);
-        let x = Value::Int(rng.below(VALUES as u64) as i64);
-        let y = Value::Int(rng.below(VALUES as u64) as i64);
-        let what = if roll < 10 || live.is_empty() {
-            session.insert(t, vec![x.clone(), y.clone()]).expect("insert");
-            format!("insert {t:?} {x:?} {y:?}")
-        } else if roll < 14 {
-            let f = live[rng.below(live.len() as u64) as usize];
-            session.retract(f).expect("retract");
-            format!("retract {f:?}")
-        } else if roll < 18 {
-            let f = live[rng.below(live.len() as u64) as usize];
-            let slot = SlotId(rng.below(SLOTS as u64) as u32);
-            session.modify(f, &[(slot, x.clone())]).expect("modify");
-            format!("modify {f:?} {slot:?} {x:?}")
+        let what = if let Some(change) = FactChange::draw(&mut rng, &live, roll, [10, 14, 18]) {
+            change.apply(&mut session);
+            format!("{change:?}")
         } else if roll < 19 {
             let rule = random_rule(&mut rng, format!("added{step}"));
             let id = session.add_rule(rule.clone()).expect("add rule");
@@ -319,30 +307,57 @@ fn random_program(rng: &mut Rng) -> Arc<Program> {
     pb.build()
 }
 
-/// Makes one random change (insert, retract, modify, fire one, or with `resets` a reset) to both
+/// An insert, retract or modify, drawn at random by `draw` and applied alike to each session
+/// a test compares.
+#[derive(Debug)]
+enum FactChange {
+    Insert(TemplateId, Vec<Value>),
+    Retract(FactId),
+    Modify(FactId, SlotId, Value),
+}
+
+impl FactChange {
+    /// The change for `roll` (0..20) against the facts `live`: an insert below `bounds[0]` (or
+    /// when no fact is live), a retract below `bounds[1]`, a modify below `bounds[2]`; `None`
+    /// above, for the test's own kinds of change.
+    fn draw(rng: &mut Rng, live: &[FactId], roll: u64, bounds: [u64; 3]) -> Option<FactChange> {
+        let t = TemplateId(rng.below(TEMPLATES as u64) as u32);
+        let x = Value::Int(rng.below(VALUES as u64) as i64);
+        let y = Value::Int(rng.below(VALUES as u64) as i64);
+        let pick = |rng: &mut Rng| live[rng.below(live.len() as u64) as usize];
+        Some(if roll < bounds[0] || live.is_empty() {
+            FactChange::Insert(t, vec![x, y])
+        } else if roll < bounds[1] {
+            FactChange::Retract(pick(rng))
+        } else if roll < bounds[2] {
+            let f = pick(rng);
+            FactChange::Modify(f, SlotId(rng.below(SLOTS as u64) as u32), x)
+        } else {
+            return None;
+        })
+    }
+
+    fn apply(&self, s: &mut Session) {
+        match self {
+            FactChange::Insert(t, values) => {
+                s.insert(*t, values.clone()).expect("insert");
+            }
+            FactChange::Retract(f) => s.retract(*f).expect("retract"),
+            FactChange::Modify(f, slot, x) => s.modify(*f, &[(*slot, x.clone())]).expect("modify"),
+        }
+    }
+}
+
+/// Makes one random change (a fact change, fire one, or with `resets` a reset) to both
 /// sessions alike, checking that they fire alike; returns what it did.
 fn random_change(rng: &mut Rng, pair: [&mut Session; 2], resets: bool) -> Result<String, TestCaseError> {
     let [a, b] = pair;
     let live: Vec<FactId> = a.facts().map(|(id, _)| id).collect();
     let roll = rng.below(20);
-    let t = TemplateId(rng.below(TEMPLATES as u64) as u32);
-    let x = Value::Int(rng.below(VALUES as u64) as i64);
-    let y = Value::Int(rng.below(VALUES as u64) as i64);
-    Ok(if roll < 8 || live.is_empty() {
-        a.insert(t, vec![x.clone(), y.clone()]).expect("insert");
-        b.insert(t, vec![x.clone(), y.clone()]).expect("insert");
-        format!("insert {t:?} {x:?} {y:?}")
-    } else if roll < 10 {
-        let f = live[rng.below(live.len() as u64) as usize];
-        a.retract(f).expect("retract");
-        b.retract(f).expect("retract");
-        format!("retract {f:?}")
-    } else if roll < 16 {
-        let f = live[rng.below(live.len() as u64) as usize];
-        let slot = SlotId(rng.below(SLOTS as u64) as u32);
-        a.modify(f, &[(slot, x.clone())]).expect("modify");
-        b.modify(f, &[(slot, x.clone())]).expect("modify");
-        format!("modify {f:?} {slot:?} {x:?}")
+    Ok(if let Some(change) = FactChange::draw(rng, &live, roll, [8, 10, 16]) {
+        change.apply(a);
+        change.apply(b);
+        format!("{change:?}")
     } else if roll < 19 || !resets {
         let fa = a.run(Some(1), &mut prodc_engine::NullHost).expect("runs").fired;
         let fb = b.run(Some(1), &mut prodc_engine::NullHost).expect("runs").fired;
