@@ -267,20 +267,7 @@ impl Session {
             .enumerate()
             .map(|(i, n)| n.map(|net| RuleEntry { rule: Rc::new(program.rules[i].clone()), net }))
             .collect();
-        let mut s = Session {
-            program: program.clone(),
-            net,
-            facts: FactStore::default(),
-            fns: Rc::new(Functions::new(program.clone())),
-            rules,
-            fired: 0,
-            watch: Watch::default(),
-            trace: Vec::new(),
-            in_firing: false,
-            slot_buf: Vec::new(),
-        };
-        // Globals first: the root token's flow may evaluate tests that read them.
-        s.reset_globals()?;
+        let mut s = Session::empty(program, net, rules)?;
         let ctx = Ctx { facts: &s.facts, fns: &s.fns };
         s.net.clear(&ctx);
         s.flush_activations();
@@ -289,12 +276,28 @@ impl Session {
     }
 
     fn with_rules(program: Arc<Program>, ids: &[RuleId]) -> Result<Session, EngineError> {
+        let rules = (0..program.rules.len()).map(|_| None).collect();
+        let mut s = Session::empty(program.clone(), Network::new(), rules)?;
+        for &id in ids {
+            let rule = Rc::new(program.rules[id.index()].clone());
+            s.install(id, rule)?;
+        }
+        Ok(s)
+    }
+
+    /// A session of `program` over `net` and its `rules`, with no facts and the globals at
+    /// their initial values (first: the root token's flow may evaluate tests that read them).
+    fn empty(
+        program: Arc<Program>,
+        net: Network,
+        rules: Vec<Option<RuleEntry>>,
+    ) -> Result<Session, EngineError> {
         let mut s = Session {
-            program: program.clone(),
-            net: Network::new(),
-            facts: FactStore::default(),
             fns: Rc::new(Functions::new(program.clone())),
-            rules: (0..program.rules.len()).map(|_| None).collect(),
+            program,
+            net,
+            facts: FactStore::default(),
+            rules,
             fired: 0,
             watch: Watch::default(),
             trace: Vec::new(),
@@ -302,10 +305,6 @@ impl Session {
             slot_buf: Vec::new(),
         };
         s.reset_globals()?;
-        for &id in ids {
-            let rule = Rc::new(program.rules[id.index()].clone());
-            s.install(id, rule)?;
-        }
         Ok(s)
     }
 
