@@ -157,15 +157,27 @@ impl Shell {
         let file = self.sources.add(path.display().to_string(), text);
         let parsed = clips::parse(file, self.sources.text(file), kind);
         for d in &parsed.diagnostics {
-            self.err.push_str(&diagnostics::human(&self.sources, d));
+            self.report(&diagnostics::human(&self.sources, d));
             self.failed |= d.is_error();
         }
         Some(parsed.forms)
     }
 
     fn error(&mut self, message: impl std::fmt::Display) {
-        let _ = writeln!(self.err, "error: {message}");
+        self.report(&format!("error: {message}\n"));
         self.failed = true;
+    }
+
+    /// Standard error's text. Streaming, it goes out at once, after the output so far, so that
+    /// a diagnostic shows beside what the batch printed before it.
+    fn report(&mut self, text: &str) {
+        if self.stream {
+            use std::io::Write as _;
+            self.flush_out();
+            let _ = std::io::stderr().lock().write_all(text.as_bytes());
+        } else {
+            self.err.push_str(text);
+        }
     }
 
     /// Executes a batch file: constructs are defined, commands run, until `(exit)`.
@@ -245,7 +257,7 @@ impl Shell {
         };
         let lowered = clips::lower(&forms, &self.implied, symbols);
         for d in &lowered.diagnostics {
-            self.err.push_str(&diagnostics::human(&self.sources, d));
+            self.report(&diagnostics::human(&self.sources, d));
             self.failed |= d.is_error();
         }
         let program = Arc::new(lowered.program);
@@ -483,7 +495,7 @@ impl Shell {
         let errors: Vec<_> = lowered.diagnostics.iter().filter(|d| d.is_error()).collect();
         if !errors.is_empty() {
             for d in errors {
-                self.err.push_str(&diagnostics::human(&self.sources, d));
+                self.report(&diagnostics::human(&self.sources, d));
             }
             self.failed = true;
             return;

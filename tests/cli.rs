@@ -147,3 +147,23 @@ fn a_compiled_program_runs_like_its_source_and_damage_is_refused() {
     assert!(String::from_utf8_lossy(&out.stderr).contains("format version"));
     std::fs::remove_dir_all(&dir).ok();
 }
+
+#[test]
+fn a_batch_files_errors_show_where_they_happen_among_its_output() {
+    let dir = std::env::temp_dir().join(format!("prodc-cli-order-{}", std::process::id()));
+    std::fs::create_dir_all(&dir).expect("temp dir");
+    std::fs::write(dir.join("bad.clp"), "(defclass thing (is-a USER))\n").expect("write");
+    let batch = "(printout t \"before\" crlf)\n(load bad.clp)\n(printout t \"after\" crlf)\n(exit)\n";
+    std::fs::write(dir.join("order.bat"), batch).expect("write");
+    // One pipe for both streams, as a terminal shows them.
+    let out = Command::new("sh")
+        .arg("-c")
+        .arg(format!("'{}' batch order.bat 2>&1", env!("CARGO_BIN_EXE_prodc")))
+        .current_dir(&dir)
+        .output()
+        .expect("sh runs");
+    let text = String::from_utf8_lossy(&out.stdout);
+    let at = |s: &str| text.find(s).unwrap_or_else(|| panic!("{s:?} missing in {text}"));
+    assert!(at("before") < at("defclass") && at("defclass") < at("after"), "{text}");
+    std::fs::remove_dir_all(&dir).ok();
+}
