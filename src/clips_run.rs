@@ -7,7 +7,7 @@
 //! Fact indices are CLIPS's: `f-0` is `initial-fact`, asserted first, so an index is the
 //! engine's time tag minus one (a modify makes a new index, as in CLIPS 6.30).
 
-use std::collections::HashMap;
+use std::collections::{HashMap, HashSet};
 use std::fmt::Write as _;
 use std::path::{Path, PathBuf};
 use std::sync::Arc;
@@ -17,7 +17,7 @@ use prodc_compiler::clips::{self, ClipsInfo, FileKind};
 use prodc_engine::{EngineError, Host, Session, StopReason, Strategy, TraceEvent, Watch};
 use prodc_ir::eval::Effect;
 use prodc_ir::funcs::write_value;
-use prodc_ir::{ModuleId, Program, Symbols, TemplateId, Value};
+use prodc_ir::{ModuleId, Program, Span, Symbols, TemplateId, Value};
 
 use crate::diagnostics::{self, Sources};
 
@@ -60,6 +60,8 @@ pub struct Shell {
     /// instead of keeping it in `out`.
     pub stream: bool,
     gensym_and_symbols: Symbols,
+    /// Diagnostics already shown: the environment is lowered again when it grows.
+    reported: HashSet<String>,
     /// CLIPS's current module: where top-level commands look (`(agenda)`, `(facts)`), changed
     /// by `defmodule`, `focus`, `set-current-module`, `reset` and `run`.
     current_module: String,
@@ -125,6 +127,7 @@ impl Shell {
             dir,
             stream: false,
             gensym_and_symbols: Symbols::default(),
+            reported: HashSet::new(),
             current_module: "MAIN".into(),
         }
     }
@@ -250,16 +253,32 @@ impl Shell {
         if !self.dirty && self.built.is_some() {
             return true;
         }
-        let forms: Vec<&Form> = self.forms.iter().collect();
         let symbols = match &self.built {
             Some(b) => b.program.symbols.clone(),
             None => self.gensym_and_symbols.clone(),
         };
-        let lowered = clips::lower(&forms, &self.implied, symbols);
-        for d in &lowered.diagnostics {
-            self.report(&diagnostics::human(&self.sources, d));
-            self.failed |= d.is_error();
-        }
+        let lowered = loop {
+            let forms: Vec<&Form> = self.forms.iter().collect();
+            let lowered = clips::lower(&forms, &self.implied, symbols.clone());
+            for d in &lowered.diagnostics {
+                self.failed |= d.is_error();
+                let text = diagnostics::human(&self.sources, d);
+                if self.reported.insert(text.clone()) {
+                    self.report(&text);
+                }
+            }
+            // As in CLIPS, a construct with an error is not defined: lower again without it
+            // (what used it may now be in error in turn).
+            let errors: Vec<Span> =
+                lowered.diagnostics.iter().filter(|d| d.is_error()).map(|d| d.span()).collect();
+            let inside =
+                |f: &Form, e: &Span| f.span.file == e.file && f.span.start <= e.start && e.end <= f.span.end;
+            let before = self.forms.len();
+            self.forms.retain(|f| !errors.iter().any(|e| inside(f, e)));
+            if self.forms.len() == before {
+                break lowered;
+            }
+        };
         let program = Arc::new(lowered.program);
         let mut session = match Session::new(program.clone()) {
             Ok(s) => s,
