@@ -1199,6 +1199,10 @@ impl Lowerer {
 
     /// Lowers a body; with `tail`, the last expression's value is returned (deffunctions).
     fn body(&mut self, body: &[Sexpr], vars: &mut Vars, out: &mut Vec<Action>, tail: Option<Tail>) {
+        if let (Some(t), true) = (tail, body.is_empty()) {
+            // An empty body (a function's, a branch not given) has the value FALSE in CLIPS.
+            return tail_value(self.false_value(), out, t);
+        }
         for (i, e) in body.iter().enumerate() {
             if let (Some(t), true) = (tail, i + 1 == body.len()) {
                 self.tail(e, vars, out, t);
@@ -1216,20 +1220,29 @@ impl Lowerer {
                 "if" if self.pure_if(call, vars).is_none() => {
                     return self.if_action(call, vars, out, Some(tail));
                 }
+                "switch" => return self.switch(call, vars, out, Some(tail)),
                 "progn" => return self.body(&call.args, vars, out, Some(tail)),
-                "printout" | "while" | "loop-for-count" | "progn$" | "foreach" | "return" | "halt"
-                | "retract" | "break" => return self.action(e, vars, out),
+                // Loops give FALSE.
+                "while" | "loop-for-count" => {
+                    self.action(e, vars, out);
+                    return tail_value(self.false_value(), out, tail);
+                }
+                "progn$" | "foreach" => return self.foreach(call, vars, out, Some(tail)),
+                "printout" | "return" | "halt" | "retract" | "break" => {
+                    return self.action(e, vars, out);
+                }
                 _ => {}
             }
         }
         let mut pre = Vec::new();
         if let Some(v) = self.value(e, vars, &mut pre) {
             out.extend(pre);
-            out.push(match tail {
-                Tail::Return => Action::Return(Some(v)),
-                Tail::Assign(var) => Action::Bind { var, value: v },
-            });
+            tail_value(v, out, tail);
         }
+    }
+
+    fn false_value(&self) -> Expr {
+        Expr::Const(Value::Symbol(self.program.symbols.truth(false)))
     }
 
     /// One expression evaluated for its effect.
@@ -1313,6 +1326,7 @@ impl Lowerer {
                 }
             }
             "if" => self.if_action(call, vars, out, None),
+            "switch" => self.switch(call, vars, out, None),
             "while" => {
                 let Some(cond) = args.first() else {
                     return self.error("P0710", span, "`while` needs a condition", "here");
@@ -1325,7 +1339,7 @@ impl Lowerer {
                 out.push(Action::While { pre, cond: truth(cond), body: actions });
             }
             "loop-for-count" => self.loop_for_count(call, vars, out),
-            "progn$" | "foreach" => self.foreach(call, vars, out),
+            "progn$" | "foreach" => self.foreach(call, vars, out, None),
             "progn" => self.body(args, vars, out, None),
             "return" => {
                 let mut pre = Vec::new();
@@ -1441,6 +1455,66 @@ impl Lowerer {
         out.push(Action::If { cond: truth(cond), then, otherwise });
     }
 
+    /// `(switch e (case v then a...)... [(default d...)])`: `e` evaluated once, then the cases'
+    /// values in order until one is `eq` to it; a chain of `if`s on a hidden variable.
+    fn switch(&mut self, call: &Call, vars: &mut Vars, out: &mut Vec<Action>, tail: Option<Tail>) {
+        let Some(subject) = call.args.first() else {
+            return self.error("P0710", call.span, "`switch` needs an expression to test", "here");
+        };
+        let mut pre = Vec::new();
+        let Some(subject) = self.value(subject, vars, &mut pre) else { return };
+        let t = vars.hidden(Some(Type::Any), call.span);
+        vars.bound[t.index()] = true;
+        out.extend(pre);
+        out.push(Action::Bind { var: t, value: subject });
+        // The cases, then the default, each with its actions; built from the last one up.
+        let mut cases = Vec::new();
+        let mut default: Option<&[Sexpr]> = None;
+        for arg in &call.args[1..] {
+            let clause = match arg {
+                Sexpr::Call(c) if c.function.text == "case" && default.is_none() => c,
+                Sexpr::Call(c) if c.function.text == "default" && default.is_none() => {
+                    default = Some(&c.args);
+                    continue;
+                }
+                other => {
+                    let what = if default.is_some() {
+                        "nothing may follow `(default ...)`"
+                    } else {
+                        "expected `(case VALUE then ...)` or `(default ...)`"
+                    };
+                    return self.error("P0710", other.span(), what, "here");
+                }
+            };
+            let Some(value) = clause.args.first() else {
+                return self.error("P0710", clause.span, "`case` needs a value", "here");
+            };
+            let body = strip_keyword(&clause.args[1..], "then");
+            if clause.args.get(1).is_none_or(|a| !matches!(a, Sexpr::Atom(Atom::Symbol(s), _) if s == "then"))
+            {
+                return self.error("P0710", clause.span, "expected `then` after the case's value", "here");
+            }
+            cases.push((value, body));
+        }
+        let mut otherwise = Vec::new();
+        self.body(default.unwrap_or(&[]), vars, &mut otherwise, tail);
+        let mut lowered = Vec::new();
+        for (value, body) in &cases {
+            let mut pre = Vec::new();
+            let Some(v) = self.value(value, vars, &mut pre) else { return };
+            let mut then = Vec::new();
+            self.body(body, vars, &mut then, tail);
+            lowered.push((pre, v, then));
+        }
+        for (pre, v, then) in lowered.into_iter().rev() {
+            let cond = truth(Expr::Fn(Func::Eq, vec![Expr::Var(t), v]));
+            let mut chain = pre;
+            chain.push(Action::If { cond, then, otherwise });
+            otherwise = chain;
+        }
+        out.extend(otherwise);
+    }
+
     /// `(if c then a else b)` with one expression per branch and no effects anywhere: an
     /// expression (`Func::If`), so that it may be inlined and used in patterns. Reports nothing:
     /// `None` sends the caller to the general form, which reports.
@@ -1525,7 +1599,9 @@ impl Lowerer {
     }
 
     /// `(progn$ (?x list) ...)` and `(foreach ?x list ...)`; `?x-index` is the position.
-    fn foreach(&mut self, call: &Call, vars: &mut Vars, out: &mut Vec<Action>) {
+    /// `progn$` / `foreach`; with `tail`, its value is the last expression's in the last turn
+    /// (FALSE when there is none), kept in a hidden variable.
+    fn foreach(&mut self, call: &Call, vars: &mut Vars, out: &mut Vec<Action>, tail: Option<Tail>) {
         let args = &call.args;
         let mut pre = Vec::new();
         let (name, list, body) = match (call.function.text.as_str(), args.first()) {
@@ -1549,10 +1625,18 @@ impl Lowerer {
         let index = vars.id(&format!("{name}-index"), Some(Type::Any), call.span);
         vars.bound[var.index()] = true;
         vars.bound[index.index()] = true;
+        let last = tail.map(|_| vars.hidden(Some(Type::Any), call.span));
         let mut actions = Vec::new();
-        self.body(strip_keyword(body, "do"), vars, &mut actions, None);
+        self.body(strip_keyword(body, "do"), vars, &mut actions, last.map(Tail::Assign));
         out.extend(pre);
+        if let Some(last) = last {
+            vars.bound[last.index()] = true;
+            out.push(Action::Bind { var: last, value: self.false_value() });
+        }
         out.push(Action::ForEach { var, index: Some(index), list, body: actions });
+        if let (Some(last), Some(tail)) = (last, tail) {
+            tail_value(Expr::Var(last), out, tail);
+        }
     }
 
     fn fact_var(&mut self, a: &Sexpr, vars: &mut Vars) -> Option<VarId> {
@@ -1833,6 +1917,7 @@ impl Lowerer {
             "retract",
             "printout",
             "if",
+            "switch",
             "while",
             "loop-for-count",
             "progn$",
@@ -1985,6 +2070,14 @@ fn substitute(body: &Expr, args: &[Expr]) -> Expr {
         Expr::Call(f, xs) => Expr::Call(*f, xs.iter().map(|x| substitute(x, args)).collect()),
         Expr::Fn(f, xs) => Expr::Fn(*f, xs.iter().map(|x| substitute(x, args)).collect()),
     }
+}
+
+/// What a body's last value becomes: the function's result, or the variable's value.
+fn tail_value(v: Expr, out: &mut Vec<Action>, tail: Tail) {
+    out.push(match tail {
+        Tail::Return => Action::Return(Some(v)),
+        Tail::Assign(var) => Action::Bind { var, value: v },
+    });
 }
 
 fn truth(e: Expr) -> Expr {

@@ -1,0 +1,8 @@
+(load switch.clp)
+(reset)
+(assert (item 1) (item 2) (item red) (item 2.0) (item blue))
+(run)
+(printout t "calls " ?*calls* crlf)
+(printout t "[" (no-default b) "]" crlf)
+(no-default a)
+(exit)
