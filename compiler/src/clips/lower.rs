@@ -133,6 +133,17 @@ pub fn lower(forms: &[&Form], implied: &[String], symbols: Symbols) -> Lowered {
         }
     }
     l.current = ModuleId::MAIN;
+    // A function defined twice (declared with an empty body, say, for mutual recursion) is
+    // never inlined: calls lowered before the second definition must reach it.
+    let mut seen = std::collections::HashSet::new();
+    for form in forms {
+        if let FormKind::Deffunction { name, .. } = &form.kind {
+            let short = name.text.rsplit("::").next().unwrap_or(&name.text);
+            if !seen.insert(short.to_string()) {
+                l.redefined.insert(short.to_string());
+            }
+        }
+    }
     for name in implied {
         if !l.templates.contains_key(name) {
             l.implied_template(name, Span::default());
@@ -202,6 +213,8 @@ struct Lowerer {
     procs: HashMap<String, ProcId>,
     /// Deffunctions that are one expression of their parameters.
     inline: HashMap<ProcId, Expr>,
+    /// Deffunctions defined more than once (by short name): not inlined.
+    redefined: std::collections::HashSet<String>,
     globals: HashMap<String, GlobalId>,
     /// Join keys of the rules defined so far, for CLIPS's `=j` (shared) notation.
     joins: std::collections::HashSet<String>,
@@ -578,7 +591,11 @@ impl Lowerer {
         // A function that only computes a value is inlined where it is called: patterns can
         // call it then, and rules pay no call.
         match actions.as_slice() {
-            [Action::Return(Some(e))] if rest.is_none() && vars.defs.len() == count as usize => {
+            [Action::Return(Some(e))]
+                if rest.is_none()
+                    && vars.defs.len() == count as usize
+                    && !self.redefined.contains(&name.text) =>
+            {
                 self.inline.insert(id, e.clone());
             }
             _ => {
