@@ -450,10 +450,32 @@ impl Shell {
                 }
                 for f in &call.args {
                     let Sexpr::Call(fact) = f else { continue };
-                    self.assert_constant(fact);
+                    if self.is_constant_fact(fact) {
+                        self.assert_constant(fact);
+                    } else {
+                        // Expressions, or a slot's dynamic default: evaluated as any command.
+                        let one =
+                            Call { function: call.function.clone(), args: vec![f.clone()], span: call.span };
+                        self.top_level(&one);
+                    }
                 }
             }
             _ => self.top_level(call),
+        }
+    }
+
+    /// Whether `fact` is made of constants only, with no slot defaulting dynamically.
+    fn is_constant_fact(&self, fact: &Call) -> bool {
+        let atom = |e: &Sexpr| matches!(e, Sexpr::Atom(a, _) if !matches!(a, Atom::Variable(_) | Atom::MultiVariable(_) | Atom::Global(_)));
+        let b = self.built.as_ref();
+        let template = b.and_then(|b| b.program.template_by_name(&fact.function.text));
+        match (b, template) {
+            // A deftemplate's fact: `(slot constant...)` each.
+            (Some(b), Some(t)) if !b.info.ordered[t.index()] => {
+                !b.info.dynamic_defaults.contains_key(&t)
+                    && fact.args.iter().all(|a| matches!(a, Sexpr::Call(slot) if slot.args.iter().all(atom)))
+            }
+            _ => fact.args.iter().all(atom),
         }
     }
 

@@ -44,6 +44,9 @@ pub struct ClipsInfo {
     /// By template: the module of its deftemplate; `None` for ordered relations and
     /// `initial-fact`, which every module sees.
     pub template_modules: Vec<Option<ModuleId>>,
+    /// `(default-dynamic ...)` slots by template: their expressions, lowered into each assert
+    /// that does not give the slot (so a fact of such a template is never a constant).
+    pub dynamic_defaults: HashMap<TemplateId, Vec<(SlotId, Vec<Sexpr>)>>,
 }
 
 /// A module's `export` and `import` specifications, for deftemplates (the constructs whose
@@ -96,6 +99,7 @@ impl Default for ClipsInfo {
             initial_fact: TemplateId(0),
             modules: Vec::new(),
             template_modules: Vec::new(),
+            dynamic_defaults: HashMap::new(),
         }
     }
 }
@@ -344,8 +348,12 @@ impl Lowerer {
             );
             return;
         }
-        let slots = t.slots.iter().map(|s| self.slot_def(s)).collect();
+        let mut dynamic = Vec::new();
+        let slots = t.slots.iter().enumerate().map(|(i, s)| self.slot_def(s, i, &mut dynamic)).collect();
         let id = TemplateId(self.program.templates.len() as u32);
+        if !dynamic.is_empty() {
+            self.info.dynamic_defaults.insert(id, dynamic);
+        }
         self.program.templates.push(Template::new(short.as_str(), slots, t.name.span));
         self.templates.insert(short, id);
         self.info.ordered.resize(id.index() + 1, false);
@@ -426,15 +434,23 @@ impl Lowerer {
 
     /// A slot's default, as CLIPS derives it: `(default v)`, else the first allowed value, the
     /// low end of a range, or the zero of the first allowed type; `nil` or `()` otherwise.
-    fn slot_def(&mut self, s: &SlotSpec) -> SlotDef {
+    /// A `(default-dynamic e)` is kept in `dynamic` (its slot's index) to be evaluated at each
+    /// assert; the derived default stands in the template.
+    fn slot_def(&mut self, s: &SlotSpec, index: usize, dynamic: &mut Vec<(SlotId, Vec<Sexpr>)>) -> SlotDef {
         let mut default = None;
-        let mut derived = None;
+        let (mut allowed, mut range, mut of_type) = (None, None, None);
         for (facet, values) in &s.facets {
             match facet.text.as_str() {
                 "default" | "default-dynamic" => {
-                    if let [Sexpr::Atom(Atom::Symbol(w), _)] = values.as_slice()
-                        && (w == "?DERIVE" || w == "?NONE")
+                    // `?DERIVE` (and `?NONE`, which CLIPS also checks at assert: not here) leave
+                    // the default to be derived from the other facets.
+                    if let [Sexpr::Atom(Atom::Variable(w), _)] = values.as_slice()
+                        && (w == "DERIVE" || w == "NONE")
                     {
+                        continue;
+                    }
+                    if facet.text == "default-dynamic" {
+                        dynamic.push((SlotId(index as u32), values.clone()));
                         continue;
                     }
                     let vals: Vec<Value> = values.iter().filter_map(|v| self.constant(v)).collect();
@@ -444,28 +460,33 @@ impl Lowerer {
                         vals.into_iter().next().unwrap_or_else(|| self.nil())
                     });
                 }
-                _ if derived.is_some() => {}
                 "allowed-values" | "allowed-symbols" | "allowed-strings" | "allowed-numbers"
                 | "allowed-integers" | "allowed-floats" | "allowed-lexemes" => {
-                    derived = values.first().and_then(|v| self.constant(v));
+                    allowed = allowed.or_else(|| values.first().and_then(|v| self.constant(v)));
                 }
                 "range" => {
-                    derived = values.first().and_then(|v| self.constant(v)).filter(|v| v.as_f64().is_some());
+                    range = range.or_else(|| {
+                        values.first().and_then(|v| self.constant(v)).filter(|v| v.as_f64().is_some())
+                    });
                 }
                 "type" => {
-                    derived = values.first().and_then(|v| match v {
-                        Sexpr::Atom(Atom::Symbol(t), _) => match t.as_str() {
-                            "INTEGER" | "NUMBER" => Some(Value::Int(0)),
-                            "FLOAT" => Some(Value::Float(0.0)),
-                            "STRING" => Some(Value::Str(Arc::from(""))),
+                    of_type = of_type.or_else(|| {
+                        values.first().and_then(|v| match v {
+                            Sexpr::Atom(Atom::Symbol(t), _) => match t.as_str() {
+                                "INTEGER" | "NUMBER" => Some(Value::Int(0)),
+                                "FLOAT" => Some(Value::Float(0.0)),
+                                "STRING" => Some(Value::Str(Arc::from(""))),
+                                _ => None,
+                            },
                             _ => None,
-                        },
-                        _ => None,
+                        })
                     });
                 }
                 _ => {}
             }
         }
+        // CLIPS derives from the allowed values first, then the range, then the type.
+        let derived = allowed.or(range).or(of_type);
         let default = default.unwrap_or_else(|| {
             if s.multi { Value::Multi(Arc::from([])) } else { derived.unwrap_or_else(|| self.nil()) }
         });
@@ -1771,6 +1792,20 @@ impl Lowerer {
                 return None;
             };
             slots.push(self.slot_value(template, change, vars, pre)?);
+        }
+        let dynamic = self.info.dynamic_defaults.get(&template).cloned().unwrap_or_default();
+        for (slot, exprs) in dynamic {
+            if slots.iter().any(|(s, _)| *s == slot) {
+                continue;
+            }
+            let multi = self.program.template(template).slots[slot.index()].ty == Type::Multi;
+            let mut items = exprs.iter().map(|e| self.value(e, vars, pre)).collect::<Option<Vec<_>>>()?;
+            let value = match items.len() {
+                1 if !multi => items.remove(0),
+                0 if !multi => Expr::Const(self.nil()),
+                _ => Expr::Fn(Func::Create, items),
+            };
+            slots.push((slot, value));
         }
         Some((template, slots))
     }
