@@ -41,6 +41,8 @@ pub enum Func {
     Atan,
     Asin,
     Acos,
+    DegRad,
+    RadDeg,
     // comparison
     NumEq,
     NumNe,
@@ -91,6 +93,14 @@ pub enum Func {
     InsertAt,
     DeleteRange,
     ReplaceRange,
+    /// `(delete-member$ list v...)`: the list without any of the values.
+    DeleteMember,
+    /// `(replace-member$ list new v...)`: each of the values in the list replaced by `new`.
+    ReplaceMember,
+    /// `(format nil control args...)`: the text of C's `printf` directives as CLIPS reads them
+    /// (`%d %f %e %g %s %n %r %%`, with flags, width and precision). The front end prints it
+    /// when the router is not `nil`.
+    Format,
     // stateful
     /// `(fact-index ?f)`: the fact's CLIPS index.
     FactIndex,
@@ -143,6 +153,8 @@ impl Func {
         ("atan", Func::Atan),
         ("asin", Func::Asin),
         ("acos", Func::Acos),
+        ("deg-rad", Func::DegRad),
+        ("rad-deg", Func::RadDeg),
         ("string-to-field", Func::StringToField),
         ("setgen", Func::SetGen),
         ("=", Func::NumEq),
@@ -187,6 +199,9 @@ impl Func {
         ("insert$", Func::InsertAt),
         ("delete$", Func::DeleteRange),
         ("replace$", Func::ReplaceRange),
+        ("delete-member$", Func::DeleteMember),
+        ("replace-member$", Func::ReplaceMember),
+        ("format", Func::Format),
         ("fact-index", Func::FactIndex),
         ("gensym", Func::Gensym),
         ("gensym*", Func::GensymStar),
@@ -218,6 +233,9 @@ impl Func {
             Mod | StrIndex | StrCompare | Nth | Member | Subsetp => (2, Some(2)),
             SubString | Subseq | DeleteRange => (3, Some(3)),
             InsertAt | ReplaceRange => (3, None),
+            DeleteMember => (2, None),
+            Format => (1, None),
+            ReplaceMember => (3, None),
             Gensym | GensymStar | Pi | PopFocus | GetFocusStack | GetFactDuplication => (0, Some(0)),
             Focus => (1, None),
             If => (3, Some(3)),
@@ -389,6 +407,8 @@ pub fn call(f: Func, args: &[Value], env: &dyn Env) -> Res {
         Log => Ok(Value::Float(num(arg(0))?.ln())),
         Log10 => Ok(Value::Float(num(arg(0))?.log10())),
         Sin => Ok(Value::Float(num(arg(0))?.sin())),
+        DegRad => Ok(Value::Float(num(arg(0))?.to_radians())),
+        RadDeg => Ok(Value::Float(num(arg(0))?.to_degrees())),
         Cos => Ok(Value::Float(num(arg(0))?.cos())),
         Tan => Ok(Value::Float(num(arg(0))?.tan())),
         Pi => Ok(Value::Float(std::f64::consts::PI)),
@@ -525,6 +545,33 @@ pub fn call(f: Func, args: &[Value], env: &dyn Env) -> Res {
                 },
             }
         }
+        DeleteMember | ReplaceMember => {
+            let items = multi(arg(0))?;
+            let (new, gone) =
+                if f == ReplaceMember { (Some(arg(1)), &args[2..]) } else { (None, &args[1..]) };
+            // A multifield among the values stands for a run of elements, as in `member$`.
+            let mut out = Vec::with_capacity(items.len());
+            let mut i = 0;
+            while i < items.len() {
+                let run = gone.iter().find_map(|g| match g {
+                    Value::Multi(run) if !run.is_empty() && items[i..].starts_with(run) => Some(run.len()),
+                    Value::Multi(_) => None,
+                    v => (items[i] == *v).then_some(1),
+                });
+                match run {
+                    Some(n) => {
+                        out.extend(new.cloned());
+                        i += n;
+                    }
+                    None => {
+                        out.push(items[i].clone());
+                        i += 1;
+                    }
+                }
+            }
+            Ok(Value::Multi(out.into()))
+        }
+        Format => Ok(Value::Str(Arc::from(format_text(lexeme(arg(0), env)?, &args[1..], env)?))),
         Subsetp => {
             let (sub, all) = (multi(arg(0))?, multi(arg(1))?);
             truth(sub.iter().all(|v| all.contains(v)), env)
@@ -697,6 +744,146 @@ pub fn atom(word: &str, symbols: &crate::Symbols) -> Value {
 
 /// Writes a value as CLIPS prints it. `quote`: strings in double quotes (how `printout` shows
 /// them inside a multifield, and `implode$` joins them); bare otherwise.
+/// `format`'s text: each `%[flags][width][.precision]conversion` of `control` takes the next
+/// argument, as C's `printf` (which CLIPS calls) writes it.
+fn format_text(control: &str, args: &[Value], env: &dyn Env) -> Result<String, EvalError> {
+    let mut out = String::new();
+    let mut next = args.iter();
+    let mut chars = control.chars().peekable();
+    while let Some(c) = chars.next() {
+        if c != '%' {
+            out.push(c);
+            continue;
+        }
+        let mut flags = String::new();
+        while let Some(&f) = chars.peek().filter(|f| "-+ 0#".contains(**f)) {
+            flags.push(f);
+            chars.next();
+        }
+        let number = |chars: &mut std::iter::Peekable<std::str::Chars>| {
+            let mut n = String::new();
+            while let Some(&d) = chars.peek().filter(|d| d.is_ascii_digit()) {
+                n.push(d);
+                chars.next();
+            }
+            n.parse::<usize>().ok()
+        };
+        let width = number(&mut chars);
+        let precision = if chars.peek() == Some(&'.') {
+            chars.next();
+            Some(number(&mut chars).unwrap_or(0))
+        } else {
+            None
+        };
+        let conversion = chars.next().ok_or(EvalError::Type("`format`: a directive without a conversion"))?;
+        let mut arg = || next.next().ok_or(EvalError::Type("`format`: too few arguments"));
+        let body = match conversion {
+            'n' => {
+                out.push('\n');
+                continue;
+            }
+            'r' => {
+                out.push('\r');
+                continue;
+            }
+            '%' => {
+                out.push('%');
+                continue;
+            }
+            'd' | 'i' => {
+                let v = int(arg()?)?;
+                let digits = v.unsigned_abs().to_string();
+                let digits = match precision {
+                    Some(p) if digits.len() < p => format!("{}{digits}", "0".repeat(p - digits.len())),
+                    _ => digits,
+                };
+                signed(v < 0, digits, &flags)
+            }
+            'f' | 'e' | 'g' => {
+                let v = num(arg()?)?;
+                let p = precision.unwrap_or(6);
+                let digits = match conversion {
+                    'f' => format!("{:.p$}", v.abs()),
+                    'e' => c_exponent(v.abs(), p),
+                    _ => c_general(v.abs(), p, flags.contains('#')),
+                };
+                signed(v.is_sign_negative() && v != 0.0, digits, &flags)
+            }
+            's' => {
+                let mut text = String::new();
+                write_value(&mut text, arg()?, env.symbols()?, false);
+                match precision {
+                    Some(p) => text.chars().take(p).collect(),
+                    None => text,
+                }
+            }
+            _ => return Err(EvalError::Type("`format`: an unknown conversion")),
+        };
+        let pad = width.unwrap_or(0).saturating_sub(body.chars().count());
+        if flags.contains('-') {
+            out.push_str(&body);
+            out.extend(std::iter::repeat_n(' ', pad));
+        } else if flags.contains('0') && matches!(conversion, 'd' | 'i' | 'f' | 'e' | 'g') {
+            // Zeros go after the sign.
+            let (sign, rest) = body.split_at(body.starts_with(['-', '+', ' ']) as usize);
+            out.push_str(sign);
+            out.extend(std::iter::repeat_n('0', pad));
+            out.push_str(rest);
+        } else {
+            out.extend(std::iter::repeat_n(' ', pad));
+            out.push_str(&body);
+        }
+    }
+    Ok(out)
+}
+
+/// A number's digits with its sign, or the `+` / space flag's.
+fn signed(negative: bool, digits: String, flags: &str) -> String {
+    let sign = if negative {
+        "-"
+    } else if flags.contains('+') {
+        "+"
+    } else if flags.contains(' ') {
+        " "
+    } else {
+        ""
+    };
+    format!("{sign}{digits}")
+}
+
+/// C's `%.pe` of a non-negative number: `d.ddde+XX`, at least two exponent digits.
+fn c_exponent(v: f64, p: usize) -> String {
+    let text = format!("{v:.p$e}");
+    let (mantissa, exp) = text.split_once('e').unwrap_or((&text, "0"));
+    let exp: i32 = exp.parse().unwrap_or(0);
+    format!("{mantissa}e{}{:02}", if exp < 0 { '-' } else { '+' }, exp.abs())
+}
+
+/// C's `%.pg`: `%e` when the exponent is below -4 or at least the precision, else `%f`; with
+/// trailing zeros removed unless `#`.
+fn c_general(v: f64, p: usize, keep_zeros: bool) -> String {
+    let p = p.max(1);
+    let exp = if v == 0.0 {
+        0
+    } else {
+        let e = format!("{v:.*e}", p - 1);
+        e.split_once('e').and_then(|(_, x)| x.parse::<i32>().ok()).unwrap_or(0)
+    };
+    let text = if exp < -4 || exp >= p as i32 {
+        c_exponent(v, p - 1)
+    } else {
+        format!("{v:.*}", (p as i32 - 1 - exp).max(0) as usize)
+    };
+    if keep_zeros || !text.contains('.') {
+        return text;
+    }
+    let (number, exponent) = match text.find('e') {
+        Some(i) => text.split_at(i),
+        None => (text.as_str(), ""),
+    };
+    format!("{}{exponent}", number.trim_end_matches('0').trim_end_matches('.'))
+}
+
 pub fn write_value(out: &mut String, v: &Value, symbols: &crate::Symbols, quote: bool) {
     use std::fmt::Write;
     match v {

@@ -1890,6 +1890,31 @@ impl Lowerer {
             }
             return Some(Expr::Var(t));
         }
+        if name == "format" {
+            // `(format ROUTER control args...)`: the text is its value; a logical name other
+            // than `nil` prints it too.
+            let router = match call.args.first() {
+                Some(Sexpr::Atom(Atom::Symbol(s) | Atom::Str(s), _)) if call.args.len() >= 2 => s.clone(),
+                _ => {
+                    let message = "expected `(format ROUTER \"control\" args...)`";
+                    self.error("P0710", call.span, message, "here");
+                    return None;
+                }
+            };
+            let mut parts = Vec::new();
+            for a in &call.args[1..] {
+                parts.push(self.value(a, vars, pre)?);
+            }
+            let text = Expr::Fn(Func::Format, parts);
+            if router == "nil" {
+                return Some(text);
+            }
+            let t = vars.hidden(Some(Type::Any), call.span);
+            vars.bound[t.index()] = true;
+            pre.push(Action::Bind { var: t, value: text });
+            pre.push(Action::Write { router, parts: vec![Expr::Var(t)] });
+            return Some(Expr::Var(t));
+        }
         if name == "assert" {
             // Its value is the fact's address (FALSE for a duplicate).
             let [fact] = call.args.as_slice() else {

@@ -1,0 +1,16 @@
+; format: C printf directives (%d %f %e %g %s %n %r %%, flags, width, precision) to t or as a
+; value with nil; delete-member$, replace-member$, deg-rad, rad-deg
+(printout t (format nil "%d-%s-%5.2f|" 3 abc 2.5) crlf)
+(format t "int %5d|%-5d|%05d|%.3d%n" 42 42 42 7)
+(format t "flt %f|%.2f|%8.3f|%-8.1f|%e|%.2e|%g|%g|%g|%g%n" 3.14159 2.005 -1.5 2.25 12345.678 0.00012 0.0001 123456789.0 100.0 2.5)
+(format t "str %s|%10s|%-6s|%.2s%n" abc "hi" x "hello")
+(format t "pct 100%% done%r%n")
+(deffunction items (?n) (bind ?x (format nil "%d items" ?n)) (printout t ?x " " (str-length ?x) crlf))
+(items 3)
+(printout t (delete-member$ (create$ a b a c) a) (delete-member$ (create$ a b c b) b c) (replace-member$ (create$ a b a) z a) crlf)
+(printout t (deg-rad 180) " " (rad-deg (pi)) crlf)
+(defrule r (n ?x) => (format t "rule %d%n" ?x))
+(reset)
+(assert (n 7))
+(run)
+(exit)
