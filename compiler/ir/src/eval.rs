@@ -141,14 +141,8 @@ pub fn eval(expr: &Expr, env: &dyn Env) -> Result<Value, EvalError> {
         Expr::Binary(BinOp::And, a, b) => Ok(Value::Bool(truth(&eval(a, env)?)? && truth(&eval(b, env)?)?)),
         Expr::Binary(BinOp::Or, a, b) => Ok(Value::Bool(truth(&eval(a, env)?)? || truth(&eval(b, env)?)?)),
         Expr::Binary(op, a, b) => binary(*op, &eval(a, env)?, &eval(b, env)?),
-        Expr::Builtin(f, args) => {
-            let args = args.iter().map(|a| eval(a, env)).collect::<Result<Vec<_>, _>>()?;
-            builtin(*f, &args)
-        }
-        Expr::Call(f, args) => {
-            let args = args.iter().map(|a| eval(a, env)).collect::<Result<Vec<_>, _>>()?;
-            env.call(*f, &args)
-        }
+        Expr::Builtin(f, args) => builtin(*f, &eval_args(args, env)?),
+        Expr::Call(f, args) => env.call(*f, &eval_args(args, env)?),
         Expr::Global(g) => env.global(*g),
         // CLIPS's `and` and `or` stop at the first argument that decides.
         Expr::Fn(f @ (Func::And | Func::Or), args) => {
@@ -165,13 +159,33 @@ pub fn eval(expr: &Expr, env: &dyn Env) -> Result<Value, EvalError> {
             let branch = if env.symbols()?.truthy(&eval(&args[0], env)?) { &args[1] } else { &args[2] };
             eval(branch, env)
         }
-        Expr::Fn(f, args) => {
-            // Inline: most calls have a few arguments, and a rule's tests make many calls.
-            let args =
-                args.iter().map(|a| eval(a, env)).collect::<Result<smallvec::SmallVec<[Value; 4]>, _>>()?;
-            funcs::call(*f, &args, env)
-        }
+        // One and two arguments (most calls, and a rule's tests make many) in an array on the
+        // stack: no vector to set up, grow or move.
+        Expr::Fn(f, args) => match args.as_slice() {
+            [a] => {
+                let a = eval(a, env)?;
+                funcs::call1(*f, &a, env).unwrap_or_else(|| funcs::call(*f, &[a], env))
+            }
+            [a, b] => {
+                let (a, b) = (eval(a, env)?, eval(b, env)?);
+                funcs::call2(*f, &a, &b, env).unwrap_or_else(|| funcs::call(*f, &[a, b], env))
+            }
+            _ => funcs::call(*f, &eval_args(args, env)?, env),
+        },
     }
+}
+
+/// Evaluates arguments in order, inline for up to four. A loop, not `collect` into a
+/// `Result`: that goes through an adapter and moves the finished vector (a `memcpy`), which
+/// costs more than evaluating a few arguments. Not inlined: its vector would enlarge the stack
+/// frame of every (recursive) `eval`.
+#[inline(never)]
+fn eval_args(args: &[Expr], env: &dyn Env) -> Result<smallvec::SmallVec<[Value; 4]>, EvalError> {
+    let mut values = smallvec::SmallVec::new();
+    for a in args {
+        values.push(eval(a, env)?);
+    }
+    Ok(values)
 }
 
 /// Evaluates a condition: `Ok(true)` only for `Value::Bool(true)`.

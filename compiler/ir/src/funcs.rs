@@ -295,6 +295,52 @@ fn slice_range(items: &[Value], start: i64, end: i64) -> Value {
     if s > e { Value::Multi(Arc::from([])) } else { Value::Multi(items[(s - 1) as usize..e as usize].into()) }
 }
 
+/// [`call`] of `f` on one argument, for CLIPS's truth (every test) and `not`: the same result
+/// without the general dispatch. `None` for the other functions.
+#[inline]
+pub fn call1(f: Func, a: &Value, env: &dyn Env) -> Option<Res> {
+    match f {
+        Func::Truth => Some(env.symbols().map(|s| Value::Bool(s.truthy(a)))),
+        Func::Not => Some(env.symbols().and_then(|s| truth(!s.truthy(a), env))),
+        _ => None,
+    }
+}
+
+/// [`call`] of `f` on two arguments, for `eq`, `neq` and (on ints) the arithmetic and
+/// comparisons rules use most: the same result without the general dispatch (arity check,
+/// folds over a slice). `None` for the other functions and arguments.
+#[inline]
+pub fn call2(f: Func, a: &Value, b: &Value, env: &dyn Env) -> Option<Res> {
+    match (f, a, b) {
+        (Func::Eq, ..) => Some(truth(a == b, env)),
+        (Func::Neq, ..) => Some(truth(a != b, env)),
+        (_, Value::Int(x), Value::Int(y)) => call_ints(f, *x, *y, env),
+        _ => None,
+    }
+}
+
+/// [`call2`] on two ints.
+#[inline]
+fn call_ints(f: Func, a: i64, b: i64, env: &dyn Env) -> Option<Res> {
+    use Func::*;
+    let int = |r: Option<i64>| Some(r.map(Value::Int).ok_or(EvalError::Overflow));
+    Some(match f {
+        Add => return int(a.checked_add(b)),
+        Sub => return int(a.checked_sub(b)),
+        Mul => return int(a.checked_mul(b)),
+        IntDiv | Mod if b == 0 => Err(EvalError::DivisionByZero),
+        IntDiv => return int(a.checked_div(b)),
+        Mod => return int(a.checked_rem(b)),
+        Lt => truth(a < b, env),
+        Le => truth(a <= b, env),
+        Gt => truth(a > b, env),
+        Ge => truth(a >= b, env),
+        NumEq | Eq => truth(a == b, env),
+        NumNe | Neq => truth(a != b, env),
+        _ => return None,
+    })
+}
+
 /// Calls a function on evaluated arguments. `and` and `or` reach here only with every
 /// argument evaluated; `crate::eval` short-circuits them before.
 pub fn call(f: Func, args: &[Value], env: &dyn Env) -> Res {
@@ -836,6 +882,35 @@ mod tests {
         assert_eq!(format_float(-2.5), "-2.5");
         assert_eq!(format_float(1e-5), "1e-05");
         assert_eq!(format_float(123456789012345678.0), "1.23456789012346e+17");
+    }
+
+    #[test]
+    fn the_fast_paths_agree_with_call() {
+        struct Syms(crate::Symbols);
+        impl Env for Syms {
+            fn var(&self, _: crate::VarId) -> Result<Value, EvalError> {
+                Err(EvalError::Unavailable("variables"))
+            }
+            fn symbols(&self) -> Result<&crate::Symbols, EvalError> {
+                Ok(&self.0)
+            }
+        }
+        let env = Syms(crate::Symbols::default());
+        let mut values: Vec<Value> = [i64::MIN, -7, -1, 0, 1, 2, 7, i64::MAX].map(Value::Int).to_vec();
+        values.extend([Value::Float(1.0), Value::Float(-0.5), Value::Symbol(env.0.intern("x"))]);
+        values.extend([Value::Symbol(env.0.truth(false)), Value::Symbol(env.0.truth(true)), Value::Bool(false)]);
+        for &(_, f) in Func::ALL {
+            for a in &values {
+                if let Some(fast) = call1(f, a, &env) {
+                    assert_eq!(fast, call(f, std::slice::from_ref(a), &env), "{f:?} {a:?}");
+                }
+                for b in &values {
+                    if let Some(fast) = call2(f, a, b, &env) {
+                        assert_eq!(fast, call(f, &[a.clone(), b.clone()], &env), "{f:?} {a:?} {b:?}");
+                    }
+                }
+            }
+        }
     }
 
     #[test]
