@@ -610,11 +610,10 @@ impl Shell {
                 break;
             }
             let b = self.built.as_mut().expect("built");
-            let program = b.program.clone();
             let outcome = if any_watch(watch) {
                 b.session.run(Some(1), &mut Silent)
             } else {
-                b.session.run(Some(1), &mut Output { out: &mut self.out, symbols: &program.symbols })
+                b.session.run(Some(1), &mut Output { out: &mut self.out, symbols: &b.program.symbols })
             };
             let outcome = match outcome {
                 Ok(o) => o,
@@ -644,7 +643,7 @@ impl Shell {
             }
             // One CLIPS run ends when the focus stack runs empty (the next step would focus
             // MAIN again).
-            if self.built.as_ref().expect("built").session.focus_stack().is_empty() {
+            if self.built.as_ref().expect("built").session.focus_is_empty() {
                 break;
             }
             if self.out.len() > 1 << 16 {

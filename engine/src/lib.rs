@@ -388,6 +388,12 @@ impl Session {
         self.fns.focus.borrow().iter().rev().copied().collect()
     }
 
+    /// Whether the focus stack is empty (`focus_stack` without the allocation: a host may ask
+    /// after every firing).
+    pub fn focus_is_empty(&self) -> bool {
+        self.fns.focus.borrow().is_empty()
+    }
+
     /// The module whose agenda the next firing takes from, as CLIPS chooses it: with an empty
     /// focus stack (and `push_main`), `MAIN` is focused first; modules with empty agendas are
     /// popped off the top. `None` when the stack runs empty.
