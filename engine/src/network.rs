@@ -217,6 +217,9 @@ enum AlphaRhs {
     Const(Value),
     /// An expression whose variables are `VarId(slot index)` of the same fact.
     Intra(Expr),
+    /// A condition on the fact alone (`Constraint::Test`), variables as in `Intra`: the test
+    /// holds when it is `true`; the test's `slot`, `op` and `exact` are unused.
+    Pred(Expr),
 }
 
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
@@ -262,21 +265,19 @@ impl<'a> SlotValues<'a> {
 /// How a fact fares against an alpha memory's tests.
 enum AlphaOutcome {
     Pass,
-    /// A constant test was false, after constant tests that held: re-running them (pure) could
-    /// find no error to report.
+    /// A test was false, after tests that held, none of them with effects: re-running them
+    /// could find no error to report.
     Fail,
-    /// Failed otherwise (an error, a missing slot, or after an expression was evaluated):
+    /// Failed otherwise (an error, a missing slot, or with tests that may have effects):
     /// `Network::alpha_errors` runs the tests again to report what they meet.
     Recheck,
 }
 
 fn alpha_outcome(mem: &AlphaMem, slots: SlotValues, ctx: &Ctx) -> AlphaOutcome {
-    let mut pure = true;
     for t in &mem.tests {
-        pure &= matches!(t.rhs, AlphaRhs::Const(_));
         match alpha_test(t, slots, ctx) {
             Some(Ok(true)) => {}
-            Some(Ok(false)) if pure => return AlphaOutcome::Fail,
+            Some(Ok(false)) if !mem.effects => return AlphaOutcome::Fail,
             _ => return AlphaOutcome::Recheck,
         }
     }
@@ -286,18 +287,24 @@ fn alpha_outcome(mem: &AlphaMem, slots: SlotValues, ctx: &Ctx) -> AlphaOutcome {
 /// One alpha test on a fact's values: `None` if the fact lacks the slot, else the comparison's
 /// outcome.
 fn alpha_test(t: &AlphaTest, slots: SlotValues, ctx: &Ctx) -> Option<Result<bool, EvalError>> {
+    if let AlphaRhs::Pred(e) = &t.rhs {
+        return Some(eval::eval_bool(e, &FactEnv { ctx, slots }));
+    }
     let lhs = slots.get(t.slot)?;
     Some(match &t.rhs {
         AlphaRhs::Const(v) => compare_slot(t.op, lhs, v, t.exact),
         AlphaRhs::Intra(e) => {
             eval::eval(e, &FactEnv { ctx, slots }).and_then(|rhs| compare_slot(t.op, lhs, &rhs, t.exact))
         }
+        AlphaRhs::Pred(_) => unreachable!("handled above"),
     })
 }
 
 struct AlphaMem {
     template: TemplateId,
     tests: Vec<AlphaTest>,
+    /// Whether a test evaluates an expression that may have an effect (`tests_have_effects`).
+    effects: bool,
     facts: IndexedSet<FactId>,
     indices: Vec<Index<FactId, Vec<SlotId>>>,
     /// Every node with this memory as right input.
@@ -310,11 +317,9 @@ struct AlphaMem {
     rule: RuleId,
 }
 
-impl AlphaMem {
-    /// Whether every test compares with a constant (evaluates nothing).
-    fn pure(&self) -> bool {
-        self.tests.iter().all(|t| matches!(t.rhs, AlphaRhs::Const(_)))
-    }
+/// Whether one of the tests evaluates an expression that may have an effect.
+fn tests_have_effects(tests: &[AlphaTest]) -> bool {
+    tests.iter().any(|t| matches!(&t.rhs, AlphaRhs::Intra(e) | AlphaRhs::Pred(e) if e.has_effects()))
 }
 
 /// What [`Network::modify_in_place`] found.
@@ -335,14 +340,15 @@ struct TemplateDispatch {
     unindexed: Vec<AlphaId>,
     /// Sorted by slot: few templates have more than one or two dispatch slots.
     indexed: Vec<(SlotId, FxMap<Value, Vec<AlphaId>>)>,
-    /// How many of the memories test an expression (not only constants): with none, a fact's
-    /// memberships depend on its slots alone.
-    impure: u32,
+    /// How many of the memories test an expression that may have an effect (a generator, a
+    /// host function): with none, a fact's memberships depend on its slots and the globals
+    /// alone, and finding them twice is finding them once.
+    effectful: u32,
 }
 
 impl TemplateDispatch {
-    fn add(&mut self, dispatch: Option<(SlotId, Value)>, a: AlphaId, pure: bool) {
-        self.impure += u32::from(!pure);
+    fn add(&mut self, dispatch: Option<(SlotId, Value)>, a: AlphaId, effects: bool) {
+        self.effectful += u32::from(effects);
         let Some((slot, value)) = dispatch else {
             self.unindexed.push(a);
             return;
@@ -357,8 +363,8 @@ impl TemplateDispatch {
         self.indexed[i].1.entry(value).or_default().push(a);
     }
 
-    fn remove(&mut self, dispatch: &Option<(SlotId, Value)>, a: AlphaId, pure: bool) {
-        self.impure -= u32::from(!pure);
+    fn remove(&mut self, dispatch: &Option<(SlotId, Value)>, a: AlphaId, effects: bool) {
+        self.effectful -= u32::from(effects);
         match dispatch {
             Some((slot, value)) => {
                 let by_value = self.indexed.iter_mut().find(|e| e.0 == *slot).map(|e| &mut e.1);
@@ -1411,6 +1417,17 @@ impl Network {
                     (*slot, CmpOp::Eq, Expr::Var(*var))
                 }
                 Constraint::Compare { slot, op, rhs, .. } => (*slot, *op, rhs.clone()),
+                Constraint::Test { expr, .. } => {
+                    let expr = rename_vars(expr, &mut |v| {
+                        let loc = scope.get(v.index()).copied().flatten().filter(|l| l.pos == len);
+                        loc.and_then(|l| l.slot).map(|s| VarId(s.0)).ok_or_else(|| {
+                            format!("a pattern's test reads ?{}, not a field of the pattern", var_name(rule, v))
+                        })
+                    })?;
+                    let rhs = AlphaRhs::Pred(expr);
+                    alpha_tests.push(AlphaTest { slot: SlotId(0), op: CmpOp::Eq, rhs, exact: false });
+                    continue;
+                }
             };
             let Some(slot_ty) = template.slot_type(slot) else {
                 return Err(format!("template `{}` has no slot #{}", template.name, slot.0));
@@ -1507,6 +1524,7 @@ impl Network {
         let id = AlphaId(self.alphas.len() as u32);
         let mut mem = AlphaMem {
             template,
+            effects: tests_have_effects(&tests),
             tests,
             facts: IndexedSet::default(),
             indices: Vec::new(),
@@ -1529,8 +1547,8 @@ impl Network {
         }
         self.alphas.push(Some(mem));
         self.alpha_share.insert(key, id);
-        let pure = self.alpha(id).pure();
-        self.dispatch_mut(template).add(dispatch, id, pure);
+        let effects = self.alpha(id).effects;
+        self.dispatch_mut(template).add(dispatch, id, effects);
         b.alphas.push(id);
         id
     }
@@ -1763,8 +1781,8 @@ impl Network {
             for f in mem.facts.as_slice() {
                 self.fact_alphas.slot(*f).retain(|x| *x != a);
             }
-            let pure = mem.pure();
-            self.dispatch_mut(mem.template).remove(&mem.dispatch, a, pure);
+            let effects = mem.effects;
+            self.dispatch_mut(mem.template).remove(&mem.dispatch, a, effects);
         }
         self.refresh_reads();
     }
@@ -1960,9 +1978,10 @@ impl Network {
     /// errors are recorded as the assert would record them; the caller updates the store, then
     /// calls [`Network::reissue_activations`].
     ///
-    /// Otherwise the caller retracts and asserts; with the template's tests all constants, the
-    /// memberships found here are what the assert would find (they depend on the slots alone)
-    /// and come back for [`Network::add_fact_to`]: the tests are not run twice.
+    /// Otherwise the caller retracts and asserts; unless a test of the template may have an
+    /// effect, the memberships found here are what the assert would find (they depend on the
+    /// slots and the globals, which the retract does not change) and come back for
+    /// [`Network::add_fact_to`]: the tests are not run twice.
     pub fn modify_in_place(&mut self, id: FactId, slots: &[Value], ctx: &Ctx) -> ModifyPath {
         use ModifyPath::Rematch;
         if self.watch_activations || !self.supports.is_empty() {
@@ -1978,8 +1997,8 @@ impl Network {
         let changed: u64 = changed.fold(0, |m, (i, _)| m | 1 << i);
         let (mems, failed) = self.alpha_memberships(old.template, new, ctx);
         if !self.stays_in_place(id, &mems, changed) {
-            let pure = self.dispatch.get(old.template.index()).is_some_and(|d| d.impure == 0);
-            return Rematch(pure.then_some((mems, failed)));
+            let reusable = self.dispatch.get(old.template.index()).is_some_and(|d| d.effectful == 0);
+            return Rematch(reusable.then_some((mems, failed)));
         }
         for a in failed {
             self.alpha_errors(a, new, ctx);
@@ -3161,6 +3180,7 @@ impl Network {
                     let rhs = match &t.rhs {
                         AlphaRhs::Const(v) => v.display(program).to_string(),
                         AlphaRhs::Intra(_) => "(expression)".to_string(),
+                        AlphaRhs::Pred(_) => return "(test)".to_string(),
                     };
                     format!("{} {} {rhs}", slot_name(mem.template, t.slot), t.op.symbol())
                 })

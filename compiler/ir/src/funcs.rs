@@ -207,6 +207,13 @@ impl Func {
         Func::ALL.iter().find(|(_, f)| *f == self).map_or("?", |(n, _)| n)
     }
 
+    /// Whether calling the function has an effect (a generator advances, the focus stack or a
+    /// setting changes): evaluating such a call twice is not evaluating it once.
+    pub fn has_effects(self) -> bool {
+        use Func::*;
+        matches!(self, Gensym | GensymStar | SetGen | Random | Seed | Focus | PopFocus | SetFactDuplication)
+    }
+
     /// The fewest and most arguments the function takes (`None`: no upper bound).
     pub fn arity(self) -> (usize, Option<usize>) {
         use Func::*;

@@ -24,7 +24,7 @@ pub use funcs::Func;
 pub use value::{Symbol, Symbols, Type, Value};
 
 /// Version of the IR's serialized form; bumped on every incompatible change.
-pub const IR_VERSION: u32 = 5;
+pub const IR_VERSION: u32 = 6;
 
 macro_rules! handle {
     ($($(#[$doc:meta])* $name:ident),* $(,)?) => {$(
@@ -440,6 +440,10 @@ pub enum Constraint {
     /// `slot op rhs`. The front end folds constant right-hand sides to `Expr::Const`; an
     /// `Expr::Var` right-hand side bound in an earlier pattern is a join.
     Compare { slot: SlotId, op: CmpOp, rhs: Expr, span: Span },
+    /// A condition on the fact alone: it matches only if `expr` is `true`. Its variables are
+    /// bound by earlier `Bind`s of the same pattern (CLIPS's `?x&:(pred ?x)`, tested where the
+    /// fact's slots are, as CLIPS tests it in its pattern network).
+    Test { expr: Expr, span: Span },
 }
 
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Hash, Serialize, Deserialize)]
@@ -552,6 +556,22 @@ pub enum Expr {
     Fn(Func, Vec<Expr>),
     /// A global variable's current value.
     Global(GlobalId),
+}
+
+impl Expr {
+    /// Whether evaluating the expression may have an effect: a call of a CLIPS function that
+    /// has one, or of a host function (whose effects are unknown), anywhere in it. Without,
+    /// evaluating it again while nothing changed gives the same value and changes nothing.
+    pub fn has_effects(&self) -> bool {
+        match self {
+            Expr::Const(_) | Expr::Var(_) | Expr::TaskVar(_) | Expr::Data(_) | Expr::Global(_) => false,
+            Expr::Component(e, _) | Expr::Unary(_, e) => e.has_effects(),
+            Expr::Binary(_, a, b) => a.has_effects() || b.has_effects(),
+            Expr::Call(..) => true,
+            Expr::Fn(f, args) => f.has_effects() || args.iter().any(Expr::has_effects),
+            Expr::Builtin(_, args) => args.iter().any(Expr::has_effects),
+        }
+    }
 }
 
 /// A right-hand-side action, or an entry/transition/handler action of a task.

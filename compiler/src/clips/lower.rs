@@ -758,6 +758,7 @@ impl Lowerer {
                 IrConstraint::Compare { slot, op, rhs, .. } => {
                     tests.push(format!("{}{}{}", slot.0, op.symbol(), self.located(rhs)))
                 }
+                IrConstraint::Test { expr, .. } => tests.push(format!(":{}", self.located(expr))),
             }
         }
         format!("{}[{}]", p.template.0, tests.join(","))
@@ -1134,8 +1135,13 @@ impl Lowerer {
                 let Some(test) = self.term_test(v, term, vars) else { return false };
                 // `?x&:(< ?x ?y)`: a comparison of the field with something else is a test of
                 // the pattern's own join (or an alpha test), not a test after it.
+                // A predicate on this pattern's own fields is a test of the fact alone, as CLIPS
+                // tests it (unless it has effects: it then runs where a `test` CE would).
                 match field_comparison(&test, v) {
                     Some((op, rhs)) => p.constraints.push(IrConstraint::Compare { slot, op, rhs, span }),
+                    None if !test.has_effects() && binds_every_var(&p.constraints, &test) => {
+                        p.constraints.push(IrConstraint::Test { expr: truth(test), span })
+                    }
                     None => p.tests.push(Condition::Test(truth(test), span)),
                 }
             }
@@ -1948,6 +1954,19 @@ fn templates_named(words: &[&str]) -> Names {
             Names::These(names.iter().filter(|n| !n.starts_with('?')).map(|n| n.to_string()).collect())
         }
         _ => Names::These(Vec::new()),
+    }
+}
+
+/// Whether every variable `e` reads is bound by one of `constraints` (a pattern's, so far).
+fn binds_every_var(constraints: &[IrConstraint], e: &Expr) -> bool {
+    match e {
+        Expr::Var(v) => constraints.iter().any(|c| matches!(c, IrConstraint::Bind { var, .. } if var == v)),
+        Expr::Const(_) | Expr::TaskVar(_) | Expr::Data(_) | Expr::Global(_) => true,
+        Expr::Component(e, _) | Expr::Unary(_, e) => binds_every_var(constraints, e),
+        Expr::Binary(_, a, b) => binds_every_var(constraints, a) && binds_every_var(constraints, b),
+        Expr::Builtin(_, args) | Expr::Call(_, args) | Expr::Fn(_, args) => {
+            args.iter().all(|a| binds_every_var(constraints, a))
+        }
     }
 }
 

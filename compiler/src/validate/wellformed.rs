@@ -138,6 +138,7 @@ fn condition_ok(p: &Program, c: &Condition) -> bool {
                 Constraint::Compare { slot, rhs, .. } => {
                     slot.index() < template.slots.len() && !matches!(rhs, Expr::Const(v) if !value_ok(p, v))
                 }
+                Constraint::Test { .. } => true,
             })
         }
         Condition::Not(inner, _) | Condition::Exists(inner, _) => inner.iter().all(|c| condition_ok(p, c)),

@@ -11,12 +11,12 @@ use prodc_ir::{Expr, Program, RuleId, SlotId, TemplateId, Value, VarId};
 
 use super::{
     AlphaId, AlphaMem, AlphaTest, Buckets, FxMap, Index, IndexedSet, JoinData, KeyPart, Kind, Loc, Network,
-    Node, NodeId, RuleNet, SortedSet, collect_vars, new_memory,
+    Node, NodeId, RuleNet, SortedSet, collect_vars, new_memory, tests_have_effects,
 };
 
 /// Bumped whenever the image's shape or meaning changes: an image of another version is
 /// refused, not misread.
-pub const IMAGE_VERSION: u32 = 1;
+pub const IMAGE_VERSION: u32 = 2;
 
 /// A built network's static structure (see the module comment).
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
@@ -176,6 +176,7 @@ impl Network {
                 AlphaMem {
                     template: a.template,
                     tests: a.tests.clone(),
+                    effects: tests_have_effects(&a.tests),
                     facts: IndexedSet::default(),
                     indices: a
                         .indices
@@ -200,10 +201,10 @@ impl Network {
         // memories in).
         for i in 0..net.alphas.len() {
             let Some(a) = &net.alphas[i] else { continue };
-            let (id, template, dispatch, pure) =
-                (AlphaId(i as u32), a.template, a.dispatch.clone(), a.pure());
+            let (id, template, dispatch, effects) =
+                (AlphaId(i as u32), a.template, a.dispatch.clone(), a.effects);
             net.alpha_share.insert(a.share_key.clone(), id);
-            net.dispatch_mut(template).add(dispatch, id, pure);
+            net.dispatch_mut(template).add(dispatch, id, effects);
         }
         // Nodes in creation order: what `new_node` derives (depth, length, child and successor
         // lists) is derived the same way here.

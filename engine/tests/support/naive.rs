@@ -36,6 +36,11 @@ fn match_pattern(p: &Pattern, fact: &Fact, vars: &mut [Option<Value>]) -> bool {
                     return false;
                 }
             }
+            Constraint::Test { expr, .. } => {
+                if eval::eval_bool(expr, &Bindings(vars)) != Ok(true) {
+                    return false;
+                }
+            }
         }
     }
     true
