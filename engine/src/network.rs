@@ -1421,7 +1421,10 @@ impl Network {
                     let expr = rename_vars(expr, &mut |v| {
                         let loc = scope.get(v.index()).copied().flatten().filter(|l| l.pos == len);
                         loc.and_then(|l| l.slot).map(|s| VarId(s.0)).ok_or_else(|| {
-                            format!("a pattern's test reads ?{}, not a field of the pattern", var_name(rule, v))
+                            format!(
+                                "a pattern's test reads ?{}, not a field of the pattern",
+                                var_name(rule, v)
+                            )
                         })
                     })?;
                     let rhs = AlphaRhs::Pred(expr);

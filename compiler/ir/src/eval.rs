@@ -162,13 +162,20 @@ pub fn eval(expr: &Expr, env: &dyn Env) -> Result<Value, EvalError> {
         // One and two arguments (most calls, and a rule's tests make many) in an array on the
         // stack: no vector to set up, grow or move.
         Expr::Fn(f, args) => match args.as_slice() {
+            // A `match`, not `unwrap_or_else`: a closure holding the values costs a drop of its own.
             [a] => {
                 let a = eval(a, env)?;
-                funcs::call1(*f, &a, env).unwrap_or_else(|| funcs::call(*f, &[a], env))
+                match funcs::call1(*f, &a, env) {
+                    Some(result) => result,
+                    None => funcs::call(*f, &[a], env),
+                }
             }
             [a, b] => {
                 let (a, b) = (eval(a, env)?, eval(b, env)?);
-                funcs::call2(*f, &a, &b, env).unwrap_or_else(|| funcs::call(*f, &[a, b], env))
+                match funcs::call2(*f, &a, &b, env) {
+                    Some(result) => result,
+                    None => funcs::call(*f, &[a, b], env),
+                }
             }
             _ => funcs::call(*f, &eval_args(args, env)?, env),
         },

@@ -318,11 +318,13 @@ pub fn call1(f: Func, a: &Value, env: &dyn Env) -> Option<Res> {
 /// folds over a slice). `None` for the other functions and arguments.
 #[inline]
 pub fn call2(f: Func, a: &Value, b: &Value, env: &dyn Env) -> Option<Res> {
-    match (f, a, b) {
-        (Func::Eq, ..) => Some(truth(a == b, env)),
-        (Func::Neq, ..) => Some(truth(a != b, env)),
-        (_, Value::Int(x), Value::Int(y)) => call_ints(f, *x, *y, env),
-        _ => None,
+    match (a, b) {
+        (Value::Int(x), Value::Int(y)) => call_ints(f, *x, *y, env),
+        _ => match f {
+            Func::Eq => Some(truth(a == b, env)),
+            Func::Neq => Some(truth(a != b, env)),
+            _ => None,
+        },
     }
 }
 
@@ -905,7 +907,11 @@ mod tests {
         let env = Syms(crate::Symbols::default());
         let mut values: Vec<Value> = [i64::MIN, -7, -1, 0, 1, 2, 7, i64::MAX].map(Value::Int).to_vec();
         values.extend([Value::Float(1.0), Value::Float(-0.5), Value::Symbol(env.0.intern("x"))]);
-        values.extend([Value::Symbol(env.0.truth(false)), Value::Symbol(env.0.truth(true)), Value::Bool(false)]);
+        values.extend([
+            Value::Symbol(env.0.truth(false)),
+            Value::Symbol(env.0.truth(true)),
+            Value::Bool(false),
+        ]);
         for &(_, f) in Func::ALL {
             for a in &values {
                 if let Some(fast) = call1(f, a, &env) {
