@@ -5,7 +5,9 @@
 //! variables `Type::Multi`. A pattern on a multifield addresses its parts through the
 //! template's views (`Part::Nth`, `Part::Range`, `Part::Length`), so element constraints and
 //! joins are alpha tests and hashed joins like any slot's. Connectives with `|` and `:`
-//! predicates become tests after the pattern (inside the same `not`/`exists` group).
+//! predicates become tests after the pattern (inside the same `not`/`exists` group), except a
+//! `:` predicate over the pattern's own fields, which is a test of the fact alone
+//! (`Constraint::Test`).
 //! Right-hand sides are CLIPS expressions: calls with effects (`assert`, deffunctions, `bind`
 //! ...) become actions, and when one is an argument it is hoisted into a temporary first, so
 //! that IR expressions stay free of effects.
