@@ -1102,7 +1102,7 @@ impl Lowerer {
             }
             any.push(Expr::Fn(Func::And, all));
         }
-        p.tests.push(Condition::Test(truth(Expr::Fn(Func::Or, any)), c.span));
+        p.test(truth(Expr::Fn(Func::Or, any)), c.span);
         true
     }
 
@@ -1175,14 +1175,9 @@ impl Lowerer {
                 let Some(test) = self.term_test(v, term, vars) else { return false };
                 // `?x&:(< ?x ?y)`: a comparison of the field with something else is a test of
                 // the pattern's own join (or an alpha test), not a test after it.
-                // A predicate on this pattern's own fields is a test of the fact alone, as CLIPS
-                // tests it (unless it has effects: it then runs where a `test` CE would).
                 match field_comparison(&test, v) {
                     Some((op, rhs)) => p.constraints.push(IrConstraint::Compare { slot, op, rhs, span }),
-                    None if !test.has_effects() && binds_every_var(&p.constraints, &test) => {
-                        p.constraints.push(IrConstraint::Test { expr: truth(test), span })
-                    }
-                    None => p.tests.push(Condition::Test(truth(test), span)),
+                    None => p.test(truth(test), span),
                 }
             }
         }
@@ -2102,8 +2097,23 @@ enum Tail {
 
 struct PatternOut {
     constraints: Vec<IrConstraint>,
-    /// Tests that follow the pattern (disjunctions, predicates).
+    /// Tests that follow the pattern (disjunctions, predicates that read other patterns).
     tests: Vec<Condition>,
+}
+
+impl PatternOut {
+    /// A field's test (a `:` predicate, a `|` disjunction). When it reads only variables this
+    /// pattern binds (and globals), it is a test of the fact alone, as CLIPS makes it an alpha
+    /// test, tried in order with the pattern's other alpha tests (`?x&:(numberp ?x)&:(> ?x 4)`
+    /// never compares a symbol with 4); unless it has effects: it then runs after the pattern's
+    /// join, where a `test` CE would.
+    fn test(&mut self, expr: Expr, span: Span) {
+        if !expr.has_effects() && binds_every_var(&self.constraints, &expr) {
+            self.constraints.push(IrConstraint::Test { expr, span });
+        } else {
+            self.tests.push(Condition::Test(expr, span));
+        }
+    }
 }
 
 /// `(< ?field e)`, `(> e ?field)`, `(eq ?field e)`...: the comparison of the field with an
