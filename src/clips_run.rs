@@ -396,21 +396,16 @@ impl Shell {
                     }
                 }
             }
-            "set-strategy" => match arg_text(0).as_deref() {
-                Some(s @ ("depth" | "breadth" | "lex" | "mea")) => {
-                    self.strategy = match s {
-                        "depth" => Strategy::Depth,
-                        "breadth" => Strategy::Breadth,
-                        "lex" => Strategy::Lex,
-                        _ => Strategy::Mea,
-                    };
+            "set-strategy" => match arg_text(0).as_deref().and_then(Strategy::from_name) {
+                Some(strategy) => {
+                    self.strategy = strategy;
                     if let Some(b) = &mut self.built {
                         b.session.set_strategy(self.strategy);
                     }
                 }
-                other => self.error(format!(
-                    "strategy {} is not supported (depth, breadth, lex, mea are)",
-                    other.unwrap_or_default()
+                None => self.error(format!(
+                    "strategy {} is not supported (depth, breadth, lex, mea, simplicity, complexity are)",
+                    arg_text(0).unwrap_or_default()
                 )),
             },
             "assert" => {

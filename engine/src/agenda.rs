@@ -22,6 +22,9 @@
 //! - `Breadth`: oldest stamp first; among activations of one change, creation order.
 //! - `Lex`: recency, then newest stamp first (CLIPS's `lex` order).
 //! - `Mea`: the time tag of the first pattern's fact first (newest first), then as `Lex`.
+//! - `Simplicity` / `Complexity`: the rule's specificity (`Rule::specificity`), lowest /
+//!   highest first, then as `Breadth`: CLIPS 6.30 puts a new activation below those of equal
+//!   specificity (checked with the real `clips`; the manual's "above" is not what it does).
 
 use std::collections::BTreeMap;
 
@@ -39,6 +42,35 @@ pub enum Strategy {
     Breadth,
     Lex,
     Mea,
+    Simplicity,
+    Complexity,
+}
+
+impl Strategy {
+    pub const ALL: [Strategy; 6] = [
+        Strategy::Depth,
+        Strategy::Breadth,
+        Strategy::Lex,
+        Strategy::Mea,
+        Strategy::Simplicity,
+        Strategy::Complexity,
+    ];
+
+    /// The strategy's name, as CLIPS's `get-strategy` gives it.
+    pub fn name(self) -> &'static str {
+        match self {
+            Strategy::Depth => "depth",
+            Strategy::Breadth => "breadth",
+            Strategy::Lex => "lex",
+            Strategy::Mea => "mea",
+            Strategy::Simplicity => "simplicity",
+            Strategy::Complexity => "complexity",
+        }
+    }
+
+    pub fn from_name(name: &str) -> Option<Strategy> {
+        Strategy::ALL.into_iter().find(|s| s.name() == name)
+    }
 }
 
 /// The four components above packed into one sequence of words, compared lexicographically:
@@ -60,20 +92,24 @@ fn recency(sorted_desc: &[u64], out: &mut Vec<u64>) {
 pub(crate) fn agenda_key(
     strategy: Strategy,
     salience: i32,
+    specificity: u32,
     rule: RuleId,
     stamp: u64,
     tags: &[u64],
     tie: &[u64],
 ) -> AgendaKey {
     let mut order = Vec::new();
-    agenda_key_into(strategy, salience, rule, stamp, tags, tie, &mut order);
+    agenda_key_into(strategy, salience, specificity, rule, stamp, tags, tie, &mut order);
     AgendaKey(order)
 }
 
 /// The key's words, into `order` (cleared first): no allocation once the buffer has grown.
+/// `specificity` is the rule's (`Rule::specificity`); only simplicity and complexity read it.
+#[allow(clippy::too_many_arguments)]
 pub(crate) fn agenda_key_into(
     strategy: Strategy,
     salience: i32,
+    specificity: u32,
     rule: RuleId,
     stamp: u64,
     tags: &[u64],
@@ -89,6 +125,11 @@ pub(crate) fn agenda_key_into(
     order.clear();
     // Highest salience first: i32::MAX - salience is non-negative and reverses the order.
     order.push((i32::MAX as i64 - salience as i64) as u64);
+    let breadth = |order: &mut Vec<u64>| {
+        order.push(stamp);
+        order.extend(tie);
+        order.push(u64::MAX);
+    };
     match strategy {
         Strategy::Depth => {
             order.push(u64::MAX - stamp);
@@ -97,10 +138,14 @@ pub(crate) fn agenda_key_into(
             order.extend(tie.iter().map(|w| u64::MAX - w));
             order.push(u64::MAX);
         }
-        Strategy::Breadth => {
-            order.push(stamp);
-            order.extend(tie);
-            order.push(u64::MAX);
+        Strategy::Breadth => breadth(order),
+        Strategy::Simplicity => {
+            order.push(u64::from(specificity));
+            breadth(order);
+        }
+        Strategy::Complexity => {
+            order.push(u64::MAX - u64::from(specificity));
+            breadth(order);
         }
         Strategy::Lex => {
             recency(&sorted_desc(), order);
@@ -118,7 +163,9 @@ pub(crate) fn agenda_key_into(
 }
 
 /// How many leading key words make an agenda group: salience and the strategy's first word
-/// (with depth and breadth, the change's stamp).
+/// (with depth and breadth, the change's stamp; with simplicity and complexity, the
+/// specificity, so a group gets activations of many changes and is sorted again when one
+/// arrives after it was taken from).
 const GROUP: usize = 2;
 
 /// The agenda: activations grouped by their keys' first [`GROUP`] words, in a B-tree of groups;
@@ -402,7 +449,7 @@ mod tests {
     use super::*;
 
     fn key(s: Strategy, stamp: u64, tags: &[u64]) -> AgendaKey {
-        agenda_key(s, 0, RuleId(0), stamp, tags, tags)
+        agenda_key(s, 0, 0, RuleId(0), stamp, tags, tags)
     }
 
     #[test]
@@ -419,7 +466,7 @@ mod tests {
         assert!(key(Strategy::Breadth, 4, &[9]) < key(Strategy::Breadth, 5, &[1]));
         assert!(key(Strategy::Lex, 1, &[9]) < key(Strategy::Lex, 5, &[8, 7]));
         assert!(key(Strategy::Mea, 1, &[9, 1]) < key(Strategy::Mea, 1, &[8, 10]));
-        let high = agenda_key(Strategy::Depth, 10, RuleId(3), 0, &[], &[]);
+        let high = agenda_key(Strategy::Depth, 10, 0, RuleId(3), 0, &[], &[]);
         assert!(high < key(Strategy::Depth, 99, &[99]));
     }
 
@@ -427,18 +474,30 @@ mod tests {
     /// orders, whatever the lengths, and negative salience sorts below zero.
     #[test]
     fn packed_keys_compare_field_by_field() {
-        for s in [Strategy::Depth, Strategy::Breadth, Strategy::Lex, Strategy::Mea] {
-            let a = agenda_key(s, 0, RuleId(1), 5, &[7, 3], &[7, 3]);
-            let b = agenda_key(s, 0, RuleId(0), 5, &[7, 3], &[7, 3]);
+        for s in Strategy::ALL {
+            let a = agenda_key(s, 0, 0, RuleId(1), 5, &[7, 3], &[7, 3]);
+            let b = agenda_key(s, 0, 0, RuleId(0), 5, &[7, 3], &[7, 3]);
             assert!(b < a, "{s:?}: rule id breaks the tie");
             // A longer token with a later rule: the order decides before the rule id is reached.
-            let long = agenda_key(s, 0, RuleId(9), 5, &[7, 3], &[7, 3]);
-            let short = agenda_key(s, 0, RuleId(0), 5, &[7], &[7]);
+            let long = agenda_key(s, 0, 0, RuleId(9), 5, &[7, 3], &[7, 3]);
+            let short = agenda_key(s, 0, 0, RuleId(0), 5, &[7], &[7]);
             assert!(long < short, "{s:?}");
-            assert!(agenda_key(s, 0, RuleId(0), 5, &[1], &[1]) < agenda_key(s, -1, RuleId(0), 5, &[1], &[1]));
+            let low = agenda_key(s, -1, 0, RuleId(0), 5, &[1], &[1]);
+            assert!(agenda_key(s, 0, 0, RuleId(0), 5, &[1], &[1]) < low);
         }
         assert!(key(Strategy::Depth, 5, &[7, 3]) < key(Strategy::Depth, 5, &[7]));
         assert!(key(Strategy::Lex, 5, &[7, 3]) < key(Strategy::Lex, 5, &[7]));
+    }
+
+    /// Simplicity: the less specific rule first whatever the stamps; equals oldest first.
+    /// Complexity the other way round.
+    #[test]
+    fn simplicity_and_complexity_order_by_specificity_then_oldest() {
+        let k = |s, spec, stamp| agenda_key(s, 0, spec, RuleId(0), stamp, &[1], &[1]);
+        assert!(k(Strategy::Simplicity, 1, 9) < k(Strategy::Simplicity, 2, 1));
+        assert!(k(Strategy::Simplicity, 1, 1) < k(Strategy::Simplicity, 1, 9));
+        assert!(k(Strategy::Complexity, 2, 9) < k(Strategy::Complexity, 1, 1));
+        assert!(k(Strategy::Complexity, 2, 1) < k(Strategy::Complexity, 2, 9));
     }
 
     /// The heap pops in key order, skips removed entries, and compacts without losing live ones.

@@ -781,6 +781,7 @@ impl Session {
     }
 
     pub fn set_strategy(&mut self, strategy: Strategy) {
+        self.fns.strategy.set(strategy);
         self.net.set_strategy(strategy, &self.facts);
     }
 
@@ -844,6 +845,7 @@ impl Session {
             module: prodc_ir::ModuleId::MAIN,
             auto_focus: false,
             logical_conditions: 0,
+            specificity: 0,
         });
         let mut frame = Frame {
             values: smallvec::smallvec![None; vars.len()],

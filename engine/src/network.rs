@@ -71,6 +71,8 @@ pub(crate) struct Functions {
     /// Whether a fact equal to a live one is asserted again (CLIPS `set-fact-duplication`;
     /// off by default, as in CLIPS).
     pub duplication: Cell<bool>,
+    /// The agenda's strategy, for `get-strategy` (the network's, copied by `set_strategy`).
+    pub strategy: Cell<Strategy>,
 }
 
 impl Env for Functions {
@@ -120,6 +122,9 @@ impl Env for Functions {
     fn focus_stack(&self) -> Result<Vec<String>, EvalError> {
         Ok(self.focus.borrow().iter().rev().map(|&m| self.program.module_name(m).to_string()).collect())
     }
+    fn strategy(&self) -> Result<&'static str, EvalError> {
+        Ok(self.strategy.get().name())
+    }
 }
 
 impl Functions {
@@ -133,6 +138,7 @@ impl Functions {
             rng: RefCell::new(GlibcRandom::new(1)),
             focus: RefCell::new(Vec::new()),
             duplication: Cell::new(false),
+            strategy: Cell::new(Strategy::Depth),
         }
     }
 
@@ -874,6 +880,8 @@ pub(crate) struct Network {
     /// By rule id: the module whose agenda takes its activations, and whether an activation
     /// pushes that module onto the focus stack (`auto-focus`).
     rule_modules: Vec<(ModuleId, bool)>,
+    /// Each rule's `Rule::specificity`, by rule id, for the simplicity and complexity keys.
+    rule_specificity: Vec<u32>,
     pub strategy: Strategy,
     /// The stamp of the working-memory change being propagated.
     pub stamp: u64,
@@ -1192,6 +1200,7 @@ impl Network {
             toks: Arena::new(),
             agendas: vec![Agenda::default()],
             rule_modules: Vec::new(),
+            rule_specificity: Vec::new(),
             strategy: Strategy::Depth,
             stamp: 0,
             next_serial: 0,
@@ -1260,6 +1269,10 @@ impl Network {
             self.rule_modules.resize(id.index() + 1, (ModuleId::MAIN, false));
         }
         self.rule_modules[id.index()] = (rule.module, rule.auto_focus);
+        if self.rule_specificity.len() <= id.index() {
+            self.rule_specificity.resize(id.index() + 1, 0);
+        }
+        self.rule_specificity[id.index()] = rule.specificity;
         if self.agendas.len() <= rule.module.index() {
             self.agendas.resize_with(rule.module.index() + 1, Agenda::default);
         }
@@ -2876,6 +2889,7 @@ impl Network {
         agenda_key_into(
             self.strategy,
             salience,
+            self.rule_specificity.get(rule.index()).copied().unwrap_or(0),
             rule,
             self.stamp,
             &self.tag_buf,
@@ -3092,7 +3106,8 @@ impl Network {
                 };
                 let mut tie = Vec::new();
                 Self::creation_key(plan, &tags, entry, &mut tie);
-                Some(agenda_key(strategy, *salience, *rule, tok.stamp, &tags, &tie))
+                let specificity = net.rule_specificity.get(rule.index()).copied().unwrap_or(0);
+                Some(agenda_key(strategy, *salience, specificity, *rule, tok.stamp, &tags, &tie))
             });
         }
         self.agendas = agendas;

@@ -146,6 +146,7 @@ fn random_rule(rng: &mut Rng, name: String) -> Rule {
         module: prodc_ir::ModuleId::MAIN,
         auto_focus: false,
         logical_conditions: 0,
+        specificity: 0,
     }
 }
 
@@ -182,6 +183,7 @@ fn empty_rule() -> Rule {
         module: prodc_ir::ModuleId::MAIN,
         auto_focus: false,
         logical_conditions: 0,
+        specificity: 0,
     }
 }
 

@@ -74,6 +74,10 @@ pub trait Env {
     fn focus_stack(&self) -> Result<Vec<String>, EvalError> {
         self.outer().ok_or(EvalError::Unavailable("the focus stack"))?.focus_stack()
     }
+    /// The conflict-resolution strategy's name (`get-strategy`).
+    fn strategy(&self) -> Result<&'static str, EvalError> {
+        self.outer().ok_or(EvalError::Unavailable("the strategy"))?.strategy()
+    }
 }
 
 #[derive(Clone, Debug, PartialEq)]

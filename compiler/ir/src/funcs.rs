@@ -114,6 +114,8 @@ pub enum Func {
     /// `(set-fact-duplication BOOL)`: sets it (anything but `FALSE` is on); gives the old
     /// setting.
     SetFactDuplication,
+    /// `(get-strategy)`: the conflict-resolution strategy's name (`depth`, ...).
+    GetStrategy,
 }
 
 impl Func {
@@ -197,6 +199,7 @@ impl Func {
         ("get-focus-stack", Func::GetFocusStack),
         ("get-fact-duplication", Func::GetFactDuplication),
         ("set-fact-duplication", Func::SetFactDuplication),
+        ("get-strategy", Func::GetStrategy),
     ];
 
     pub fn by_name(name: &str) -> Option<Func> {
@@ -218,7 +221,9 @@ impl Func {
             Mod | StrIndex | StrCompare | Nth | Member | Subsetp => (2, Some(2)),
             SubString | Subseq | DeleteRange => (3, Some(3)),
             InsertAt | ReplaceRange => (3, None),
-            Gensym | GensymStar | Pi | PopFocus | GetFocusStack | GetFactDuplication => (0, Some(0)),
+            Gensym | GensymStar | Pi | PopFocus | GetFocusStack | GetFactDuplication | GetStrategy => {
+                (0, Some(0))
+            }
             Focus => (1, None),
             If => (3, Some(3)),
             Pow => (2, Some(2)),
@@ -618,6 +623,7 @@ pub fn call(f: Func, args: &[Value], env: &dyn Env) -> Res {
             let on = !matches!(arg(0), Value::Symbol(s) if *s == env.symbols()?.truth(false));
             truth(env.fact_duplication(Some(on))?, env)
         }
+        GetStrategy => Ok(Value::Symbol(env.symbols()?.intern(env.strategy()?))),
         GetFocusStack => {
             let s = env.symbols()?;
             Ok(Value::Multi(env.focus_stack()?.iter().map(|n| Value::Symbol(s.intern(n))).collect()))

@@ -24,7 +24,7 @@ pub use funcs::Func;
 pub use value::{Symbol, Symbols, Type, Value};
 
 /// Version of the IR's serialized form; bumped on every incompatible change.
-pub const IR_VERSION: u32 = 5;
+pub const IR_VERSION: u32 = 6;
 
 macro_rules! handle {
     ($($(#[$doc:meta])* $name:ident),* $(,)?) => {$(
@@ -392,6 +392,10 @@ pub struct Rule {
     /// `insert logical`).
     #[serde(default)]
     pub logical_conditions: u32,
+    /// How specific the left-hand side is: the tests it makes (CLIPS 6.30's rule complexity).
+    /// The `simplicity` and `complexity` strategies order activations of equal salience by it.
+    #[serde(default)]
+    pub specificity: u32,
 }
 
 /// A CLIPS module: a name for a group of rules with their own agenda.

@@ -635,6 +635,7 @@ impl Lowerer {
             let mut vars = Vars::default();
             let mut conditions = Vec::new();
             let mut shape = Vec::new();
+            let specificity = super::specificity::specificity(lhs);
             let mut lhs: Vec<Ce> = lhs.clone();
             if lhs.iter().all(|c| matches!(c, Ce::Test(..))) {
                 let initial = Name { text: INITIAL_FACT.into(), span: r.name.span };
@@ -682,6 +683,7 @@ impl Lowerer {
                 module,
                 auto_focus,
                 logical_conditions,
+                specificity,
             });
             self.info.shapes.push(shape);
         }

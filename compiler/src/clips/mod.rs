@@ -9,6 +9,7 @@ pub mod ast;
 mod codes;
 pub mod lower;
 mod parse;
+mod specificity;
 
 pub use codes::CODES;
 pub use lower::{ClipsInfo, IMPLIED_SLOT, INITIAL_FACT, Lowered, fact_values, lower};

@@ -70,6 +70,7 @@ impl Lowerer<'_> {
             module: prodc_ir::ModuleId::MAIN,
             auto_focus: false,
             logical_conditions: 0,
+            specificity: 0,
         });
         Some(id)
     }

@@ -191,6 +191,7 @@ impl ProgramBuilder {
                 module: prodc_ir::ModuleId::MAIN,
                 auto_focus: false,
                 logical_conditions: 0,
+                specificity: 0,
             },
             stack: vec![Vec::new()],
         }

@@ -182,6 +182,7 @@ impl B {
             module: prodc_ir::ModuleId::MAIN,
             auto_focus: false,
             logical_conditions: 0,
+            specificity: 0,
         });
         let id = RuleId(self.p.rules.len() as u32 - 1);
         if let Some(t) = task {

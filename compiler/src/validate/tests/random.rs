@@ -205,6 +205,7 @@ fn program(g: &mut Gen) -> Program {
                 module: prodc_ir::ModuleId::MAIN,
                 auto_focus: false,
                 logical_conditions: 0,
+                specificity: 0,
             }
         })
         .collect();
