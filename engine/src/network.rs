@@ -223,6 +223,9 @@ enum AlphaRhs {
     Const(Value),
     /// An expression whose variables are `VarId(slot index)` of the same fact.
     Intra(Expr),
+    /// `Constraint::Test`: the expression's truth, as `Intra` reads the fact (the test's slot
+    /// and operator are not used).
+    Truth(Expr),
 }
 
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
@@ -292,12 +295,16 @@ fn alpha_outcome(mem: &AlphaMem, slots: SlotValues, ctx: &Ctx) -> AlphaOutcome {
 /// One alpha test on a fact's values: `None` if the fact lacks the slot, else the comparison's
 /// outcome.
 fn alpha_test(t: &AlphaTest, slots: SlotValues, ctx: &Ctx) -> Option<Result<bool, EvalError>> {
+    if let AlphaRhs::Truth(e) = &t.rhs {
+        return Some(eval::eval_bool(e, &FactEnv { ctx, slots }));
+    }
     let lhs = slots.get(t.slot)?;
     Some(match &t.rhs {
         AlphaRhs::Const(v) => compare_slot(t.op, lhs, v, t.exact),
         AlphaRhs::Intra(e) => {
             eval::eval(e, &FactEnv { ctx, slots }).and_then(|rhs| compare_slot(t.op, lhs, &rhs, t.exact))
         }
+        AlphaRhs::Truth(_) => unreachable!("handled above"),
     })
 }
 
@@ -1424,6 +1431,23 @@ impl Network {
                     (*slot, CmpOp::Eq, Expr::Var(*var))
                 }
                 Constraint::Compare { slot, op, rhs, .. } => (*slot, *op, rhs.clone()),
+                Constraint::Test { expr, .. } => {
+                    let expr = rename_vars(expr, &mut |v| {
+                        scope
+                            .get(v.index())
+                            .copied()
+                            .flatten()
+                            .filter(|l| l.pos == len)
+                            .and_then(|l| l.slot)
+                            .map(|s| VarId(s.0))
+                            .ok_or_else(|| {
+                                format!("a pattern test reads ?{}, not of its pattern", var_name(rule, v))
+                            })
+                    })?;
+                    let rhs = AlphaRhs::Truth(expr);
+                    alpha_tests.push(AlphaTest { slot: SlotId(0), op: CmpOp::Eq, rhs, exact: true });
+                    continue;
+                }
             };
             let Some(slot_ty) = template.slot_type(slot) else {
                 return Err(format!("template `{}` has no slot #{}", template.name, slot.0));
@@ -3176,6 +3200,7 @@ impl Network {
                     let rhs = match &t.rhs {
                         AlphaRhs::Const(v) => v.display(program).to_string(),
                         AlphaRhs::Intra(_) => "(expression)".to_string(),
+                        AlphaRhs::Truth(_) => return "(test)".to_string(),
                     };
                     format!("{} {} {rhs}", slot_name(mem.template, t.slot), t.op.symbol())
                 })

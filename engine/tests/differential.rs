@@ -209,6 +209,7 @@ fn show_conditions(conds: &[Condition]) -> String {
                         Constraint::Compare { slot, op, rhs, .. } => {
                             format!("s{} {} {}", slot.0, op.symbol(), show_expr(rhs))
                         }
+                        Constraint::Test { expr, .. } => format!("test {}", show_expr(expr)),
                     })
                     .collect();
                 format!("t{} {{{}}}", p.template.0, cs.join(", "))

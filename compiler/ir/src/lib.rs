@@ -444,6 +444,10 @@ pub enum Constraint {
     /// `slot op rhs`. The front end folds constant right-hand sides to `Expr::Const`; an
     /// `Expr::Var` right-hand side bound in an earlier pattern is a join.
     Compare { slot: SlotId, op: CmpOp, rhs: Expr, span: Span },
+    /// A test of the fact alone (CLIPS's `:` predicate on a field, a `|` of constants): `expr`
+    /// is a `Bool` that reads only variables bound earlier in the same pattern, so it is
+    /// checked with the pattern's constant tests, in order with them (CLIPS's alpha tests).
+    Test { expr: Expr, span: Span },
 }
 
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Hash, Serialize, Deserialize)]

@@ -760,6 +760,7 @@ impl Lowerer {
                 IrConstraint::Compare { slot, op, rhs, .. } => {
                     tests.push(format!("{}{}{}", slot.0, op.symbol(), self.located(rhs)))
                 }
+                IrConstraint::Test { expr, .. } => tests.push(format!("test {}", self.located(expr))),
             }
         }
         format!("{}[{}]", p.template.0, tests.join(","))
@@ -1063,7 +1064,7 @@ impl Lowerer {
             }
             any.push(Expr::Fn(Func::And, all));
         }
-        p.tests.push(Condition::Test(truth(Expr::Fn(Func::Or, any)), c.span));
+        p.test(truth(Expr::Fn(Func::Or, any)), c.span);
         true
     }
 
@@ -1138,7 +1139,7 @@ impl Lowerer {
                 // the pattern's own join (or an alpha test), not a test after it.
                 match field_comparison(&test, v) {
                     Some((op, rhs)) => p.constraints.push(IrConstraint::Compare { slot, op, rhs, span }),
-                    None => p.tests.push(Condition::Test(truth(test), span)),
+                    None => p.test(truth(test), span),
                 }
             }
         }
@@ -1934,8 +1935,38 @@ enum Tail {
 
 struct PatternOut {
     constraints: Vec<IrConstraint>,
-    /// Tests that follow the pattern (disjunctions, predicates).
+    /// Tests that follow the pattern (disjunctions, predicates that read other patterns).
     tests: Vec<Condition>,
+}
+
+impl PatternOut {
+    /// A field's test (a predicate, a disjunction): a test of the fact alone when it reads only
+    /// variables this pattern binds, as CLIPS makes it an alpha test (its own alpha node, tried
+    /// before the join, in order with the constant tests: `?x&:(numberp ?x)&:(> ?x 4)` never
+    /// compares a symbol with 4); else a test after the pattern's join.
+    fn test(&mut self, expr: Expr, span: Span) {
+        let binds = |v: VarId| {
+            self.constraints.iter().any(|c| matches!(c, IrConstraint::Bind { var, .. } if *var == v))
+        };
+        if reads_only(&expr, &binds) {
+            self.constraints.push(IrConstraint::Test { expr, span });
+        } else {
+            self.tests.push(Condition::Test(expr, span));
+        }
+    }
+}
+
+/// Whether every variable `e` reads passes `ok`.
+fn reads_only(e: &Expr, ok: &dyn Fn(VarId) -> bool) -> bool {
+    match e {
+        Expr::Var(v) => ok(*v),
+        Expr::Const(_) | Expr::TaskVar(_) | Expr::Data(_) | Expr::Global(_) => true,
+        Expr::Component(e, _) | Expr::Unary(_, e) => reads_only(e, ok),
+        Expr::Binary(_, a, b) => reads_only(a, ok) && reads_only(b, ok),
+        Expr::Builtin(_, args) | Expr::Call(_, args) | Expr::Fn(_, args) => {
+            args.iter().all(|a| reads_only(a, ok))
+        }
+    }
 }
 
 /// `(< ?field e)`, `(> e ?field)`, `(eq ?field e)`...: the comparison of the field with an

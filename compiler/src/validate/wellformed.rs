@@ -135,6 +135,7 @@ fn condition_ok(p: &Program, c: &Condition) -> bool {
             let Some(template) = p.templates.get(pat.template.index()) else { return false };
             pat.constraints.iter().all(|k| match k {
                 Constraint::Bind { slot, .. } => slot.index() < template.slots.len(),
+                Constraint::Test { .. } => true,
                 Constraint::Compare { slot, rhs, .. } => {
                     slot.index() < template.slots.len() && !matches!(rhs, Expr::Const(v) if !value_ok(p, v))
                 }

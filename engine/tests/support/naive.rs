@@ -30,6 +30,11 @@ fn match_pattern(p: &Pattern, fact: &Fact, vars: &mut [Option<Value>]) -> bool {
                     }
                 }
             }
+            Constraint::Test { expr, .. } => {
+                if eval::eval_bool(expr, &Bindings(vars)) != Ok(true) {
+                    return false;
+                }
+            }
             Constraint::Compare { slot, op, rhs, .. } => {
                 let Ok(rhs) = eval::eval(rhs, &Bindings(vars)) else { return false };
                 if eval::compare(*op, &fact.slots[slot.index()], &rhs) != Ok(true) {
