@@ -824,10 +824,11 @@ struct TieStep {
 impl TiePlan {
     /// The index in `steps` of the join of the newest fact's first position (a fact in two
     /// patterns of a rule enters at the first, the later join meeting it in its alpha memory).
-    fn newest_join(&self, tags: &[u64]) -> Option<usize> {
-        let newest = tags.iter().max()?;
-        let pos = tags.iter().position(|t| t == newest)?;
-        self.joins.get(pos).copied()
+    /// Returns it with the newest tag.
+    fn newest_join(&self, tags: &[u64]) -> Option<(usize, u64)> {
+        let newest = *tags.iter().max()?;
+        let pos = tags.iter().position(|&t| t == newest)?;
+        Some((*self.joins.get(pos)?, newest))
     }
 
     /// The creation key of the token of `steps[..len]` with `tags`, entered at `steps[entry]`
@@ -845,8 +846,8 @@ impl TiePlan {
         let e = match entry {
             Some(e) => e,
             None => {
-                let Some(e) = self.newest_join(tags) else { return };
-                out.push(w(*tags.iter().max().expect("a tag per join")));
+                let Some((e, newest)) = self.newest_join(tags) else { return };
+                out.push(w(newest));
                 e
             }
         };
@@ -2854,7 +2855,7 @@ impl Network {
         // Only a `not` / `exists` entered by a fact needs telling.
         let entry = entry
             .and_then(|e| plan.steps.iter().position(|s| s.node == e && !s.join))
-            .or_else(|| plan.newest_join(tags));
+            .or_else(|| plan.newest_join(tags).map(|(e, _)| e));
         plan.creation_key_on(plan.steps.len(), tags, entry, false, out);
         entry.map(|e| plan.steps[e].node)
     }
