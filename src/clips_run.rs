@@ -7,7 +7,7 @@
 //! Fact indices are CLIPS's: `f-0` is `initial-fact`, asserted first, so an index is the
 //! engine's time tag minus one (a modify makes a new index, as in CLIPS 6.30).
 
-use std::collections::{HashMap, HashSet};
+use std::collections::HashSet;
 use std::fmt::Write as _;
 use std::path::{Path, PathBuf};
 use std::sync::Arc;
@@ -17,7 +17,7 @@ use prodc_compiler::clips::{self, ClipsInfo, FileKind};
 use prodc_engine::{EngineError, Host, Session, StopReason, Strategy, TraceEvent, Watch};
 use prodc_ir::eval::Effect;
 use prodc_ir::funcs::write_value;
-use prodc_ir::{ModuleId, Program, Span, Symbols, TemplateId, Value};
+use prodc_ir::{ModuleId, Program, RuleId, Span, Symbols, TemplateId, Value};
 
 use crate::diagnostics::{self, Sources};
 
@@ -36,8 +36,8 @@ struct Built {
     session: Session,
     program: Arc<Program>,
     info: ClipsInfo,
-    /// Rule name -> (salience, shape of its activations).
-    rules: HashMap<String, (i32, Vec<bool>)>,
+    /// By rule: its salience and the shape of its activations (`ClipsInfo::shapes`).
+    rules: Vec<(i32, Vec<bool>)>,
 }
 
 pub struct Shell {
@@ -217,8 +217,41 @@ impl Shell {
         if let FormKind::Defmodule { name, .. } = &form.kind {
             self.current_module = name.text.clone();
         }
+        let rule = matches!(form.kind, FormKind::Defrule(_));
         self.forms.push(form);
         self.dirty = true;
+        if rule && self.watch.activations {
+            self.show_new_activations();
+        }
+    }
+
+    /// With `watch activations`, CLIPS shows a new rule's activations as it is defined, oldest
+    /// facts first: the activations on the rebuilt agenda that the old one did not have.
+    fn show_new_activations(&mut self) {
+        let mut old: Vec<(String, Vec<u64>)> = match &self.built {
+            Some(b) => b.session.agenda().into_iter().map(|a| (a.name, a.tags)).collect(),
+            None => Vec::new(),
+        };
+        if !self.ensure_built() {
+            return;
+        }
+        let b = self.built.as_ref().expect("built");
+        let mut new: Vec<prodc_engine::Activation> = b
+            .session
+            .agenda()
+            .into_iter()
+            .filter(|a| match old.iter().position(|(name, tags)| *name == a.name && *tags == a.tags) {
+                Some(i) => {
+                    old.swap_remove(i);
+                    false
+                }
+                None => true,
+            })
+            .collect();
+        new.sort_by(|x, y| x.tags.cmp(&y.tags));
+        for a in new {
+            self.out.push_str(&activation_line(&b.rules, true, &a.name, a.rule, &a.tags));
+        }
     }
 
     fn load(&mut self, path: &Path) {
@@ -312,10 +345,8 @@ impl Shell {
                 }
             }
         }
-        let mut rules = HashMap::new();
-        for (rule, shape) in program.rules.iter().zip(&lowered.info.shapes) {
-            rules.entry(rule.name.clone()).or_insert((rule.salience, shape.clone()));
-        }
+        let rules =
+            program.rules.iter().zip(&lowered.info.shapes).map(|(r, s)| (r.salience, s.clone())).collect();
         self.built = Some(Built { session, program, info: lowered.info, rules });
         self.dirty = false;
         true
@@ -575,18 +606,14 @@ impl Shell {
         self.failed = true;
     }
 
-    /// `(reset)`: every fact retracted (with watch output), then `initial-fact` and the deffacts
-    /// asserted, globals reset.
+    /// `(reset)`: every fact retracted (with watch output, as `Session::reset` gives it), then
+    /// `initial-fact` and the deffacts asserted, globals reset.
     fn reset(&mut self) {
         if !self.ensure_built() {
             return;
         }
         let b = self.built.as_mut().expect("built");
         b.session.set_watch(watch_of(self.watch));
-        let ids: Vec<_> = b.session.facts().map(|(id, _)| id).collect();
-        for id in ids {
-            let _ = b.session.retract(id);
-        }
         if let Err(e) = b.session.reset() {
             self.run_error(e);
         }
@@ -723,15 +750,8 @@ impl Shell {
         let w = self.watch;
         let program = &b.program;
         let out = &mut self.out;
-        let activation = |out: &mut String, added: bool, rule: &str, tags: &[u64]| {
-            let (salience, shape) = b.rules.get(rule).cloned().unwrap_or_default();
-            let _ = writeln!(
-                out,
-                "{} Activation {salience:<6} {}: {}",
-                if added { "==>" } else { "<==" },
-                short_name(rule),
-                basis(&shape, tags)
-            );
+        let activation = |out: &mut String, added: bool, rule: &str, id: RuleId, tags: &[u64]| {
+            out.push_str(&activation_line(&b.rules, added, rule, id, tags));
         };
         let fact_line = |out: &mut String, arrow: &str, tag: u64, template: TemplateId, slots: &[Value]| {
             let _ =
@@ -740,10 +760,10 @@ impl Shell {
         let mut i = 0;
         while i < events.len() {
             match &events[i] {
-                TraceEvent::Fire { rule, facts, .. } if w.rules => {
+                TraceEvent::Fire { rule, rule_id, facts, .. } if w.rules => {
                     cycle += 1;
                     let tags: Vec<u64> = facts.iter().map(|f| f.tag).collect();
-                    let shape = b.rules.get(rule).map(|r| r.1.clone()).unwrap_or_default();
+                    let shape = b.rules.get(rule_id.index()).map(|r| r.1.clone()).unwrap_or_default();
                     let _ = writeln!(out, "FIRE {cycle:>4} {}: {}", short_name(rule), basis(&shape, &tags));
                 }
                 TraceEvent::Assert { fact, .. } if w.facts => {
@@ -752,15 +772,21 @@ impl Shell {
                 TraceEvent::Retract { fact, .. } if w.facts => {
                     fact_line(out, "<==", fact.tag, fact.template, &fact.slots);
                 }
-                TraceEvent::Modify { fact, old_tag, old_slots, .. } => {
+                TraceEvent::Modify { fact, old_tag, old_slots, retract_activations, .. } => {
                     // CLIPS 6.30 retracts and asserts: the old fact goes (and its activations),
                     // then the new one comes (and its activations).
                     if w.facts {
                         fact_line(out, "<==", *old_tag, fact.template, old_slots);
                     }
-                    while let Some(TraceEvent::Deactivate { rule, tags, .. }) = events.get(i + 1) {
-                        if w.activations {
-                            activation(out, false, rule, tags);
+                    for _ in 0..*retract_activations {
+                        match events.get(i + 1) {
+                            Some(TraceEvent::Deactivate { rule, rule_id, tags, .. }) if w.activations => {
+                                activation(out, false, rule, *rule_id, tags)
+                            }
+                            Some(TraceEvent::Activate { rule, rule_id, tags, .. }) if w.activations => {
+                                activation(out, true, rule, *rule_id, tags)
+                            }
+                            _ => {}
                         }
                         i += 1;
                     }
@@ -768,9 +794,11 @@ impl Shell {
                         fact_line(out, "==>", fact.tag, fact.template, &fact.slots);
                     }
                 }
-                TraceEvent::Activate { rule, tags, .. } if w.activations => activation(out, true, rule, tags),
-                TraceEvent::Deactivate { rule, tags, .. } if w.activations => {
-                    activation(out, false, rule, tags)
+                TraceEvent::Activate { rule, rule_id, tags, .. } if w.activations => {
+                    activation(out, true, rule, *rule_id, tags)
+                }
+                TraceEvent::Deactivate { rule, rule_id, tags, .. } if w.activations => {
+                    activation(out, false, rule, *rule_id, tags)
                 }
                 TraceEvent::Effect { effect: Effect::Write { router, parts } }
                     if printable_router(router) =>
@@ -875,7 +903,7 @@ impl Shell {
                 ""
             };
             for a in agenda.iter().filter(|a| module_of(a) == Some(m)) {
-                let shape = b.rules.get(&a.name).map(|r| r.1.clone()).unwrap_or_default();
+                let shape = b.rules.get(a.rule.index()).map(|r| r.1.clone()).unwrap_or_default();
                 let (salience, name) = (a.salience, short_name(&a.name));
                 let _ = writeln!(self.out, "{indent}{salience:<6} {name}: {}", basis(&shape, &a.tags));
                 listed += 1;
@@ -917,6 +945,13 @@ fn index(tag: u64) -> String {
 }
 
 /// An activation's facts as CLIPS lists them: `f-1,*,f-3` (`*` for a `not` or `exists`).
+/// A `watch activations` line: `==> Activation 0      rule: f-1,*`. `rules` as `Built::rules`.
+fn activation_line(rules: &[(i32, Vec<bool>)], added: bool, rule: &str, id: RuleId, tags: &[u64]) -> String {
+    let (salience, shape) = rules.get(id.index()).cloned().unwrap_or_default();
+    let arrow = if added { "==>" } else { "<==" };
+    format!("{arrow} Activation {salience:<6} {}: {}\n", short_name(rule), basis(&shape, tags))
+}
+
 fn basis(shape: &[bool], tags: &[u64]) -> String {
     let mut parts = Vec::new();
     let mut tags = tags.iter();

@@ -7,8 +7,10 @@
 //! 1. salience, highest first;
 //! 2. the strategy's order (below);
 //! 3. rule id, lowest (declared first) first;
-//! 4. the token's time tags in pattern order, lexicographically: a total order, so the agenda is
-//!    deterministic even between activations the strategy cannot tell apart.
+//! 4. the token's time tags in pattern order, lexicographically, each with the fact's split
+//!    ordinal (`FactStore::tie_tag`: the splits of one fact in the order CLIPS makes them): a
+//!    total order, so the agenda is deterministic even between activations the strategy cannot
+//!    tell apart.
 //!
 //! "Recency" below means the token's time tags sorted newest first and compared
 //! lexicographically, a token that runs out of tags first losing to the longer one (OPS5 LEX).
@@ -89,6 +91,7 @@ fn recency(sorted_desc: &[u64], out: &mut Vec<u64>) {
     out.push(u64::MAX);
 }
 
+#[allow(clippy::too_many_arguments)]
 pub(crate) fn agenda_key(
     strategy: Strategy,
     salience: i32,
@@ -96,10 +99,11 @@ pub(crate) fn agenda_key(
     rule: RuleId,
     stamp: u64,
     tags: &[u64],
+    tie_tags: &[u64],
     tie: &[u64],
 ) -> AgendaKey {
     let mut order = Vec::new();
-    agenda_key_into(strategy, salience, specificity, rule, stamp, tags, tie, &mut order);
+    agenda_key_into(strategy, salience, specificity, rule, stamp, tags, tie_tags, tie, &mut order);
     AgendaKey(order)
 }
 
@@ -113,6 +117,7 @@ pub(crate) fn agenda_key_into(
     rule: RuleId,
     stamp: u64,
     tags: &[u64],
+    tie_tags: &[u64],
     tie: &[u64],
     order: &mut Vec<u64>,
 ) {
@@ -158,7 +163,7 @@ pub(crate) fn agenda_key_into(
         }
     }
     order.push(rule.0 as u64);
-    order.extend_from_slice(tags);
+    order.extend_from_slice(tie_tags);
     debug_assert!(order.len() > GROUP);
 }
 
@@ -449,7 +454,7 @@ mod tests {
     use super::*;
 
     fn key(s: Strategy, stamp: u64, tags: &[u64]) -> AgendaKey {
-        agenda_key(s, 0, 0, RuleId(0), stamp, tags, tags)
+        agenda_key(s, 0, 0, RuleId(0), stamp, tags, tags, tags)
     }
 
     #[test]
@@ -466,7 +471,7 @@ mod tests {
         assert!(key(Strategy::Breadth, 4, &[9]) < key(Strategy::Breadth, 5, &[1]));
         assert!(key(Strategy::Lex, 1, &[9]) < key(Strategy::Lex, 5, &[8, 7]));
         assert!(key(Strategy::Mea, 1, &[9, 1]) < key(Strategy::Mea, 1, &[8, 10]));
-        let high = agenda_key(Strategy::Depth, 10, 0, RuleId(3), 0, &[], &[]);
+        let high = agenda_key(Strategy::Depth, 10, 0, RuleId(3), 0, &[], &[], &[]);
         assert!(high < key(Strategy::Depth, 99, &[99]));
     }
 
@@ -475,15 +480,15 @@ mod tests {
     #[test]
     fn packed_keys_compare_field_by_field() {
         for s in Strategy::ALL {
-            let a = agenda_key(s, 0, 0, RuleId(1), 5, &[7, 3], &[7, 3]);
-            let b = agenda_key(s, 0, 0, RuleId(0), 5, &[7, 3], &[7, 3]);
+            let a = agenda_key(s, 0, 0, RuleId(1), 5, &[7, 3], &[7, 3], &[7, 3]);
+            let b = agenda_key(s, 0, 0, RuleId(0), 5, &[7, 3], &[7, 3], &[7, 3]);
             assert!(b < a, "{s:?}: rule id breaks the tie");
             // A longer token with a later rule: the order decides before the rule id is reached.
-            let long = agenda_key(s, 0, 0, RuleId(9), 5, &[7, 3], &[7, 3]);
-            let short = agenda_key(s, 0, 0, RuleId(0), 5, &[7], &[7]);
+            let long = agenda_key(s, 0, 0, RuleId(9), 5, &[7, 3], &[7, 3], &[7, 3]);
+            let short = agenda_key(s, 0, 0, RuleId(0), 5, &[7], &[7], &[7]);
             assert!(long < short, "{s:?}");
-            let low = agenda_key(s, -1, 0, RuleId(0), 5, &[1], &[1]);
-            assert!(agenda_key(s, 0, 0, RuleId(0), 5, &[1], &[1]) < low);
+            let low = agenda_key(s, -1, 0, RuleId(0), 5, &[1], &[1], &[1]);
+            assert!(agenda_key(s, 0, 0, RuleId(0), 5, &[1], &[1], &[1]) < low);
         }
         assert!(key(Strategy::Depth, 5, &[7, 3]) < key(Strategy::Depth, 5, &[7]));
         assert!(key(Strategy::Lex, 5, &[7, 3]) < key(Strategy::Lex, 5, &[7]));
@@ -493,7 +498,7 @@ mod tests {
     /// Complexity the other way round.
     #[test]
     fn simplicity_and_complexity_order_by_specificity_then_oldest() {
-        let k = |s, spec, stamp| agenda_key(s, 0, spec, RuleId(0), stamp, &[1], &[1]);
+        let k = |s, spec, stamp| agenda_key(s, 0, spec, RuleId(0), stamp, &[1], &[1], &[1]);
         assert!(k(Strategy::Simplicity, 1, 9) < k(Strategy::Simplicity, 2, 1));
         assert!(k(Strategy::Simplicity, 1, 1) < k(Strategy::Simplicity, 1, 9));
         assert!(k(Strategy::Complexity, 2, 9) < k(Strategy::Complexity, 1, 1));

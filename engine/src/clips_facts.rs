@@ -218,6 +218,7 @@ mod tests {
                 slot("w", Type::Float, Value::Float(0.0)),
             ],
             views: Vec::new(),
+            segments: None,
             span: Span::default(),
         });
         p

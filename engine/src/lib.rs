@@ -145,6 +145,8 @@ pub struct Session {
     in_firing: bool,
     /// A spare slot vector for the next modify (see `changed_slots`).
     slot_buf: Vec<Value>,
+    /// By template: the split templates (`Template::segments`) whose facts split its facts.
+    split_templates: Rc<[Vec<TemplateId>]>,
 }
 
 /// Inline for rules of up to 8 variables: firing allocates nothing for them.
@@ -292,8 +294,15 @@ impl Session {
         net: Network,
         rules: Vec<Option<RuleEntry>>,
     ) -> Result<Session, EngineError> {
+        let mut split_templates = vec![Vec::new(); program.templates.len()];
+        for (i, t) in program.templates.iter().enumerate() {
+            if let Some(of) = t.segments.as_ref().and_then(|s| split_templates.get_mut(s.of.index())) {
+                of.push(TemplateId(i as u32));
+            }
+        }
         let mut s = Session {
             fns: Rc::new(Functions::new(program.clone())),
+            split_templates: split_templates.into(),
             program,
             net,
             facts: FactStore::default(),
@@ -434,8 +443,19 @@ impl Session {
     }
 
     /// Clears the working memory and the agenda, then asserts `program.facts` (CLIPS reset).
-    /// Time tags start again from 1; ids of facts from before are invalid.
+    /// Time tags start again from 1; ids of facts from before are invalid. Watched, it is done
+    /// as CLIPS 6.30 does it, so that the trace is CLIPS's: the root's own matches go, then
+    /// each fact, oldest first, each with its activations.
     pub fn reset(&mut self) -> Result<(), EngineError> {
+        if self.watch.facts || self.watch.activations {
+            self.net.begin_log_phase(false);
+            self.net.unroot(&Ctx { facts: &self.facts, fns: &self.fns });
+            self.flush_activations();
+            let ids: Vec<FactId> = self.facts().map(|(id, _)| id).collect();
+            for id in ids {
+                self.retract_fact(id);
+            }
+        }
         self.facts.clear();
         self.net.stamp += 1;
         // CLIPS: the focus stack holds MAIN alone (auto-focus activations push above it).
@@ -599,7 +619,7 @@ impl Session {
     }
 
     fn view(&self, id: FactId) -> Option<FactView> {
-        self.facts.fact(id).map(|f| FactView {
+        self.facts.fact(self.facts.owner(id)).map(|f| FactView {
             tag: f.time_tag,
             template: f.template,
             slots: f.slots.clone(),
@@ -649,9 +669,37 @@ impl Session {
             self.trace.push(TraceEvent::Assert { fact, in_firing: self.in_firing });
         }
         let ctx = Ctx { facts: &self.facts, fns: &self.fns };
+        self.net.begin_log_phase(true);
         self.net.add_fact(id, &ctx);
+        self.add_splits(id);
         self.flush_activations();
         id
+    }
+
+    /// Makes the splits of fact `id` for its template's split templates and puts them in the
+    /// network, each split template's in CLIPS's order.
+    fn add_splits(&mut self, id: FactId) {
+        let Some(fact) = self.facts.fact(id) else { return };
+        if self.split_templates.get(fact.template.index()).is_none_or(Vec::is_empty) {
+            return;
+        }
+        let (templates, slots) = (self.split_templates.clone(), fact.slots.clone());
+        for &t in &templates[fact.template.index()] {
+            let Some(template) = self.program.templates.get(t.index()) else { continue };
+            for (i, views) in template.split_views(&slots).into_iter().enumerate() {
+                let split = self.facts.add_split(t, id, i as u32, slots.clone(), views);
+                self.net.add_fact(split, &Ctx { facts: &self.facts, fns: &self.fns });
+            }
+        }
+    }
+
+    /// Takes the splits of fact `id` out of the network and the store.
+    fn drop_splits(&mut self, id: FactId) {
+        let Some(e) = self.facts.get_mut(id) else { return };
+        for split in std::mem::take(&mut e.splits) {
+            self.net.remove_fact(split, &Ctx { facts: &self.facts, fns: &self.fns });
+            self.facts.remove(split);
+        }
     }
 
     fn retract_fact(&mut self, id: FactId) {
@@ -663,6 +711,8 @@ impl Session {
             let fact = self.view(id).expect("live");
             self.trace.push(TraceEvent::Retract { fact, in_firing: self.in_firing });
         }
+        self.net.begin_log_phase(false);
+        self.drop_splits(id);
         let ctx = Ctx { facts: &self.facts, fns: &self.fns };
         self.net.remove_fact(id, &ctx);
         self.facts.remove(id);
@@ -682,6 +732,11 @@ impl Session {
         let tracing = self.watch.facts || (self.watch.rules && self.in_firing);
         let old_slots = if tracing { entry.fact.slots.clone() } else { Vec::new() };
         self.net.stamp += 1;
+        let split = self.split_templates.get(template.index()).is_some_and(|t| !t.is_empty());
+        let retract_phase = self.net.begin_log_phase(false);
+        if split {
+            self.drop_splits(id);
+        }
         let ctx = Ctx { facts: &self.facts, fns: &self.fns };
         let views = self.views(template, &slots);
         match self.net.modify_in_place(id, &slots, &ctx) {
@@ -695,6 +750,8 @@ impl Session {
                 // without any.
                 let found = found.filter(|_| views.is_empty());
                 self.slot_buf = self.facts.update(id, slots, views, content);
+                // CLIPS's modify is a retract, then an assert.
+                self.net.begin_log_phase(true);
                 let ctx = Ctx { facts: &self.facts, fns: &self.fns };
                 match found {
                     Some(found) => self.net.add_fact_to(id, found, &ctx),
@@ -702,9 +759,15 @@ impl Session {
                 }
             }
         }
+        if split {
+            self.add_splits(id);
+        }
         if tracing {
             let fact = self.view(id).expect("live");
-            self.trace.push(TraceEvent::Modify { fact, old_tag, old_slots, in_firing: self.in_firing });
+            let retract_activations =
+                self.net.activation_log.iter().filter(|c| c.phase == retract_phase).count();
+            let in_firing = self.in_firing;
+            self.trace.push(TraceEvent::Modify { fact, old_tag, old_slots, in_firing, retract_activations });
         }
         self.flush_activations();
         id
@@ -721,14 +784,16 @@ impl Session {
         if self.net.activation_log.is_empty() {
             return;
         }
-        let log = std::mem::take(&mut self.net.activation_log);
+        let mut log = std::mem::take(&mut self.net.activation_log);
+        // Stable: what no order tells apart stays in the order it happened.
+        log.sort_by(|a, b| (a.phase, &a.order).cmp(&(b.phase, &b.order)));
         for change in log {
-            let rule = self.rule_name(change.rule);
+            let (rule, rule_id) = (self.rule_name(change.rule), change.rule);
             let in_firing = self.in_firing;
             self.trace.push(if change.added {
-                TraceEvent::Activate { rule, tags: change.tags, in_firing }
+                TraceEvent::Activate { rule, rule_id, tags: change.tags, in_firing }
             } else {
-                TraceEvent::Deactivate { rule, tags: change.tags, in_firing }
+                TraceEvent::Deactivate { rule, rule_id, tags: change.tags, in_firing }
             });
         }
     }
@@ -818,7 +883,7 @@ impl Session {
                 rule,
                 name: self.rule_name(rule),
                 salience,
-                facts: tok.to_vec(),
+                facts: tok.iter().map(|&f| self.facts.owner(f)).collect(),
                 tags: tok.iter().map(|&f| self.facts.tag(f)).collect(),
             })
             .collect()
@@ -873,7 +938,8 @@ impl Session {
             .enumerate()
             .filter_map(|(i, e)| e.as_ref().map(|e| (RuleId(i as u32), e)))
             .flat_map(|(id, e)| {
-                self.net.terminal_tokens(e.net.terminal).into_iter().map(move |t| (id, t.to_vec()))
+                let owners = move |t: Tok| t.iter().map(|&f| self.facts.owner(f)).collect();
+                self.net.terminal_tokens(e.net.terminal).into_iter().map(move |t| (id, owners(t)))
             })
             .collect();
         out.sort();
@@ -927,6 +993,10 @@ impl Session {
                 let mut facts: Vec<u64> =
                     self.net.alpha_facts(alpha).iter().map(|&f| self.facts.tag(f)).collect();
                 facts.sort();
+                // A split template's pattern is on the template it splits.
+                let split_of = |t: &prodc_ir::Template| t.segments.as_ref().map(|s| s.of);
+                let template =
+                    self.program.templates.get(template.index()).and_then(split_of).unwrap_or(template);
                 PatternMatches {
                     template: self
                         .program
@@ -1024,13 +1094,14 @@ impl Session {
             let Some(Loc { pos, slot }) = *loc else { continue };
             let Some(&fid) = tok.get(pos as usize) else { continue };
             match slot {
-                None => frame.fact_vars[v] = Some((fid, self.facts.tag(fid))),
+                None => frame.fact_vars[v] = Some((self.facts.owner(fid), self.facts.tag(fid))),
                 Some(s) => frame.values[v] = self.facts.fact(fid).and_then(|f| f.slot(s).cloned()),
             }
         }
         if self.watch.rules {
             let facts = tok.iter().filter_map(|&f| self.view(f)).collect();
-            self.trace.push(TraceEvent::Fire { cycle: self.fired, rule: rule.name.clone(), facts });
+            let (cycle, name) = (self.fired, rule.name.clone());
+            self.trace.push(TraceEvent::Fire { cycle, rule: name, rule_id, facts });
         }
         self.in_firing = true;
         let support_node = match rule.logical_conditions as usize {

@@ -31,7 +31,7 @@ use crate::describe::{NetworkDescription, NodeDescription, NodeKind};
 use std::hash::{Hash, Hasher};
 
 use crate::hash::{Buckets, FxHasher, FxMap, IndexedSet};
-use crate::wm::{Fact, FactId, FactStore};
+use crate::wm::{Fact, FactId, FactStore, split_ordinal};
 
 /// A token's facts in pattern order, inline for rules of up to 8 positive patterns.
 pub(crate) type Tok = SmallVec<[FactId; 8]>;
@@ -789,6 +789,12 @@ pub(crate) struct ActivationChange {
     pub rule: RuleId,
     pub facts: Vec<FactId>,
     pub tags: Vec<u64>,
+    /// The part of a change it happened in (`Network::log_phase`), and its place in it as CLIPS
+    /// makes one change's activations: by node as the change visits them (`creation_key`) for
+    /// an activation made, by the node the change entered at for one withdrawn. The log is
+    /// printed in this order (`Session::flush_activations`).
+    pub phase: u64,
+    pub order: Vec<u64>,
 }
 
 /// What the session knows of one rule's place in the network.
@@ -852,9 +858,13 @@ impl TiePlan {
             }
         };
         let step = &self.steps[e];
-        out.push(w(u64::MAX - step.rank as u64));
-        out.push(w(u64::MAX - step.node.0 as u64));
         let left = self.joins.partition_point(|&j| j < e);
+        out.push(w(u64::MAX - step.rank as u64));
+        // The splits of one fact (`Template::segments`) go through the alpha node's joins in
+        // turn; any other fact (and a `not` / `exists` entered) is split 0.
+        let ordinal = tags.get(left).filter(|_| step.join).map_or(0, |&tag| split_ordinal(tag));
+        out.push(w(ordinal));
+        out.push(w(u64::MAX - step.node.0 as u64));
         self.creation_key_on(e, &tags[..left], None, !flip, out);
         let mut t = left;
         for (i, s) in self.steps[..len].iter().enumerate().skip(e) {
@@ -899,6 +909,10 @@ pub(crate) struct Network {
     pub lost_support: Vec<FactId>,
     pub watch_activations: bool,
     pub activation_log: Vec<ActivationChange>,
+    /// The part of a change under way (`begin_log_phase`), for the activation log's order.
+    log_phase: u64,
+    /// Whether this part is an assert, whose log is put in creation order.
+    log_in_creation_order: bool,
     /// Evaluation errors met while matching (the test counts as failed): the rule and error.
     pub errors: Vec<(RuleId, EvalError)>,
     /// Node activations (left and right) so far: what unlinking saves shows here.
@@ -907,6 +921,8 @@ pub(crate) struct Network {
     parked: Vec<(NodeId, TokenId)>,
     /// Reused buffers for an activation's time tags and agenda key.
     tag_buf: Vec<u64>,
+    /// The same facts' `FactStore::tie_tag`s, for the creation key.
+    tie_tag_buf: Vec<u64>,
     key_buf: Vec<u64>,
     tie_buf: Vec<u64>,
     /// Terminal node id -> its `TiePlan`, made on first use.
@@ -1218,10 +1234,13 @@ impl Network {
             lost_support: Vec::new(),
             watch_activations: false,
             activation_log: Vec::new(),
+            log_phase: 0,
+            log_in_creation_order: false,
             errors: Vec::new(),
             visits: 0,
             parked: Vec::new(),
             tag_buf: Vec::new(),
+            tie_tag_buf: Vec::new(),
             key_buf: Vec::new(),
         };
         net.toks.get_mut(ROOT_TOKEN).mem_pos = 0;
@@ -1806,6 +1825,26 @@ impl Network {
 
     /// Empties every memory, then lets the root token flow again (rules without patterns
     /// activate, `not`s over empty memories hold).
+    /// Deletes the partial matches the root token makes on its own (a rule's leading `not` /
+    /// `exists`, a rule without patterns), with their activations: CLIPS 6.30's first step of a
+    /// reset, before the facts go (so that those rules do not activate while they go). The
+    /// matches of facts stay, to go with their facts; `clear` makes the root's again.
+    pub fn unroot(&mut self, ctx: &Ctx) {
+        let mut next = self.toks.first_child(ROOT_TOKEN);
+        while let Some(c) = next {
+            next = match self.toks.get(c).next_sibling {
+                NIL => None,
+                s => Some(TokenId(s)),
+            };
+            // A leading `exists` goes with the facts it counts, as in CLIPS.
+            let kind = &self.node(self.toks.get(c).node).kind;
+            let exists = matches!(kind, Kind::Neg { exists: true, .. } | Kind::Ncc { exists: true, .. });
+            if !matches!(kind, Kind::Join(_)) && !exists {
+                self.delete_token(c, ctx);
+            }
+        }
+    }
+
     pub fn clear(&mut self, ctx: &Ctx) {
         for mem in self.alphas.iter_mut().flatten() {
             mem.facts.clear();
@@ -2906,8 +2945,11 @@ impl Network {
     fn queue(&mut self, t: TokenId, rule: RuleId, salience: i32, ctx: &Ctx) {
         self.tag_buf.clear();
         self.tag_buf.extend(self.toks.get(t).facts.iter().map(|&f| ctx.facts.tag(f)));
+        self.tie_tag_buf.clear();
+        let facts = self.toks.get(t).facts.iter();
+        self.tie_tag_buf.extend(facts.zip(&self.tag_buf).map(|(&f, &tag)| ctx.facts.tie_tag(f, tag)));
         let plan = self.tie_plan(self.toks.get(t).node);
-        let entry = Self::creation_key(&plan, &self.tag_buf, self.entry, &mut self.tie_buf);
+        let entry = Self::creation_key(&plan, &self.tie_tag_buf, self.entry, &mut self.tie_buf);
         self.toks.get_mut(t).entry = entry.map_or(NIL, |n| n.0);
         agenda_key_into(
             self.strategy,
@@ -2916,6 +2958,7 @@ impl Network {
             rule,
             self.stamp,
             &self.tag_buf,
+            &self.tie_tag_buf,
             &self.tie_buf,
             &mut self.key_buf,
         );
@@ -2946,14 +2989,36 @@ impl Network {
         }
         self.queue(a, rule, salience, ctx);
         if self.watch_activations {
-            let facts = self.toks.get(a).facts.to_vec();
-            self.activation_log.push(ActivationChange {
-                added: true,
-                rule,
-                facts,
-                tags: self.tag_buf.clone(),
-            });
+            self.log_activation(true, rule, a, self.tag_buf.clone());
         }
+    }
+
+    /// Starts a part of a change: an assert (`creation_order`: its log is put in CLIPS's
+    /// order of the nodes it visits), or a retract.
+    pub fn begin_log_phase(&mut self, creation_order: bool) -> u64 {
+        self.log_phase += 1;
+        self.log_in_creation_order = creation_order;
+        self.log_phase
+    }
+
+    /// Logs an activation made (just `queue`d: its creation key is in `tie_buf`) or withdrawn,
+    /// for `watch activations`.
+    fn log_activation(&mut self, added: bool, rule: RuleId, t: TokenId, tags: Vec<u64>) {
+        let order = match (self.log_in_creation_order, added, self.entry) {
+            (true, true, _) => self.tie_buf.clone(),
+            // A `not` the new fact blocks: the start of the creation key of what the change
+            // makes at that node.
+            (true, false, Some(e)) => vec![u64::MAX - self.alpha_rank(e) as u64, 0, u64::MAX - e.0 as u64],
+            // A retract visits the fact's alpha nodes newest first, at each the partial matches
+            // with the fact first, then the `not`s it blocked (CLIPS's `NetworkRetract`).
+            (false, _, Some(e)) => {
+                let negated = !matches!(self.node(e).kind, Kind::Join(_));
+                vec![u64::MAX - self.alpha_rank(e) as u64, u64::from(negated)]
+            }
+            (_, _, None) => Vec::new(),
+        };
+        let facts = self.toks.get(t).facts.to_vec();
+        self.activation_log.push(ActivationChange { added, rule, facts, tags, phase: self.log_phase, order });
     }
 
     /// The serial keying the support given by token `t`'s ancestor at node `at` (a partial
@@ -2987,13 +3052,8 @@ impl Network {
             let module = self.rule_modules.get(rule.index()).map_or(ModuleId::MAIN, |m| m.0);
             self.agendas[module.index()].remove(|(t, serial)| toks.queued(t, serial));
             if self.watch_activations {
-                let tok = self.toks.get(t);
-                self.activation_log.push(ActivationChange {
-                    added: false,
-                    rule,
-                    facts: tok.facts.to_vec(),
-                    tags: tok.facts.iter().map(|&f| facts.tag(f)).collect(),
-                });
+                let tags = self.toks.get(t).facts.iter().map(|&f| facts.tag(f)).collect();
+                self.log_activation(false, rule, t, tags);
             }
         }
         self.drop_support(serial);
@@ -3089,13 +3149,7 @@ impl Network {
         for t in fired {
             self.queue(t, rule, salience, ctx);
             if self.watch_activations {
-                let facts = self.toks.get(t).facts.to_vec();
-                self.activation_log.push(ActivationChange {
-                    added: true,
-                    rule,
-                    facts,
-                    tags: self.tag_buf.clone(),
-                });
+                self.log_activation(true, rule, t, self.tag_buf.clone());
             }
         }
     }
@@ -3117,6 +3171,8 @@ impl Network {
                     return None;
                 };
                 let tags: ActTags = tok.facts.iter().map(|&f| facts.tag(f)).collect();
+                let tie_tags: ActTags =
+                    tok.facts.iter().zip(&tags).map(|(&f, &t)| facts.tie_tag(f, t)).collect();
                 let entry = (tok.entry != NIL).then_some(NodeId(tok.entry));
                 let cached = net.tie_plans.get(tok.node.0 as usize).and_then(Option::as_ref);
                 let made;
@@ -3128,9 +3184,9 @@ impl Network {
                     }
                 };
                 let mut tie = Vec::new();
-                Self::creation_key(plan, &tags, entry, &mut tie);
+                Self::creation_key(plan, &tie_tags, entry, &mut tie);
                 let specificity = net.rule_specificity.get(rule.index()).copied().unwrap_or(0);
-                Some(agenda_key(strategy, *salience, specificity, *rule, tok.stamp, &tags, &tie))
+                Some(agenda_key(strategy, *salience, specificity, *rule, tok.stamp, &tags, &tie_tags, &tie))
             });
         }
         self.agendas = agendas;

@@ -4,7 +4,7 @@
 use std::fmt::Write;
 
 use prodc_ir::eval::Effect;
-use prodc_ir::{Program, TemplateId, Value};
+use prodc_ir::{Program, RuleId, TemplateId, Value};
 
 /// What to record (CLIPS `watch`). Everything off costs one branch per event.
 #[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
@@ -37,6 +37,8 @@ pub enum TraceEvent {
     Fire {
         cycle: u64,
         rule: String,
+        /// The rule's id: rules of one CLIPS `defrule` with an `or` share a name.
+        rule_id: RuleId,
         facts: Vec<FactView>,
     },
     Assert {
@@ -53,14 +55,19 @@ pub enum TraceEvent {
         old_tag: u64,
         old_slots: Vec<Value>,
         in_firing: bool,
+        /// How many of the activation events that follow came of the retract half (CLIPS's
+        /// modify is a retract, then an assert); the others came of the assert.
+        retract_activations: usize,
     },
     Activate {
         rule: String,
+        rule_id: RuleId,
         tags: Vec<u64>,
         in_firing: bool,
     },
     Deactivate {
         rule: String,
+        rule_id: RuleId,
         tags: Vec<u64>,
         in_firing: bool,
     },
@@ -137,7 +144,7 @@ pub fn render_trace(events: &[TraceEvent], program: &Program) -> String {
     let indent = |nested: bool| if nested { "    " } else { "" };
     for e in events {
         match e {
-            TraceEvent::Fire { cycle, rule, facts } => {
+            TraceEvent::Fire { cycle, rule, facts, .. } => {
                 let tags: Vec<u64> = facts.iter().map(|f| f.tag).collect();
                 let _ = writeln!(out, "FIRE {cycle} {rule}: {}", self::tags(&tags));
                 for f in facts {
@@ -158,10 +165,10 @@ pub fn render_trace(events: &[TraceEvent], program: &Program) -> String {
                     render_fact(fact, program)
                 );
             }
-            TraceEvent::Activate { rule, tags, in_firing } => {
+            TraceEvent::Activate { rule, tags, in_firing, .. } => {
                 let _ = writeln!(out, "{}==> activation {rule}: {}", indent(*in_firing), self::tags(tags));
             }
-            TraceEvent::Deactivate { rule, tags, in_firing } => {
+            TraceEvent::Deactivate { rule, tags, in_firing, .. } => {
                 let _ = writeln!(out, "{}<== activation {rule}: {}", indent(*in_firing), self::tags(tags));
             }
             TraceEvent::Effect { effect } => {

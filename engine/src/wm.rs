@@ -70,6 +70,11 @@ pub(crate) struct Entry {
     /// The content hash it is filed under for the duplicate check (kept: leaving that index
     /// costs no hashing); 0 while its template's facts are not hashed.
     content: u64,
+    /// For a split (a fact of a split template, `Template::segments`): the fact it splits and
+    /// its place among that fact's splits. Splits are in no listing and have their fact's tag.
+    split_of: Option<(FactId, u32)>,
+    /// The splits of this fact, made and dropped with it.
+    pub splits: Vec<FactId>,
 }
 
 #[derive(Debug, Default)]
@@ -162,6 +167,19 @@ pub(crate) struct FactStore {
     /// phase fact) costs no hashing and no map update.
     hashed: Vec<bool>,
     last_tag: u64,
+    /// Whether a split was ever added: until then no fact has an ordinal to look up.
+    any_splits: bool,
+}
+
+/// A split's place in its template's log: its fact's tag, then its ordinal (up to 2^16 splits
+/// of a fact are told apart; more share the last place).
+fn split_key(tag: u64, ordinal: u32) -> u64 {
+    tag << 16 | u64::from(ordinal.min(0xFFFF))
+}
+
+/// The ordinal of a split in a `tie_tag`.
+pub(crate) fn split_ordinal(tie_tag: u64) -> u64 {
+    tie_tag & 0xFFFF
 }
 
 /// What a fact is filed under for the duplicate check. Callers compute it once per change and
@@ -271,11 +289,68 @@ impl FactStore {
             unconditional,
             support: 0,
             content: key.unwrap_or(0),
+            split_of: None,
+            splits: Vec::new(),
         });
         if key.is_none() && self.template_facts(template).len() > 1 {
             self.start_hashing(template);
         }
         id
+    }
+
+    /// Adds split number `ordinal` of live fact `owner`, a fact of split template `template`
+    /// with the owner's slots, its views for this split, and the owner's tag. It is filed only
+    /// under its template (for rules added later), and recorded in the owner's `splits`.
+    pub fn add_split(
+        &mut self,
+        template: TemplateId,
+        owner: FactId,
+        ordinal: u32,
+        slots: Vec<Value>,
+        views: Vec<Value>,
+    ) -> FactId {
+        let time_tag = self.tag(owner);
+        let index = match self.free.pop() {
+            Some(i) => i,
+            None => {
+                self.slots.push(Slot::default());
+                (self.slots.len() - 1) as u32
+            }
+        };
+        let id = FactId { index, generation: self.slots[index as usize].generation };
+        self.template_facts(template).push(split_key(time_tag, ordinal), id);
+        self.slots[index as usize].entry = Some(Entry {
+            fact: Fact { template, slots, views, time_tag },
+            unconditional: true,
+            support: 0,
+            content: 0,
+            split_of: Some((owner, ordinal)),
+            splits: Vec::new(),
+        });
+        self.any_splits = true;
+        if let Some(e) = self.get_mut(owner) {
+            e.splits.push(id);
+        }
+        id
+    }
+
+    /// The fact a split splits; any other fact is its own.
+    pub fn owner(&self, id: FactId) -> FactId {
+        match self.get(id).and_then(|e| e.split_of) {
+            Some((owner, _)) => owner,
+            None => id,
+        }
+    }
+
+    /// The time tag `tag` of fact `id`, with, for a split, its place among its fact's splits:
+    /// what orders partial matches as CLIPS makes them (the splits of one fact in turn). Its
+    /// ordinal is in the low 16 bits (`split_ordinal`).
+    pub fn tie_tag(&self, id: FactId, tag: u64) -> u64 {
+        let ordinal = match self.any_splits {
+            true => self.get(id).and_then(|e| e.split_of).map_or(0, |s| s.1),
+            false => 0,
+        };
+        split_key(tag, ordinal)
     }
 
     /// Files every fact of `template` in the duplicate index (it now has two live facts).
@@ -305,6 +380,12 @@ impl FactStore {
     fn unindex(&mut self, id: FactId) {
         let Some(entry) = self.get(id) else { return };
         let (template, tag, hash) = (entry.fact.template, entry.fact.time_tag, entry.content);
+        if let Some((_, ordinal)) = entry.split_of {
+            if let Some(m) = self.by_template.get_mut(template.index()) {
+                m.remove(split_key(tag, ordinal));
+            }
+            return;
+        }
         if self.is_hashed(template)
             && let MapEntry::Occupied(mut ids) = self.by_content.entry(hash)
         {

@@ -37,6 +37,7 @@ fn rule_driven_top() -> Arc<Program> {
             slot("locked", Type::Bool, Value::Bool(false)),
         ],
         views: Vec::new(),
+        segments: None,
         span: Span::default(),
     });
     let sig = |n: &str| p.signal_by_name(n).unwrap();

@@ -24,7 +24,7 @@ pub use funcs::Func;
 pub use value::{Symbol, Symbols, Type, Value};
 
 /// Version of the IR's serialized form; bumped on every incompatible change.
-pub const IR_VERSION: u32 = 6;
+pub const IR_VERSION: u32 = 7;
 
 macro_rules! handle {
     ($($(#[$doc:meta])* $name:ident),* $(,)?) => {$(
@@ -195,13 +195,29 @@ pub struct Template {
     /// like on slots. View `i` is addressed as `SlotId(slots.len() + i)`.
     #[serde(default)]
     pub views: Vec<SlotView>,
+    /// Set on a template the front end made for patterns that match a multifield slot in
+    /// several ways (CLIPS's `(list $?a $?b)`): its facts are the splits of the facts of
+    /// `Segments::of`, one per way (`Template::split_views`), which the engine makes and drops
+    /// with the fact they split. They are not facts of the working memory's listings.
+    #[serde(default)]
+    pub segments: Option<Segments>,
     pub span: Span,
+}
+
+/// How a split template's facts cut the multifield slots of the template they split.
+#[derive(Clone, Debug, PartialEq, Eq, Hash, Serialize, Deserialize)]
+pub struct Segments {
+    /// The template whose facts are split; the split template has the same slots.
+    pub of: TemplateId,
+    /// The slots cut, each with its elements in order: `true` for a multifield element (any
+    /// number of values), `false` for a single value.
+    pub slots: Vec<(SlotId, Vec<bool>)>,
 }
 
 impl Template {
     /// A template with slots and no views.
     pub fn new(name: impl Into<String>, slots: Vec<SlotDef>, span: Span) -> Template {
-        Template { name: name.into(), doc: None, slots, views: Vec::new(), span }
+        Template { name: name.into(), doc: None, slots, views: Vec::new(), segments: None, span }
     }
 
     pub fn slot_by_name(&self, name: &str) -> Option<SlotId> {
@@ -233,6 +249,103 @@ impl Template {
             })
             .collect()
     }
+
+    /// The views of each split of a fact with these slot values, in the order CLIPS 6.30 makes
+    /// the partial matches: the first cut slot outermost, and in a slot the first multifield
+    /// element longest first, then the next. A template without `segments` has one split (its
+    /// views); a fact too short for the elements has none.
+    pub fn split_views(&self, slots: &[Value]) -> Vec<Vec<Value>> {
+        let plain = self.view_values(slots);
+        let Some(segments) = &self.segments else { return vec![plain] };
+        let empty: &[Value] = &[];
+        let items: Vec<&[Value]> = segments
+            .slots
+            .iter()
+            .map(|(s, _)| match slots.get(s.index()) {
+                Some(Value::Multi(items)) => &items[..],
+                _ => empty,
+            })
+            .collect();
+        // Per cut slot, its cuts: each element's (start, end).
+        let cuts: Vec<Vec<Vec<(usize, usize)>>> = segments
+            .slots
+            .iter()
+            .zip(&items)
+            .map(|((_, elements), items)| {
+                let mut all = Vec::new();
+                cut(elements, 0, items.len(), &mut Vec::new(), &mut all);
+                all
+            })
+            .collect();
+        let mut out = Vec::new();
+        let mut choice = vec![0usize; cuts.len()];
+        if cuts.iter().any(Vec::is_empty) {
+            return out;
+        }
+        loop {
+            let views = self
+                .views
+                .iter()
+                .zip(&plain)
+                .map(|(view, plain)| {
+                    let Part::Element { index: e, .. } = view.part else { return plain.clone() };
+                    let Some(k) = segments.slots.iter().position(|(s, _)| *s == view.slot) else {
+                        return plain.clone();
+                    };
+                    let (start, end) = cuts[k][choice[k]][e as usize];
+                    match segments.slots[k].1[e as usize] {
+                        true => Value::Multi(items[k][start..end].into()),
+                        false => items[k][start].clone(),
+                    }
+                })
+                .collect();
+            out.push(views);
+            // The next choice, the last slot fastest.
+            let mut k = cuts.len();
+            loop {
+                if k == 0 {
+                    return out;
+                }
+                k -= 1;
+                choice[k] += 1;
+                if choice[k] < cuts[k].len() {
+                    break;
+                }
+                choice[k] = 0;
+            }
+        }
+    }
+}
+
+/// Every way `elements[i..]` cut `from..to`, each as the elements' (start, end), appended to
+/// `out`: a single element takes one value, a multifield any number, most first.
+fn cut(
+    elements: &[bool],
+    from: usize,
+    to: usize,
+    taken: &mut Vec<(usize, usize)>,
+    out: &mut Vec<Vec<(usize, usize)>>,
+) {
+    let Some((&multi, rest)) = elements.split_first() else {
+        if from == to {
+            out.push(taken.clone());
+        }
+        return;
+    };
+    let needed = rest.iter().filter(|m| !**m).count();
+    let room = (to - from).saturating_sub(needed);
+    let lengths: Vec<usize> = match multi {
+        false if room >= 1 => vec![1],
+        false => Vec::new(),
+        // The last multifield takes what the singles after it leave.
+        true if !rest.contains(&true) => vec![room],
+        true => (0..=room).rev().collect(),
+    };
+    for n in lengths {
+        taken.push((from, from + n));
+        cut(rest, from + n, to, taken, out);
+        taken.pop();
+    }
 }
 
 /// A part of a multifield slot that patterns address.
@@ -252,6 +365,10 @@ pub enum Part {
     NthFromEnd(u32),
     /// The elements from position `from` up to `to_end` before the end, as a multifield.
     Range { from: u32, to_end: u32 },
+    /// Element `index` of the slot's cut, in a split template (`Template::segments`): a value,
+    /// or a multifield for a `multi` element. Its value comes with each split
+    /// (`Template::split_views`).
+    Element { index: u32, multi: bool },
 }
 
 impl Part {
@@ -260,6 +377,8 @@ impl Part {
             Part::Length => Type::Int,
             Part::Nth(_) | Part::NthFromEnd(_) => Type::Any,
             Part::Range { .. } => Type::Multi,
+            Part::Element { multi: true, .. } => Type::Multi,
+            Part::Element { multi: false, .. } => Type::Any,
         }
     }
 
@@ -278,6 +397,8 @@ impl Part {
                 let (from, to) = (from as usize, n.saturating_sub(to_end as usize));
                 if from <= to { Value::Multi(items[from..to].into()) } else { empty() }
             }
+            // Known only with a split.
+            Part::Element { .. } => empty(),
         }
     }
 }
@@ -804,4 +925,52 @@ pub struct Fact {
     pub template: TemplateId,
     pub slots: Vec<Value>,
     pub span: Span,
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn ints(v: &[i64]) -> Value {
+        Value::Multi(v.iter().map(|&i| Value::Int(i)).collect())
+    }
+
+    /// `(p (a $?x ?y $?z) (b $?u $?v))`: views x, y, z over slot a, then u, v over slot b.
+    fn split_template() -> Template {
+        let slot = |name: &str| SlotDef {
+            name: name.into(),
+            ty: Type::Multi,
+            default: ints(&[]),
+            span: Span::default(),
+        };
+        let mut t = Template::new("p (split 1)", vec![slot("a"), slot("b")], Span::default());
+        t.segments = Some(Segments {
+            of: TemplateId(0),
+            slots: vec![(SlotId(0), vec![true, false, true]), (SlotId(1), vec![true, true])],
+        });
+        let element =
+            |slot, index, multi| SlotView { slot: SlotId(slot), part: Part::Element { index, multi } };
+        t.views = vec![element(0, 0, true), element(0, 1, false), element(0, 2, true), element(1, 0, true)];
+        t.views.push(SlotView { slot: SlotId(1), part: Part::Length });
+        t
+    }
+
+    /// CLIPS's order: the first slot outermost; in a slot, the first multifield longest first.
+    #[test]
+    fn split_views_enumerate_every_cut_in_clips_order() {
+        let t = split_template();
+        let splits = t.split_views(&[ints(&[1, 2]), ints(&[7])]);
+        let expected = vec![
+            vec![ints(&[1]), Value::Int(2), ints(&[]), ints(&[7]), Value::Int(1)],
+            vec![ints(&[1]), Value::Int(2), ints(&[]), ints(&[]), Value::Int(1)],
+            vec![ints(&[]), Value::Int(1), ints(&[2]), ints(&[7]), Value::Int(1)],
+            vec![ints(&[]), Value::Int(1), ints(&[2]), ints(&[]), Value::Int(1)],
+        ];
+        assert_eq!(splits, expected);
+        // Too short for the single element: no split at all.
+        assert!(t.split_views(&[ints(&[]), ints(&[7])]).is_empty());
+        // A template without segments has its one set of views.
+        let plain = Template::new("q", Vec::new(), Span::default());
+        assert_eq!(plain.split_views(&[]), vec![Vec::<Value>::new()]);
+    }
 }

@@ -58,14 +58,15 @@ Fix: model objects as templates and facts.",
         code: "P0705",
         title: "CLIPS feature not supported yet",
         explanation: "\
-The program uses a part of CLIPS that prodc's front end does not lower yet: modules other than
-MAIN and the focus stack, two multifield wildcards in one slot, `or` nested inside `not` or
-`exists`, fact addresses used as values, deffunction calls inside patterns. Rather than run the
-program differently from CLIPS, prodc refuses it and says where.
+The program uses a part of CLIPS that prodc's front end does not lower yet: deffunction calls
+inside patterns that cannot be inlined, `set-current-module` inside a rule, the value of an
+`assert` of several facts, the `random` strategy. Rather than run the program differently from
+CLIPS, prodc refuses it and says where.
 
-    (defrule r (items $? ?x $?) => (printout t ?x crlf))    ; two `$?` in one slot
+    (deffunction big (?x) (bind ?y (* ?x 2)) (> ?y 10))
+    (defrule r (n ?x&:(big ?x)) => (printout t ?x crlf))    ; not inlined: two actions
 
-Fix: rewrite that part (for example with `member$` in a test), or run it in CLIPS.",
+Fix: rewrite that part (a `test` CE, or a one-expression deffunction), or run it in CLIPS.",
     },
     CodeInfo {
         code: "P0706",

@@ -18,8 +18,8 @@ use std::sync::Arc;
 use prodc_ir::eval::{self, Env, EvalError};
 use prodc_ir::{
     Action, CmpOp, Condition, Constraint as IrConstraint, Expr, Fact, Func, Global, GlobalId, Module,
-    ModuleId, Part, Pattern as IrPattern, ProcId, Procedure, Program, Rule, SlotDef, SlotId, SlotView, Span,
-    Symbols, Template, TemplateId, Type, Value, VarDef, VarId,
+    ModuleId, Part, Pattern as IrPattern, ProcId, Procedure, Program, Rule, Segments, SlotDef, SlotId,
+    SlotView, Span, Symbols, Template, TemplateId, Type, Value, VarDef, VarId,
 };
 
 use super::ast::*;
@@ -645,18 +645,7 @@ impl Lowerer {
                 None => 0,
             },
         };
-        let alternatives = match expand_or(&r.lhs) {
-            Ok(a) => a,
-            Err(span) => {
-                self.error(
-                    "P0705",
-                    span,
-                    "`or` inside this conditional element is not supported yet",
-                    "here",
-                );
-                return String::new();
-            }
-        };
+        let alternatives = expand_or(&r.lhs);
         let logical = r.lhs.iter().any(|c| matches!(c, Ce::Logical(..)));
         let auto_focus = match &r.auto_focus {
             None => false,
@@ -676,24 +665,19 @@ impl Lowerer {
             let mut conditions = Vec::new();
             let mut shape = Vec::new();
             let specificity = super::specificity::specificity(lhs);
-            let mut lhs: Vec<Ce> = lhs.clone();
-            if lhs.iter().all(|c| matches!(c, Ce::Test(..))) {
-                let initial = Name { text: INITIAL_FACT.into(), span: r.name.span };
-                let pattern = Pattern::Ordered { relation: initial, fields: Vec::new() };
-                lhs.insert(0, Ce::Pattern { binding: None, pattern, span: r.name.span });
-            }
             let mut ok = true;
             let mut logical_conditions = 0;
-            for ce in &lhs {
-                match ce {
-                    Ce::Pattern { .. } => shape.push(true),
-                    Ce::Not(..) | Ce::Exists(..) | Ce::Forall(..) => shape.push(false),
-                    _ => {}
-                }
+            for ce in lhs {
+                shape_of(ce, &mut shape);
                 ok &= self.ce(ce, &mut vars, &mut conditions);
                 if matches!(ce, Ce::Logical(..)) {
                     logical_conditions = conditions.len() as u32;
                 }
+            }
+            // A rule without patterns matches once, from the root (CLIPS 6.30 has no
+            // `initial-fact` pattern for it): its activation shows `*`.
+            if shape.is_empty() {
+                shape.push(false);
             }
             notation.push_str(&self.join_notation(&conditions));
             let mut actions = Vec::new();
@@ -894,10 +878,14 @@ impl Lowerer {
             vars.fact_templates.insert(v, template);
             v
         });
+        // A slot with two multifield elements or more matches a fact in several ways: the
+        // pattern is on the splits of the template's facts, which have the same slots.
+        let parent = template;
+        let template = self.split_template(parent, pattern);
         let mut p = PatternOut { constraints: Vec::new(), tests: Vec::new() };
         let mut ok = true;
         match pattern {
-            Pattern::Template { slots, .. } if !self.info.ordered[template.index()] => {
+            Pattern::Template { slots, .. } if !self.info.ordered[parent.index()] => {
                 for (name, constraints) in slots {
                     let t = self.program.template(template);
                     let Some(slot) = t.slot_by_name(&name.text) else {
@@ -939,7 +927,7 @@ impl Lowerer {
                 }
             }
             Pattern::Ordered { fields, .. } => {
-                if self.info.ordered[template.index()] {
+                if self.info.ordered[parent.index()] {
                     ok &= self.sequence(template, SlotId(0), fields, vars, &mut p);
                 } else if !fields.is_empty() {
                     let message = format!(
@@ -956,6 +944,48 @@ impl Lowerer {
         ok
     }
 
+    /// The template a pattern on `template` matches: `template` itself, or the split template
+    /// (`Template::segments`) of the slots where the pattern has two multifield elements or
+    /// more, made once per set of cuts.
+    fn split_template(&mut self, template: TemplateId, pattern: &Pattern) -> TemplateId {
+        let t = self.program.template(template);
+        let cut = |fields: &[Constraint]| {
+            let multi: Vec<bool> = fields.iter().map(is_multi).collect();
+            (multi.iter().filter(|m| **m).count() > 1).then_some(multi)
+        };
+        let slots: Vec<(SlotId, Vec<bool>)> = match pattern {
+            Pattern::Ordered { fields, .. } if self.info.ordered[template.index()] => {
+                cut(fields).map(|c| (SlotId(0), c)).into_iter().collect()
+            }
+            Pattern::Ordered { .. } => Vec::new(),
+            Pattern::Template { slots, .. } => slots
+                .iter()
+                .filter_map(|(name, fields)| {
+                    let slot = t.slot_by_name(&name.text)?;
+                    (t.slots[slot.index()].ty == Type::Multi).then_some(())?;
+                    cut(fields).map(|c| (slot, c))
+                })
+                .collect(),
+        };
+        if slots.is_empty() {
+            return template;
+        }
+        let segments = Segments { of: template, slots };
+        if let Some(i) = self.program.templates.iter().position(|t| t.segments.as_ref() == Some(&segments)) {
+            return TemplateId(i as u32);
+        }
+        let id = TemplateId(self.program.templates.len() as u32);
+        let t = self.program.template(template);
+        // Not a name any construct can use: a split template is not found by name.
+        let name = format!("{} (split {})", t.name, id.0);
+        let split = Template { segments: Some(segments), ..Template::new(name, t.slots.clone(), t.span) };
+        self.program.templates.push(split);
+        self.info.ordered.push(self.info.ordered[template.index()]);
+        self.info.template_modules.resize(id.index(), None);
+        self.info.template_modules.push(self.info.template_modules.get(template.index()).copied().flatten());
+        id
+    }
+
     /// Constraints on the fields of a multifield slot.
     fn sequence(
         &mut self,
@@ -965,6 +995,24 @@ impl Lowerer {
         vars: &mut Vars,
         p: &mut PatternOut,
     ) -> bool {
+        let cut = self
+            .program
+            .template(template)
+            .segments
+            .as_ref()
+            .is_some_and(|s| s.slots.iter().any(|c| c.0 == slot));
+        if cut {
+            // The splits bind each element: no length to check.
+            let mut ok = true;
+            for (i, c) in fields.iter().enumerate() {
+                if is_multi(c) && only_wildcard(c) {
+                    continue;
+                }
+                let addr = self.view(template, slot, Part::Element { index: i as u32, multi: is_multi(c) });
+                ok &= self.field(template, addr, c, vars, p);
+            }
+            return ok;
+        }
         let multi: Vec<usize> =
             fields.iter().enumerate().filter(|(_, c)| is_multi(c)).map(|(i, _)| i).collect();
         let n = fields.len() as u32;
@@ -987,15 +1035,8 @@ impl Lowerer {
                     });
                 }
             }
-            _ => {
-                self.error(
-                    "P0705",
-                    fields[multi[1]].span,
-                    "two multifield variables or wildcards in one slot are not supported yet",
-                    "the second one",
-                );
-                return false;
-            }
+            // Cut by `split_template`, above.
+            _ => return false,
         }
         let mut ok = true;
         let k = multi.first().copied();
@@ -2234,26 +2275,53 @@ fn make_logical(actions: &mut [Action]) {
     }
 }
 
+/// What a top-level conditional element shows in an activation (`ClipsInfo::shapes`): a fact
+/// for a pattern, `*` for a `not` / `exists` / `forall`, and one `*` for the tests a rule
+/// starts with (CLIPS 6.30 joins them from the root); other tests show nothing.
+fn shape_of(ce: &Ce, shape: &mut Vec<bool>) {
+    match ce {
+        Ce::Pattern { .. } => shape.push(true),
+        Ce::Not(..) | Ce::Exists(..) | Ce::Forall(..) => shape.push(false),
+        Ce::And(items, _) | Ce::Logical(items, _) => items.iter().for_each(|c| shape_of(c, shape)),
+        Ce::Test(..) if shape.is_empty() => shape.push(false),
+        Ce::Test(..) | Ce::Or(..) => {}
+    }
+}
+
 /// The alternatives of a left-hand side with `or`s: CLIPS makes one rule of each.
-fn expand_or(ces: &[Ce]) -> Result<Vec<Vec<Ce>>, Span> {
+fn expand_or(ces: &[Ce]) -> Vec<Vec<Ce>> {
     let mut alts: Vec<Vec<Ce>> = vec![Vec::new()];
     for ce in ces {
         let options: Vec<Vec<Ce>> = match ce {
             Ce::Or(items, _) => {
                 let mut all = Vec::new();
                 for item in items {
-                    all.extend(expand_or(std::slice::from_ref(item))?);
+                    all.extend(expand_or(std::slice::from_ref(item)));
                 }
                 all
             }
-            Ce::And(items, _) => expand_or(items)?,
+            Ce::And(items, _) => expand_or(items),
+            // (not (or A B)) is (not A) (not B): one alternative.
             Ce::Not(inner, span) if contains_or(inner) => {
-                return Err(*span);
+                let each = expand_or(std::slice::from_ref(&**inner));
+                vec![each.into_iter().map(|alt| Ce::Not(Box::new(Ce::And(alt, *span)), *span)).collect()]
             }
-            Ce::Exists(items, span) | Ce::Forall(items, span) | Ce::Logical(items, span)
-                if items.iter().any(contains_or) =>
-            {
-                return Err(*span);
+            // (exists (or A B)) is (not (and (not A) (not B))).
+            Ce::Exists(items, span) if items.iter().any(contains_or) => {
+                let each = expand_or(items);
+                let none =
+                    each.into_iter().map(|alt| Ce::Not(Box::new(Ce::And(alt, *span)), *span)).collect();
+                vec![vec![Ce::Not(Box::new(Ce::And(none, *span)), *span)]]
+            }
+            // (forall A B...) is (not (and A (not (and B...)))).
+            Ce::Forall(items, span) if items.iter().any(contains_or) => {
+                let rest = Ce::Not(Box::new(Ce::And(items[1..].to_vec(), *span)), *span);
+                let not = Ce::Not(Box::new(Ce::And(vec![items[0].clone(), rest], *span)), *span);
+                expand_or(std::slice::from_ref(&not))
+            }
+            // A rule per alternative, each with its part logical.
+            Ce::Logical(items, span) if items.iter().any(contains_or) => {
+                expand_or(items).into_iter().map(|alt| vec![Ce::Logical(alt, *span)]).collect()
             }
             other => vec![vec![other.clone()]],
         };
@@ -2267,7 +2335,7 @@ fn expand_or(ces: &[Ce]) -> Result<Vec<Vec<Ce>>, Span> {
         }
         alts = next;
     }
-    Ok(alts)
+    alts
 }
 
 fn contains_or(ce: &Ce) -> bool {

@@ -83,6 +83,7 @@ fn program(g: &mut Gen) -> Program {
             SlotDef { name: format!("s{}", g.span), ty, default: Value::Int(0), span: g.span() }
         }),
         views: Vec::new(),
+        segments: None,
         span: g.span(),
     });
     let n_signals = 1 + g.rng.below(5);
