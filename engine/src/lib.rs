@@ -800,17 +800,25 @@ impl Session {
 
     /// Truth maintenance, then the errors matching met: after every top-level change.
     fn after_change(&mut self) -> Result<(), EngineError> {
+        // Depth first, as CLIPS: what a fact's retraction takes the support of goes before the
+        // next fact of the same loss. Each loss in the order the supports were made (stable:
+        // the facts of one support in the order it gave them).
+        let mut pending: Vec<std::vec::IntoIter<(u64, FactId)>> = Vec::new();
         loop {
-            let lost = std::mem::take(&mut self.net.lost_support);
-            if lost.is_empty() {
-                break;
+            let mut lost = std::mem::take(&mut self.net.lost_support);
+            if !lost.is_empty() {
+                lost.sort_by_key(|&(made, _)| made);
+                pending.push(lost.into_iter());
             }
-            for f in lost {
-                let Some(e) = self.facts.get_mut(f) else { continue };
-                e.support = e.support.saturating_sub(1);
-                if e.support == 0 && !e.unconditional {
-                    self.retract_fact(f);
-                }
+            let Some(next) = pending.last_mut() else { break };
+            let Some((_, f)) = next.next() else {
+                pending.pop();
+                continue;
+            };
+            let Some(e) = self.facts.get_mut(f) else { continue };
+            e.support = e.support.saturating_sub(1);
+            if e.support == 0 && !e.unconditional {
+                self.retract_fact(f);
             }
         }
         if self.net.errors.is_empty() {

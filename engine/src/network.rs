@@ -906,7 +906,9 @@ pub(crate) struct Network {
     /// Truth maintenance: activation serial -> facts it logically supports.
     pub supports: FxMap<u64, Vec<FactId>>,
     /// Facts that lost one support during the last propagation.
-    pub lost_support: Vec<FactId>,
+    /// Facts that lost a support in this change, with when the support was made
+    /// (`drop_support`).
+    pub lost_support: Vec<(u64, FactId)>,
     pub watch_activations: bool,
     pub activation_log: Vec<ActivationChange>,
     /// The part of a change under way (`begin_log_phase`), for the activation log's order.
@@ -1769,7 +1771,7 @@ impl Network {
             let is_join = matches!(node.kind, Kind::Join(_));
             if !matches!(node.kind, Kind::Terminal { .. }) {
                 for &t in &toks {
-                    self.drop_support(self.toks.get(t).serial);
+                    self.drop_support(t, self.toks.get(t).serial, facts);
                 }
             }
             for t in toks {
@@ -2184,7 +2186,7 @@ impl Network {
             } else if self.toks.get(t).serial != 0 {
                 // A supporting partial match whose fact changed: CLIPS's modify retracts it.
                 let serial = std::mem::take(&mut self.toks.get_mut(t).serial);
-                self.drop_support(serial);
+                self.drop_support(t, serial, ctx.facts);
             }
             let tok = self.toks.get(t);
             if tok.first_child != NIL {
@@ -2844,7 +2846,7 @@ impl Network {
         }
         // A partial match of `logical` CEs that supports facts.
         if !is_terminal && self.toks.get(t).serial != 0 {
-            self.drop_support(self.toks.get(t).serial);
+            self.drop_support(t, self.toks.get(t).serial, ctx.facts);
         }
         if self.toks.get(t).mem_pos != NIL {
             self.remove_mem(n, t, ctx);
@@ -3034,11 +3036,15 @@ impl Network {
     }
 
     /// The facts the support `serial` held lose it.
-    fn drop_support(&mut self, serial: u64) {
+    /// Partial match `t`'s support `serial` goes: its facts lose it, after the change, in the
+    /// order CLIPS takes supports away: of the partial match made first (its newest fact the
+    /// oldest) first.
+    fn drop_support(&mut self, t: TokenId, serial: u64, facts: &FactStore) {
         if !self.supports.is_empty()
-            && let Some(facts) = self.supports.remove(&serial)
+            && let Some(supported) = self.supports.remove(&serial)
         {
-            self.lost_support.extend(facts);
+            let made = self.toks.get(t).facts.iter().map(|&f| facts.tag(f)).max().unwrap_or(0);
+            self.lost_support.extend(supported.into_iter().map(|f| (made, f)));
         }
     }
 
@@ -3056,7 +3062,7 @@ impl Network {
                 self.log_activation(false, rule, t, tags);
             }
         }
-        self.drop_support(serial);
+        self.drop_support(t, serial, facts);
     }
 
     /// Takes the next activation off `module`'s agenda, leaving it in its terminal
