@@ -172,6 +172,9 @@ impl Env for Frame {
             None => Err(EvalError::Unavailable("unbound variables")),
         }
     }
+    fn var_ref(&self, var: VarId) -> Option<&Value> {
+        self.values.get(var.index())?.as_ref()
+    }
     fn outer(&self) -> Option<&dyn Env> {
         Some(&*self.fns)
     }

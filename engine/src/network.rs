@@ -928,7 +928,7 @@ struct MatchEnv<'a> {
 
 impl<'a> MatchEnv<'a> {
     /// A variable's value, borrowed from its fact's slot.
-    fn var_ref(&self, var: VarId) -> Result<&'a Value, EvalError> {
+    fn slot_of(&self, var: VarId) -> Result<&'a Value, EvalError> {
         let loc = self.locs.get(var.index()).ok_or(EvalError::Unavailable("unlocated variables"))?;
         let fact = match self.tok.get(loc.pos as usize) {
             Some(&f) => f,
@@ -942,7 +942,10 @@ impl<'a> MatchEnv<'a> {
 
 impl Env for MatchEnv<'_> {
     fn var(&self, var: VarId) -> Result<Value, EvalError> {
-        self.var_ref(var).cloned()
+        self.slot_of(var).cloned()
+    }
+    fn var_ref(&self, var: VarId) -> Option<&Value> {
+        self.slot_of(var).ok()
     }
     fn outer(&self) -> Option<&dyn Env> {
         Some(self.ctx.fns)
@@ -957,6 +960,9 @@ struct FactEnv<'a> {
 impl Env for FactEnv<'_> {
     fn var(&self, var: VarId) -> Result<Value, EvalError> {
         self.slots.get(SlotId(var.0)).cloned().ok_or(EvalError::Type("slot out of range"))
+    }
+    fn var_ref(&self, var: VarId) -> Option<&Value> {
+        self.slots.get(SlotId(var.0))
     }
     fn outer(&self) -> Option<&dyn Env> {
         Some(self.ctx.fns)
@@ -973,7 +979,7 @@ fn run_beta_tests(j: &JoinData, tok: &[FactId], fact: FactId, ctx: &Ctx) -> Resu
         let Some(lhs) = f.slot(t.slot) else { return Ok(false) };
         // A variable (`sex != ?s1`) is compared in place: no evaluation, no clone.
         let pass = match &t.rhs {
-            Expr::Var(v) => compare_slot(t.op, lhs, env.var_ref(*v)?, t.exact)?,
+            Expr::Var(v) => compare_slot(t.op, lhs, env.slot_of(*v)?, t.exact)?,
             rhs => compare_slot(t.op, lhs, &eval::eval(rhs, &env)?, t.exact)?,
         };
         if !pass {

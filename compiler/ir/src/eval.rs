@@ -5,6 +5,7 @@
 //! the ones that can are arithmetic (division by zero, overflow) and host-function failures.
 //! They are returned, never panicked on.
 
+use std::borrow::Cow;
 use std::fmt;
 
 use crate::{
@@ -18,6 +19,12 @@ use crate::{
 pub trait Env {
     /// The value of a rule variable. Fact variables have no value: the engine never asks.
     fn var(&self, var: VarId) -> Result<Value, EvalError>;
+    /// The value of a rule variable, borrowed, when the environment holds it (a fact's slot, a
+    /// bound variable): the interpreter then reads a function's arguments in place instead of
+    /// cloning them (and dropping the clones). `None` sends it to [`var`](Env::var).
+    fn var_ref(&self, _var: VarId) -> Option<&Value> {
+        None
+    }
     /// Where the other leaves are looked up when this environment has none of its own.
     fn outer(&self) -> Option<&dyn Env> {
         None
@@ -148,10 +155,93 @@ pub fn eval(expr: &Expr, env: &dyn Env) -> Result<Value, EvalError> {
         Expr::Builtin(f, args) => builtin(*f, &eval_args(args, env)?),
         Expr::Call(f, args) => env.call(*f, &eval_args(args, env)?),
         Expr::Global(g) => env.global(*g),
-        // CLIPS's `and` and `or` stop at the first argument that decides.
-        Expr::Fn(f @ (Func::And | Func::Or), args) => {
+        Expr::Fn(f, args) => match (f, args.as_slice()) {
+            // Every CLIPS test is wrapped in `Truth`: its argument's truth is worked out as a
+            // `bool` (see `test`), not as the symbol `TRUE` or `FALSE` read back.
+            (Func::Truth, [a]) => test(a, env).map(Value::Bool),
+            (Func::And | Func::Or | Func::If, _) => control(*f, args, env),
+            // One and two arguments (most calls, and a rule's tests make many) read in place
+            // (`operand`) or kept on the stack: no vector to set up, grow or move.
+            (_, [a]) => {
+                let a = operand(a, env)?;
+                // A `match`, not `unwrap_or_else`: a closure holding the value costs a drop of its own.
+                match funcs::call1(*f, &a, env) {
+                    Some(result) => result,
+                    None => funcs::call(*f, std::slice::from_ref(&*a), env),
+                }
+            }
+            (_, [a, b]) => call_two(*f, operand(a, env)?, operand(b, env)?, env),
+            _ => funcs::call(*f, &eval_args(args, env)?, env),
+        },
+    }
+}
+
+/// An argument's value: a constant or a variable the environment holds is borrowed, anything
+/// else evaluated. Most arguments of CLIPS functions are such leaves, so most calls clone and
+/// drop no argument.
+#[inline]
+fn operand<'e>(expr: &'e Expr, env: &'e dyn Env) -> Result<Cow<'e, Value>, EvalError> {
+    match expr {
+        Expr::Const(v) => Ok(Cow::Borrowed(v)),
+        Expr::Var(v) => match env.var_ref(*v) {
+            Some(value) => Ok(Cow::Borrowed(value)),
+            None => env.var(*v).map(Cow::Owned),
+        },
+        _ => eval(expr, env).map(Cow::Owned),
+    }
+}
+
+/// `f` on two evaluated arguments: the fast path (`funcs::call2`) or the general call.
+#[inline]
+fn call_two(f: Func, a: Cow<'_, Value>, b: Cow<'_, Value>, env: &dyn Env) -> Result<Value, EvalError> {
+    match funcs::call2(f, &a, &b, env) {
+        Some(result) => result,
+        None => funcs::call(f, &[a.into_owned(), b.into_owned()], env),
+    }
+}
+
+/// CLIPS's truth of `expr`'s value (every value but the symbol `FALSE`; see
+/// [`Symbols::truthy`]). For the predicates `funcs::test2` knows, and for `and`, `or` and `not`
+/// over them, the `bool` is had directly: a test's comparison makes no symbol, and needs no
+/// symbol table, to be read back.
+fn test(expr: &Expr, env: &dyn Env) -> Result<bool, EvalError> {
+    if let Expr::Fn(f, args) = expr {
+        match (f, args.as_slice()) {
+            // Stops at the first argument that decides, as `control` does.
+            (Func::And | Func::Or, _) => {
+                let want = *f == Func::Or;
+                for a in args {
+                    if test(a, env)? == want {
+                        return Ok(want);
+                    }
+                }
+                return Ok(!want);
+            }
+            (Func::Not, [a]) => return test(a, env).map(|t| !t),
+            (_, [a, b]) => {
+                let (a, b) = (operand(a, env)?, operand(b, env)?);
+                if let Some(t) = funcs::test2(*f, &a, &b) {
+                    return Ok(t);
+                }
+                let value = call_two(*f, a, b, env)?;
+                return Ok(env.symbols()?.truthy(&value));
+            }
+            _ => {}
+        }
+    }
+    let value = eval(expr, env)?;
+    Ok(env.symbols()?.truthy(&value))
+}
+
+/// CLIPS's `and`, `or` (which stop at the first argument that decides) and `if` (which
+/// evaluates only the branch taken). Out of line: they are rarer than plain calls, and their
+/// locals would enlarge every (recursive) `eval`'s frame.
+#[inline(never)]
+fn control(f: Func, args: &[Expr], env: &dyn Env) -> Result<Value, EvalError> {
+    match (f, args) {
+        (Func::And | Func::Or, _) => {
             let symbols = env.symbols()?;
-            let want = *f == Func::Or;
+            let want = f == Func::Or;
             for a in args {
                 if symbols.truthy(&eval(a, env)?) == want {
                     return Ok(Value::Symbol(symbols.truth(want)));
@@ -159,30 +249,8 @@ pub fn eval(expr: &Expr, env: &dyn Env) -> Result<Value, EvalError> {
             }
             Ok(Value::Symbol(symbols.truth(!want)))
         }
-        Expr::Fn(Func::If, args) if args.len() == 3 => {
-            let branch = if env.symbols()?.truthy(&eval(&args[0], env)?) { &args[1] } else { &args[2] };
-            eval(branch, env)
-        }
-        // One and two arguments (most calls, and a rule's tests make many) in an array on the
-        // stack: no vector to set up, grow or move.
-        Expr::Fn(f, args) => match args.as_slice() {
-            // A `match`, not `unwrap_or_else`: a closure holding the values costs a drop of its own.
-            [a] => {
-                let a = eval(a, env)?;
-                match funcs::call1(*f, &a, env) {
-                    Some(result) => result,
-                    None => funcs::call(*f, &[a], env),
-                }
-            }
-            [a, b] => {
-                let (a, b) = (eval(a, env)?, eval(b, env)?);
-                match funcs::call2(*f, &a, &b, env) {
-                    Some(result) => result,
-                    None => funcs::call(*f, &[a, b], env),
-                }
-            }
-            _ => funcs::call(*f, &eval_args(args, env)?, env),
-        },
+        (Func::If, [c, then, otherwise]) => eval(if test(c, env)? { then } else { otherwise }, env),
+        _ => funcs::call(f, &eval_args(args, env)?, env),
     }
 }
 
@@ -201,7 +269,11 @@ fn eval_args(args: &[Expr], env: &dyn Env) -> Result<smallvec::SmallVec<[Value; 
 
 /// Evaluates a condition: `Ok(true)` only for `Value::Bool(true)`.
 pub fn eval_bool(expr: &Expr, env: &dyn Env) -> Result<bool, EvalError> {
-    truth(&eval(expr, env)?)
+    match expr {
+        // A CLIPS test: its truth without the `Value::Bool` in between.
+        Expr::Fn(Func::Truth, args) if args.len() == 1 => test(&args[0], env),
+        _ => truth(&eval(expr, env)?),
+    }
 }
 
 fn truth(v: &Value) -> Result<bool, EvalError> {

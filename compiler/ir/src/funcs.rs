@@ -341,36 +341,53 @@ pub fn call1(f: Func, a: &Value, env: &dyn Env) -> Option<Res> {
 /// folds over a slice). `None` for the other functions and arguments.
 #[inline]
 pub fn call2(f: Func, a: &Value, b: &Value, env: &dyn Env) -> Option<Res> {
+    if let Some(t) = test2(f, a, b) {
+        return Some(truth(t, env));
+    }
     match (a, b) {
-        (Value::Int(x), Value::Int(y)) => call_ints(f, *x, *y, env),
+        (Value::Int(x), Value::Int(y)) => arith_ints(f, *x, *y),
+        _ => None,
+    }
+}
+
+/// The truth of a two-argument predicate that [`call2`] takes a fast path for (`eq`, `neq`, and
+/// on two ints `= <> < <= > >=`), as a `bool`: what a test wants, without making the symbol
+/// `TRUE` or `FALSE` and reading it back. `None` for the other functions and arguments.
+#[inline]
+pub fn test2(f: Func, a: &Value, b: &Value) -> Option<bool> {
+    use Func::*;
+    match (a, b) {
+        (Value::Int(x), Value::Int(y)) => Some(match f {
+            Lt => x < y,
+            Le => x <= y,
+            Gt => x > y,
+            Ge => x >= y,
+            NumEq | Eq => x == y,
+            NumNe | Neq => x != y,
+            _ => return None,
+        }),
         _ => match f {
-            Func::Eq => Some(truth(a == b, env)),
-            Func::Neq => Some(truth(a != b, env)),
+            Eq => Some(a == b),
+            Neq => Some(a != b),
             _ => None,
         },
     }
 }
 
-/// [`call2`] on two ints.
+/// [`call2`]'s arithmetic on two ints.
 #[inline]
-fn call_ints(f: Func, a: i64, b: i64, env: &dyn Env) -> Option<Res> {
+fn arith_ints(f: Func, a: i64, b: i64) -> Option<Res> {
     use Func::*;
     let int = |r: Option<i64>| Some(r.map(Value::Int).ok_or(EvalError::Overflow));
-    Some(match f {
-        Add => return int(a.checked_add(b)),
-        Sub => return int(a.checked_sub(b)),
-        Mul => return int(a.checked_mul(b)),
-        IntDiv | Mod if b == 0 => Err(EvalError::DivisionByZero),
-        IntDiv => return int(a.checked_div(b)),
-        Mod => return int(a.checked_rem(b)),
-        Lt => truth(a < b, env),
-        Le => truth(a <= b, env),
-        Gt => truth(a > b, env),
-        Ge => truth(a >= b, env),
-        NumEq | Eq => truth(a == b, env),
-        NumNe | Neq => truth(a != b, env),
-        _ => return None,
-    })
+    match f {
+        Add => int(a.checked_add(b)),
+        Sub => int(a.checked_sub(b)),
+        Mul => int(a.checked_mul(b)),
+        IntDiv | Mod if b == 0 => Some(Err(EvalError::DivisionByZero)),
+        IntDiv => int(a.checked_div(b)),
+        Mod => int(a.checked_rem(b)),
+        _ => None,
+    }
 }
 
 /// Calls a function on evaluated arguments. `and` and `or` reach here only with every
@@ -1113,6 +1130,10 @@ mod tests {
                 for b in &values {
                     if let Some(fast) = call2(f, a, b, &env) {
                         assert_eq!(fast, call(f, &[a.clone(), b.clone()], &env), "{f:?} {a:?} {b:?}");
+                    }
+                    if let Some(t) = test2(f, a, b) {
+                        let slow = call(f, &[a.clone(), b.clone()], &env).map(|v| env.0.truthy(&v));
+                        assert_eq!(Ok(t), slow, "{f:?} {a:?} {b:?}");
                     }
                 }
             }
