@@ -178,6 +178,14 @@ impl Env for Frame {
     fn outer(&self) -> Option<&dyn Env> {
         Some(&*self.fns)
     }
+    // The leaves actions read most, straight from the session's functions: one call, not a
+    // dynamic one through `outer`.
+    fn symbols(&self) -> Result<&prodc_ir::Symbols, EvalError> {
+        self.fns.symbols()
+    }
+    fn global(&self, global: prodc_ir::GlobalId) -> Result<Value, EvalError> {
+        self.fns.global(global)
+    }
 }
 
 /// Gives a rule's or procedure's variable a value (an action's result).

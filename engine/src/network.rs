@@ -950,6 +950,14 @@ impl Env for MatchEnv<'_> {
     fn outer(&self) -> Option<&dyn Env> {
         Some(self.ctx.fns)
     }
+    // The leaves tests read most, straight from the session's functions: one call, not a
+    // dynamic one through `outer`.
+    fn symbols(&self) -> Result<&prodc_ir::Symbols, EvalError> {
+        self.ctx.fns.symbols()
+    }
+    fn global(&self, global: prodc_ir::GlobalId) -> Result<Value, EvalError> {
+        self.ctx.fns.global(global)
+    }
 }
 
 struct FactEnv<'a> {
@@ -966,6 +974,14 @@ impl Env for FactEnv<'_> {
     }
     fn outer(&self) -> Option<&dyn Env> {
         Some(self.ctx.fns)
+    }
+    // The leaves tests read most, straight from the session's functions: one call, not a
+    // dynamic one through `outer`.
+    fn symbols(&self) -> Result<&prodc_ir::Symbols, EvalError> {
+        self.ctx.fns.symbols()
+    }
+    fn global(&self, global: prodc_ir::GlobalId) -> Result<Value, EvalError> {
+        self.ctx.fns.global(global)
     }
 }
 

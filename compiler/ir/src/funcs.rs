@@ -336,18 +336,21 @@ pub fn call1(f: Func, a: &Value, env: &dyn Env) -> Option<Res> {
     }
 }
 
-/// [`call`] of `f` on two arguments, for `eq`, `neq` and (on ints) the arithmetic and
+/// [`call`] of `f` on two arguments, for `eq`, `neq`, `nth$` and (on ints) the arithmetic and
 /// comparisons rules use most: the same result without the general dispatch (arity check,
 /// folds over a slice). `None` for the other functions and arguments.
 #[inline]
 pub fn call2(f: Func, a: &Value, b: &Value, env: &dyn Env) -> Option<Res> {
+    if let (Value::Int(x), Value::Int(y)) = (a, b)
+        && let Some(result) = arith_ints(f, *x, *y)
+    {
+        return Some(result);
+    }
     if let Some(t) = test2(f, a, b) {
         return Some(truth(t, env));
     }
-    match (a, b) {
-        (Value::Int(x), Value::Int(y)) => arith_ints(f, *x, *y),
-        _ => None,
-    }
+    // Read in place: the general call would need the list in an argument array (a clone).
+    (f == Func::Nth).then(|| nth(a, b, env))
 }
 
 /// The truth of a two-argument predicate that [`call2`] takes a fast path for (`eq`, `neq`, and
@@ -371,6 +374,17 @@ pub fn test2(f: Func, a: &Value, b: &Value) -> Option<bool> {
             Neq => Some(a != b),
             _ => None,
         },
+    }
+}
+
+/// `(nth$ index list)`.
+fn nth(index: &Value, list: &Value, env: &dyn Env) -> Res {
+    let i = int(index)?;
+    let items = multi(list)?;
+    // CLIPS answers an index past either end with `nil`, not an error.
+    match usize::try_from(i).ok().and_then(|i| i.checked_sub(1)).and_then(|i| items.get(i)) {
+        Some(v) => Ok(v.clone()),
+        None => Ok(Value::Symbol(env.symbols()?.intern("nil"))),
     }
 }
 
@@ -590,15 +604,7 @@ pub fn call(f: Func, args: &[Value], env: &dyn Env) -> Res {
                 _ => Ok(Value::Str(Arc::from(out))),
             }
         }
-        Nth => {
-            let i = int(arg(0))?;
-            let items = multi(arg(1))?;
-            // CLIPS answers an index past either end with `nil`, not an error.
-            match usize::try_from(i).ok().and_then(|i| i.checked_sub(1)).and_then(|i| items.get(i)) {
-                Some(v) => Ok(v.clone()),
-                None => Ok(Value::Symbol(env.symbols()?.intern("nil"))),
-            }
-        }
+        Nth => nth(arg(0), arg(1), env),
         Length => match arg(0) {
             Value::Multi(items) => Ok(Value::Int(items.len() as i64)),
             v => Ok(Value::Int(lexeme(v, env)?.chars().count() as i64)),
@@ -1121,6 +1127,7 @@ mod tests {
             Value::Symbol(env.0.truth(false)),
             Value::Symbol(env.0.truth(true)),
             Value::Bool(false),
+            Value::Multi(Arc::from([Value::Int(3), Value::Symbol(env.0.intern("y"))])),
         ]);
         for &(_, f) in Func::ALL {
             for a in &values {
