@@ -174,8 +174,19 @@ impl Env for Frame {
             None => Err(EvalError::Unavailable("unbound variables")),
         }
     }
+    fn var_ref(&self, var: VarId) -> Option<&Value> {
+        self.values.get(var.index())?.as_ref()
+    }
     fn outer(&self) -> Option<&dyn Env> {
         Some(&*self.fns)
+    }
+    // The leaves actions read most, straight from the session's functions: one call, not a
+    // dynamic one through `outer`.
+    fn symbols(&self) -> Result<&prodc_ir::Symbols, EvalError> {
+        self.fns.symbols()
+    }
+    fn global(&self, global: prodc_ir::GlobalId) -> Result<Value, EvalError> {
+        self.fns.global(global)
     }
 }
 

@@ -336,41 +336,72 @@ pub fn call1(f: Func, a: &Value, env: &dyn Env) -> Option<Res> {
     }
 }
 
-/// [`call`] of `f` on two arguments, for `eq`, `neq` and (on ints) the arithmetic and
+/// [`call`] of `f` on two arguments, for `eq`, `neq`, `nth$` and (on ints) the arithmetic and
 /// comparisons rules use most: the same result without the general dispatch (arity check,
 /// folds over a slice). `None` for the other functions and arguments.
 #[inline]
 pub fn call2(f: Func, a: &Value, b: &Value, env: &dyn Env) -> Option<Res> {
+    if let (Value::Int(x), Value::Int(y)) = (a, b)
+        && let Some(result) = arith_ints(f, *x, *y)
+    {
+        return Some(result);
+    }
+    if let Some(t) = test2(f, a, b) {
+        return Some(truth(t, env));
+    }
+    // Read in place: the general call would need the list in an argument array (a clone).
+    (f == Func::Nth).then(|| nth(a, b, env))
+}
+
+/// The truth of a two-argument predicate that [`call2`] takes a fast path for (`eq`, `neq`, and
+/// on two ints `= <> < <= > >=`), as a `bool`: what a test wants, without making the symbol
+/// `TRUE` or `FALSE` and reading it back. `None` for the other functions and arguments.
+#[inline]
+pub fn test2(f: Func, a: &Value, b: &Value) -> Option<bool> {
+    use Func::*;
     match (a, b) {
-        (Value::Int(x), Value::Int(y)) => call_ints(f, *x, *y, env),
+        (Value::Int(x), Value::Int(y)) => Some(match f {
+            Lt => x < y,
+            Le => x <= y,
+            Gt => x > y,
+            Ge => x >= y,
+            NumEq | Eq => x == y,
+            NumNe | Neq => x != y,
+            _ => return None,
+        }),
         _ => match f {
-            Func::Eq => Some(truth(a == b, env)),
-            Func::Neq => Some(truth(a != b, env)),
+            Eq => Some(a == b),
+            Neq => Some(a != b),
             _ => None,
         },
     }
 }
 
-/// [`call2`] on two ints.
+/// `(nth$ index list)`.
+fn nth(index: &Value, list: &Value, env: &dyn Env) -> Res {
+    let i = int(index)?;
+    let items = multi(list)?;
+    // CLIPS answers an index past either end with `nil`, not an error.
+    match usize::try_from(i).ok().and_then(|i| i.checked_sub(1)).and_then(|i| items.get(i)) {
+        Some(v) => Ok(v.clone()),
+        None => Ok(Value::Symbol(env.symbols()?.intern("nil"))),
+    }
+}
+
+/// [`call2`]'s arithmetic on two ints.
 #[inline]
-fn call_ints(f: Func, a: i64, b: i64, env: &dyn Env) -> Option<Res> {
+fn arith_ints(f: Func, a: i64, b: i64) -> Option<Res> {
     use Func::*;
     let int = |r: Option<i64>| Some(r.map(Value::Int).ok_or(EvalError::Overflow));
-    Some(match f {
-        Add => return int(a.checked_add(b)),
-        Sub => return int(a.checked_sub(b)),
-        Mul => return int(a.checked_mul(b)),
-        IntDiv | Mod if b == 0 => Err(EvalError::DivisionByZero),
-        IntDiv => return int(a.checked_div(b)),
-        Mod => return int(a.checked_rem(b)),
-        Lt => truth(a < b, env),
-        Le => truth(a <= b, env),
-        Gt => truth(a > b, env),
-        Ge => truth(a >= b, env),
-        NumEq | Eq => truth(a == b, env),
-        NumNe | Neq => truth(a != b, env),
-        _ => return None,
-    })
+    match f {
+        Add => int(a.checked_add(b)),
+        Sub => int(a.checked_sub(b)),
+        Mul => int(a.checked_mul(b)),
+        IntDiv | Mod if b == 0 => Some(Err(EvalError::DivisionByZero)),
+        IntDiv => int(a.checked_div(b)),
+        Mod => int(a.checked_rem(b)),
+        _ => None,
+    }
 }
 
 /// Calls a function on evaluated arguments. `and` and `or` reach here only with every
@@ -573,15 +604,7 @@ pub fn call(f: Func, args: &[Value], env: &dyn Env) -> Res {
                 _ => Ok(Value::Str(Arc::from(out))),
             }
         }
-        Nth => {
-            let i = int(arg(0))?;
-            let items = multi(arg(1))?;
-            // CLIPS answers an index past either end with `nil`, not an error.
-            match usize::try_from(i).ok().and_then(|i| i.checked_sub(1)).and_then(|i| items.get(i)) {
-                Some(v) => Ok(v.clone()),
-                None => Ok(Value::Symbol(env.symbols()?.intern("nil"))),
-            }
-        }
+        Nth => nth(arg(0), arg(1), env),
         Length => match arg(0) {
             Value::Multi(items) => Ok(Value::Int(items.len() as i64)),
             v => Ok(Value::Int(lexeme(v, env)?.chars().count() as i64)),
@@ -1104,6 +1127,7 @@ mod tests {
             Value::Symbol(env.0.truth(false)),
             Value::Symbol(env.0.truth(true)),
             Value::Bool(false),
+            Value::Multi(Arc::from([Value::Int(3), Value::Symbol(env.0.intern("y"))])),
         ]);
         for &(_, f) in Func::ALL {
             for a in &values {
@@ -1113,6 +1137,10 @@ mod tests {
                 for b in &values {
                     if let Some(fast) = call2(f, a, b, &env) {
                         assert_eq!(fast, call(f, &[a.clone(), b.clone()], &env), "{f:?} {a:?} {b:?}");
+                    }
+                    if let Some(t) = test2(f, a, b) {
+                        let slow = call(f, &[a.clone(), b.clone()], &env).map(|v| env.0.truthy(&v));
+                        assert_eq!(Ok(t), slow, "{f:?} {a:?} {b:?}");
                     }
                 }
             }
