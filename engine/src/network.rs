@@ -239,7 +239,26 @@ struct AlphaTest {
 
 /// A slot's value against a test's: `exact` equality is by identity, as CLIPS's `eq`; the
 /// typed language's compares numbers across int and float.
+/// Two ints (the common case of join tests: keys, counters, `?k2&:(< ?k2 ?k)`) are compared
+/// inline, before the general comparison (the same result: `eval::compare` orders ints alike and
+/// identity of two ints is equality).
+#[inline(always)]
 fn compare_slot(op: CmpOp, lhs: &Value, rhs: &Value, exact: bool) -> Result<bool, EvalError> {
+    if let (Value::Int(a), Value::Int(b)) = (lhs, rhs) {
+        return Ok(match op {
+            CmpOp::Eq => a == b,
+            CmpOp::Ne => a != b,
+            CmpOp::Lt => a < b,
+            CmpOp::Le => a <= b,
+            CmpOp::Gt => a > b,
+            CmpOp::Ge => a >= b,
+        });
+    }
+    compare_values(op, lhs, rhs, exact)
+}
+
+/// `compare_slot` past its inline case.
+fn compare_values(op: CmpOp, lhs: &Value, rhs: &Value, exact: bool) -> Result<bool, EvalError> {
     match op {
         CmpOp::Eq if exact => Ok(lhs == rhs),
         CmpOp::Ne if exact => Ok(lhs != rhs),
@@ -963,24 +982,72 @@ impl Env for FactEnv<'_> {
     }
 }
 
-fn run_beta_tests(j: &JoinData, tok: &[FactId], fact: FactId, ctx: &Ctx) -> Result<bool, EvalError> {
+/// Per test of a join, the value its variable has in one token, read once (`None`: a test
+/// evaluated each time, a variable of the candidate fact, or a test past the fourth): what a
+/// scan of many candidate facts for one token (a left activation's join, a `not`'s search for
+/// a blocker) compares each fact with, instead of locating the variable again for every fact.
+/// An array, not a vector: it is made once per scan, for one or two tests as a rule.
+type TokenSide<'c> = [Option<&'c Value>; 4];
+
+/// The token's side of `j`'s tests (see [`TokenSide`]).
+fn token_side<'c>(j: &JoinData, tok: &[FactId], ctx: &Ctx<'c>) -> TokenSide<'c> {
+    let facts: &'c FactStore = ctx.facts;
+    let mut side = [None; 4];
+    for (s, t) in side.iter_mut().zip(&j.tests) {
+        if let Expr::Var(v) = t.rhs
+            && let Some(loc) = j.locs.get(v.index())
+            && let (Some(&f), Some(slot)) = (tok.get(loc.pos as usize), loc.slot)
+        {
+            *s = facts.fact(f).and_then(|f| f.slot(slot));
+        }
+    }
+    side
+}
+
+/// Whether fact `fact` passes `j`'s tests against token `tok`; `side`, if given, is the
+/// token's side of them (`token_side`), else every variable is located here. Inline: it runs
+/// once per candidate of every scan.
+#[inline]
+fn run_beta_tests(
+    j: &JoinData,
+    side: Option<&[Option<&Value>]>,
+    tok: &[FactId],
+    fact: FactId,
+    ctx: &Ctx,
+) -> Result<bool, EvalError> {
     if j.tests.is_empty() {
         return Ok(true);
     }
     let Some(f) = ctx.facts.fact(fact) else { return Ok(false) };
-    let env = MatchEnv { ctx, tok, extra: Some(fact), locs: &j.locs };
-    for t in &j.tests {
+    for (i, t) in j.tests.iter().enumerate() {
         let Some(lhs) = f.slot(t.slot) else { return Ok(false) };
-        // A variable (`sex != ?s1`) is compared in place: no evaluation, no clone.
-        let pass = match &t.rhs {
-            Expr::Var(v) => compare_slot(t.op, lhs, env.var_ref(*v)?, t.exact)?,
-            rhs => compare_slot(t.op, lhs, &eval::eval(rhs, &env)?, t.exact)?,
+        let pass = match side.and_then(|s| s.get(i).copied().flatten()) {
+            Some(rhs) => compare_slot(t.op, lhs, rhs, t.exact)?,
+            None => beta_test(j, t, lhs, tok, fact, ctx)?,
         };
         if !pass {
             return Ok(false);
         }
     }
     Ok(true)
+}
+
+/// One test of `j` whose right-hand side is not read beforehand: `lhs` (the candidate fact's
+/// slot) against its variable, located now, or its expression, evaluated.
+fn beta_test(
+    j: &JoinData,
+    t: &BetaTest,
+    lhs: &Value,
+    tok: &[FactId],
+    fact: FactId,
+    ctx: &Ctx,
+) -> Result<bool, EvalError> {
+    let env = MatchEnv { ctx, tok, extra: Some(fact), locs: &j.locs };
+    match &t.rhs {
+        // A variable (`sex != ?s1`) is compared in place: no evaluation, no clone.
+        Expr::Var(v) => compare_slot(t.op, lhs, env.var_ref(*v)?, t.exact),
+        rhs => compare_slot(t.op, lhs, &eval::eval(rhs, &env)?, t.exact),
+    }
 }
 
 fn new_memory() -> Memory {
@@ -2280,9 +2347,29 @@ impl Network {
 
     /// The join tests of `n` between a token and a fact.
     fn beta_tests(&self, n: NodeId, tok: &[FactId], fact: FactId, ctx: &Ctx) -> Result<bool, EvalError> {
+        self.beta_tests_with(n, None, tok, fact, ctx)
+    }
+
+    /// `beta_tests` with the token's side read beforehand (`token_side`).
+    fn beta_tests_with(
+        &self,
+        n: NodeId,
+        side: Option<&[Option<&Value>]>,
+        tok: &[FactId],
+        fact: FactId,
+        ctx: &Ctx,
+    ) -> Result<bool, EvalError> {
         match self.join_data(n) {
-            Some(j) => run_beta_tests(j, tok, fact, ctx),
+            Some(j) => run_beta_tests(j, side, tok, fact, ctx),
             None => Ok(true),
+        }
+    }
+
+    /// The token's side of join `n`'s tests for token `t` (see [`TokenSide`]).
+    fn token_side<'c>(&self, n: NodeId, t: TokenId, ctx: &Ctx<'c>) -> TokenSide<'c> {
+        match self.join_data(n) {
+            Some(j) => token_side(j, &self.toks.get(t).facts, ctx),
+            None => [None; 4],
         }
     }
 
@@ -2461,18 +2548,32 @@ impl Network {
         skip: Option<FactId>,
         ctx: &Ctx,
     ) -> Option<FactId> {
-        let mut i = 0;
-        while let Some(f) = self.fact_at(facts, i) {
-            i += 1;
-            if Some(f) == skip {
-                continue;
-            }
-            let outcome = self.beta_tests(n, &self.toks.get(rec).facts, f, ctx);
-            if self.passed(n, outcome) {
-                return Some(f);
-            }
+        // One tight loop over the candidates' slice (this scan is most of a negation-heavy
+        // program's time): errors are kept aside and recorded after it, in the order met.
+        let j = self.join_data(n)?;
+        let tok = &self.toks.get(rec).facts;
+        let side = token_side(j, tok, ctx);
+        let mut errors = Vec::new();
+        let found = self.fact_slice(facts).iter().copied().find(|&f| {
+            Some(f) != skip
+                && run_beta_tests(j, Some(&side), tok, f, ctx).unwrap_or_else(|e| {
+                    errors.push(e);
+                    false
+                })
+        });
+        for e in errors {
+            self.passed(n, Err(e));
         }
-        None
+        found
+    }
+
+    /// The facts of candidates `c`, in place.
+    fn fact_slice(&self, c: &Candidates<AlphaId>) -> &[FactId] {
+        match c {
+            Candidates::Whole(a) => self.alpha(*a).facts.as_slice(),
+            Candidates::Bucket(a, k, b) => self.alpha(*a).indices[*k].map.bucket(*b),
+            Candidates::None => &[],
+        }
     }
 
     /// Where token `t` is among the candidates `c` (past the end if it is not there).
@@ -2575,10 +2676,11 @@ impl Network {
             Step::Nothing => {}
             Step::Join => {
                 let facts = self.right_bucket(n, &self.toks.get(t).facts, hashes, ctx);
+                let side = self.token_side(n, t, ctx);
                 let mut i = 0;
                 while let Some(f) = self.fact_at(&facts, i) {
                     i += 1;
-                    let outcome = self.beta_tests(n, &self.toks.get(t).facts, f, ctx);
+                    let outcome = self.beta_tests_with(n, Some(&side), &self.toks.get(t).facts, f, ctx);
                     if self.passed(n, outcome) {
                         self.join_token(n, t, f, ctx);
                     }
