@@ -470,6 +470,32 @@ struct Token {
     entry: u32,
 }
 
+impl Token {
+    /// A fresh slot's contents, before `Arena::alloc` fills it.
+    fn blank() -> Token {
+        Token {
+            node: ROOT,
+            parent: NIL,
+            facts: Tok::new(),
+            mem_pos: NIL,
+            first_child: NIL,
+            next_sibling: NIL,
+            prev_sibling: NIL,
+            next_of_fact: NIL,
+            prev_of_fact: NIL,
+            blocker: None,
+            count: 0,
+            buckets: [NIL; BUCKET_IDS],
+            dying: false,
+            parked: false,
+            serial: 0,
+            stamp: 0,
+            queued: false,
+            entry: NIL,
+        }
+    }
+}
+
 /// The token arena: slots reused through a free list, so tokens cost no allocation once the
 /// arena has grown to the largest conflict set.
 struct Arena {
@@ -488,7 +514,7 @@ impl Arena {
     fn new() -> Arena {
         let mut arena =
             Arena { toks: Vec::new(), free: Vec::new(), of_fact: Vec::new(), blocked_by: Vec::new() };
-        arena.alloc(ROOT, NIL, Tok::new(), None);
+        arena.alloc(ROOT, NIL, None);
         arena
     }
 
@@ -499,9 +525,11 @@ impl Arena {
         &mut self.toks[t.0 as usize]
     }
 
-    /// A new token, linked first among its parent's children and, for a join token, first
-    /// among its fact's tokens.
-    fn alloc(&mut self, node: NodeId, parent: u32, facts: Tok, fact: Option<FactId>) -> TokenId {
+    /// A new token, its tuple its parent's extended by `fact` (a join token's own fact), linked
+    /// first among its parent's children and, for a join token, first among its fact's tokens.
+    /// Built in place in its slot (a freed slot keeps its tuple's buffer): no token or tuple is
+    /// assembled elsewhere and moved in.
+    fn alloc(&mut self, node: NodeId, parent: u32, fact: Option<FactId>) -> TokenId {
         let (next_sibling, parked) = match parent {
             NIL => (NIL, false),
             p => (self.toks[p as usize].first_child, self.toks[p as usize].parked),
@@ -516,36 +544,49 @@ impl Arena {
             }
             None => NIL,
         };
-        let tok = Token {
-            node,
-            parent,
-            facts,
-            mem_pos: NIL,
-            first_child: NIL,
-            next_sibling,
-            prev_sibling: NIL,
-            next_of_fact,
-            prev_of_fact: NIL,
-            blocker: None,
-            count: 0,
-            buckets: [NIL; BUCKET_IDS],
-            dying: false,
-            parked,
-            serial: 0,
-            entry: NIL,
-            stamp: 0,
-            queued: false,
-        };
         let id = match self.free.pop() {
-            Some(i) => {
-                self.toks[i as usize] = tok;
-                i
-            }
+            Some(i) => i,
             None => {
-                self.toks.push(tok);
+                self.toks.push(Token::blank());
                 (self.toks.len() - 1) as u32
             }
         };
+        // The parent is live and the slot was free: two distinct tokens.
+        let (tok, parent_facts) = match parent {
+            NIL => (&mut self.toks[id as usize], &[][..]),
+            p => {
+                let (lo, hi) = self.toks.split_at_mut(id.max(p) as usize);
+                match p < id {
+                    true => (&mut hi[0], &lo[p as usize].facts[..]),
+                    false => (&mut lo[id as usize], &hi[0].facts[..]),
+                }
+            }
+        };
+        // By pushes: SmallVec's generic `extend` costs more than the few facts of a tuple.
+        tok.facts.clear();
+        for &f in parent_facts {
+            tok.facts.push(f);
+        }
+        if let Some(f) = fact {
+            tok.facts.push(f);
+        }
+        tok.node = node;
+        tok.parent = parent;
+        tok.mem_pos = NIL;
+        tok.first_child = NIL;
+        tok.next_sibling = next_sibling;
+        tok.prev_sibling = NIL;
+        tok.next_of_fact = next_of_fact;
+        tok.prev_of_fact = NIL;
+        tok.blocker = None;
+        tok.count = 0;
+        tok.buckets = [NIL; BUCKET_IDS];
+        tok.dying = false;
+        tok.parked = parked;
+        tok.serial = 0;
+        tok.entry = NIL;
+        tok.stamp = 0;
+        tok.queued = false;
         if next_sibling != NIL {
             self.toks[next_sibling as usize].prev_sibling = id;
         }
@@ -2615,9 +2656,7 @@ impl Network {
 
     /// Join `n`'s token for parent token `t` extended by fact `f`, into `n`'s memory.
     fn join_token(&mut self, n: NodeId, t: TokenId, f: FactId, ctx: &Ctx) {
-        let mut facts = Tok::from_slice(&self.toks.get(t).facts);
-        facts.push(f);
-        let child = self.toks.alloc(n, t.0, facts, Some(f));
+        let child = self.toks.alloc(n, t.0, Some(f));
         self.insert_mem(n, child, ctx);
     }
 
@@ -2625,8 +2664,7 @@ impl Network {
     /// the caller gives it its blocker or count, then puts it in the memory if the condition
     /// holds.
     fn new_record(&mut self, n: NodeId, t: TokenId) -> TokenId {
-        let facts = Tok::from_slice(&self.toks.get(t).facts);
-        let rec = self.toks.alloc(n, t.0, facts, None);
+        let rec = self.toks.alloc(n, t.0, None);
         if let Kind::Neg { recs, .. } | Kind::Ncc { recs, .. } = &mut self.node_mut(n).kind {
             recs.insert(t, rec);
         }
@@ -2706,8 +2744,7 @@ impl Network {
                 }
             }
             Step::Test(Ok(true)) => {
-                let facts = Tok::from_slice(&self.toks.get(t).facts);
-                let child = self.toks.alloc(n, t.0, facts, None);
+                let child = self.toks.alloc(n, t.0, None);
                 self.insert_mem(n, child, ctx);
             }
             Step::Test(Ok(false)) => {}
@@ -3037,8 +3074,7 @@ impl Network {
 
     fn activate(&mut self, n: NodeId, t: TokenId, ctx: &Ctx) {
         let Kind::Terminal { rule, salience } = self.node(n).kind else { return };
-        let facts = Tok::from_slice(&self.toks.get(t).facts);
-        let a = self.toks.alloc(n, t.0, facts, None);
+        let a = self.toks.alloc(n, t.0, None);
         let memory = &mut self.nodes[n.0 as usize].as_mut().expect("live node id").memory;
         self.toks.get_mut(a).mem_pos = memory.tokens.len() as u32;
         memory.tokens.push(a);
