@@ -190,6 +190,8 @@ pub(crate) struct Agenda<T> {
     /// Emptied groups, kept for their buffers: a change's activations then cost no
     /// reallocation as its group grows.
     spare: Vec<Group<T>>,
+    /// The buffer a group's words are laid out in when it is sorted (`Group::sort`).
+    scratch: Vec<u64>,
 }
 
 /// One group's entries and the rest of their keys (the words after the group's), all entries'
@@ -250,17 +252,19 @@ impl<T: Ord + Copy> Group<T> {
     }
 
     /// Sorts the entries best last: by key (ascending is better), then id; their words are
-    /// laid out again in that order.
-    fn sort(&mut self) {
+    /// laid out again in that order, in `scratch`, which gets the old buffer in exchange: a
+    /// group's words are as large as its change's activations (Manners: thousands), and a
+    /// fresh buffer per sort cost an allocation and, for the next group, its growth again.
+    fn sort(&mut self, scratch: &mut Vec<u64>) {
         let mut entries = std::mem::take(&mut self.entries);
         entries.sort_unstable_by(|a, b| (self.key(b), b.id).cmp(&(self.key(a), a.id)));
-        let mut words = Vec::with_capacity(self.words.len());
+        scratch.clear();
         for e in &mut entries {
-            let start = words.len() as u32;
-            words.extend_from_slice(self.key(e));
+            let start = scratch.len() as u32;
+            scratch.extend_from_slice(self.key(e));
             e.start = start;
         }
-        self.words = words;
+        std::mem::swap(&mut self.words, scratch);
         self.entries = entries;
         self.sorted = true;
     }
@@ -272,11 +276,12 @@ fn pop_from<T: Ord + Copy>(
     group: &mut Group<T>,
     entries: &mut usize,
     live: &mut usize,
+    scratch: &mut Vec<u64>,
     is_live: &impl Fn(T) -> bool,
 ) -> Option<T> {
     if !group.sorted {
         *entries -= group.retain(is_live);
-        group.sort();
+        group.sort(scratch);
     }
     while let Some(e) = group.entries.pop() {
         *entries -= 1;
@@ -301,7 +306,14 @@ fn keep_spare<T>(spare: &mut Vec<Group<T>>, mut group: Group<T>) {
 
 impl<T: Ord + Copy> Default for Agenda<T> {
     fn default() -> Self {
-        Agenda { groups: BTreeMap::new(), hot: None, live: 0, entries: 0, spare: Vec::new() }
+        Agenda {
+            groups: BTreeMap::new(),
+            hot: None,
+            live: 0,
+            entries: 0,
+            spare: Vec::new(),
+            scratch: Vec::new(),
+        }
     }
 }
 
@@ -365,7 +377,7 @@ impl<T: Ord + Copy> Agenda<T> {
             };
             let found = if hot_first {
                 let (_, group) = self.hot.as_mut().expect("hot group");
-                let found = pop_from(group, &mut self.entries, &mut self.live, &is_live);
+                let found = pop_from(group, &mut self.entries, &mut self.live, &mut self.scratch, &is_live);
                 if group.entries.is_empty() {
                     let (_, group) = self.hot.take().expect("hot group");
                     keep_spare(&mut self.spare, group);
@@ -373,7 +385,8 @@ impl<T: Ord + Copy> Agenda<T> {
                 found
             } else {
                 let mut first = self.groups.first_entry().expect("a group");
-                let found = pop_from(first.get_mut(), &mut self.entries, &mut self.live, &is_live);
+                let found =
+                    pop_from(first.get_mut(), &mut self.entries, &mut self.live, &mut self.scratch, &is_live);
                 if first.get().entries.is_empty() {
                     keep_spare(&mut self.spare, first.remove());
                 }

@@ -1048,7 +1048,7 @@ fn token_side<'c>(j: &JoinData, tok: &[FactId], ctx: &Ctx<'c>) -> TokenSide<'c> 
 /// Whether fact `fact` passes `j`'s tests against token `tok`; `side`, if given, is the
 /// token's side of them (`token_side`), else every variable is located here. Inline: it runs
 /// once per candidate of every scan.
-#[inline]
+#[inline(always)]
 fn run_beta_tests(
     j: &JoinData,
     side: Option<&[Option<&Value>]>,
