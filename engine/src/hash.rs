@@ -154,7 +154,9 @@ pub struct Bag<T: Hash + Eq + Clone> {
     /// Inline up to two items: most join buckets hold one or two, and a bucket is dropped when
     /// it empties, so a heap buffer here would be an allocation per token and index.
     items: SmallVec<[T; 2]>,
-    pos: Option<FxMap<T, usize>>,
+    /// Boxed: most buckets never get one, and an index holds a bucket per distinct key (a
+    /// 3-way join's middle memory, one per token), so its size is paid per key.
+    pos: Option<Box<FxMap<T, usize>>>,
 }
 
 impl<T: Hash + Eq + Clone> Default for Bag<T> {
@@ -170,7 +172,7 @@ impl<T: Hash + Eq + Clone> Bag<T> {
         } else if self.items.len() >= BAG_MAP_THRESHOLD {
             let mut pos: FxMap<T, usize> = self.items.iter().cloned().zip(0..).collect();
             pos.insert(item.clone(), self.items.len());
-            self.pos = Some(pos);
+            self.pos = Some(Box::new(pos));
         }
         self.items.push(item);
     }
