@@ -221,41 +221,52 @@ impl<T: Hash + Eq + Clone> Bag<T> {
 /// that item, as it reads the probe's from a token or a fact). So making a bucket builds and
 /// clones nothing. An emptied bucket leaves the index and its slot is reused (keeping its
 /// buffer).
+///
+/// The table holds bucket ids alone (a `hashbrown::HashTable`, hashed by the key hash kept in
+/// the slot): buckets whose keys' hashes collide are told apart by the caller's test, so the
+/// table needs no list per hash (a 3-way join's middle memory has a bucket per token). The table
+/// is only ever probed, never iterated: its order reaches nothing.
 #[derive(Clone, Debug)]
 pub struct Buckets<T: Hash + Eq + Clone> {
-    /// Key hash -> ids of the buckets with that hash (one, unless hashes collide).
-    by_hash: FxMap<u64, SmallVec<[u32; 1]>>,
-    /// A bucket's items (empty while the slot is free) beside its key's hash: the hash lets an
-    /// emptied bucket leave by its id.
+    by_hash: hashbrown::HashTable<u32>,
+    /// A bucket's items (empty while the slot is free) beside its key's hash: the table's
+    /// rehash reads it, and an emptied bucket leaves by its id.
     slots: Vec<(Bag<T>, u64)>,
     free: Vec<u32>,
 }
 
 impl<T: Hash + Eq + Clone> Default for Buckets<T> {
     fn default() -> Self {
-        Buckets { by_hash: FxMap::default(), slots: Vec::new(), free: Vec::new() }
+        Buckets { by_hash: hashbrown::HashTable::new(), slots: Vec::new(), free: Vec::new() }
     }
 }
 
+/// Whether slot `id` holds the bucket of the key with hash `hash` (its first item satisfies
+/// `is_key`).
+fn holds<T: Hash + Eq + Clone>(
+    slots: &[(Bag<T>, u64)],
+    id: u32,
+    hash: u64,
+    is_key: impl Fn(&T) -> bool,
+) -> bool {
+    let (bag, h) = &slots[id as usize];
+    *h == hash && bag.as_slice().first().is_some_and(is_key)
+}
+
 impl<T: Hash + Eq + Clone> Buckets<T> {
-    /// The bucket among `ids` whose representative (first item) satisfies `is_key`.
-    fn among(slots: &[(Bag<T>, u64)], ids: &[u32], is_key: impl Fn(&T) -> bool) -> Option<usize> {
-        ids.iter().position(|&id| slots[id as usize].0.as_slice().first().is_some_and(&is_key))
-    }
     /// The id of the bucket whose key has hash `hash` and whose first item satisfies `is_key`.
     pub fn find(&self, hash: u64, is_key: impl Fn(&T) -> bool) -> Option<u32> {
-        let ids = self.by_hash.get(&hash)?;
-        Self::among(&self.slots, ids, is_key).map(|k| ids[k])
+        self.by_hash.find(hash, |&id| holds(&self.slots, id, hash, &is_key)).copied()
     }
     /// Returns the id of the bucket the item went into (it keeps that id while it has items).
-    /// One map lookup: the entry for `hash` is found (or made) once and kept while the bucket
-    /// is found or created.
+    /// One probe: the table's entry for the key is found (or its place to insert) once.
     pub fn insert(&mut self, hash: u64, is_key: impl Fn(&T) -> bool, item: T) -> u32 {
-        let ids = self.by_hash.entry(hash).or_default();
         let slots = &mut self.slots;
-        let id = match Self::among(slots, ids, is_key) {
-            Some(k) => ids[k],
-            None => {
+        let entry =
+            self.by_hash.entry(hash, |&id| holds(slots, id, hash, &is_key), |&id| slots[id as usize].1);
+        let id = match entry {
+            hashbrown::hash_table::Entry::Occupied(e) => *e.get(),
+            hashbrown::hash_table::Entry::Vacant(e) => {
                 let id = match self.free.pop() {
                     Some(id) => {
                         slots[id as usize].1 = hash;
@@ -266,32 +277,26 @@ impl<T: Hash + Eq + Clone> Buckets<T> {
                         (slots.len() - 1) as u32
                     }
                 };
-                ids.push(id);
+                e.insert(id);
                 id
             }
         };
         slots[id as usize].0.push(item);
         id
     }
-    /// One map lookup, as `insert`; an emptied bucket leaves through the same entry.
+    /// One probe, as `insert`; an emptied bucket leaves through the same entry.
     pub fn remove<Q: ?Sized + Hash + Eq>(&mut self, hash: u64, is_key: impl Fn(&T) -> bool, item: &Q)
     where
         T: Borrow<Q>,
     {
-        let Entry::Occupied(mut entry) = self.by_hash.entry(hash) else { return };
-        let ids = entry.get_mut();
         let slots = &mut self.slots;
-        let Some(k) = Self::among(slots, ids, is_key) else { return };
-        let id = ids[k];
+        let Ok(entry) = self.by_hash.find_entry(hash, |&id| holds(slots, id, hash, &is_key)) else { return };
+        let id = *entry.get();
         let bag = &mut slots[id as usize].0;
         bag.remove(item);
-        if !bag.is_empty() {
-            return;
-        }
-        self.free.push(id);
-        ids.swap_remove(k);
-        if ids.is_empty() {
+        if bag.is_empty() {
             entry.remove();
+            self.free.push(id);
         }
     }
     pub fn bucket(&self, id: u32) -> &[T] {
@@ -305,7 +310,7 @@ impl<T: Hash + Eq + Clone> Buckets<T> {
         self.slots.get(id as usize)?.0.position(item)
     }
     /// Removes an item from the bucket `insert` put it in, by that id: no key is hashed or
-    /// compared (the stored hash finds the map entry if the bucket empties).
+    /// compared (the stored hash finds the table's entry if the bucket empties).
     pub fn remove_from<Q: ?Sized + Hash + Eq>(&mut self, id: u32, item: &Q)
     where
         T: Borrow<Q>,
@@ -315,12 +320,8 @@ impl<T: Hash + Eq + Clone> Buckets<T> {
             return;
         }
         self.free.push(id);
-        if let Entry::Occupied(mut entry) = self.by_hash.entry(*hash) {
-            let ids = entry.get_mut();
-            ids.retain(|x| *x != id);
-            if ids.is_empty() {
-                entry.remove();
-            }
+        if let Ok(entry) = self.by_hash.find_entry(*hash, |&x| x == id) {
+            entry.remove();
         }
     }
     pub fn is_empty(&self) -> bool {
