@@ -14,8 +14,8 @@ use std::sync::Arc;
 
 use prodc_compiler::clips::ast::{Atom, Call, Form, FormKind, Sexpr};
 use prodc_compiler::clips::{self, ClipsInfo, FileKind};
-use prodc_engine::{EngineError, Host, Session, StopReason, Strategy, TraceEvent, Watch};
-use prodc_ir::eval::Effect;
+use prodc_engine::{EngineError, Host, Session, StopReason, Strategy, TOP_LEVEL, TraceEvent, Watch};
+use prodc_ir::eval::{Effect, EvalError};
 use prodc_ir::funcs::write_value;
 use prodc_ir::{ModuleId, Program, RuleId, Span, Symbols, TemplateId, Value};
 
@@ -601,8 +601,25 @@ impl Shell {
         }
     }
 
+    /// A run-time error, on standard output as CLIPS prints it: what went wrong, then which
+    /// rule's actions stopped.
     fn run_error(&mut self, e: EngineError) {
-        let _ = writeln!(self.out, "[PRODC] {e}");
+        let (rule, what) = match &e {
+            EngineError::Eval { rule, error: EvalError::DivisionByZero(f) } => {
+                (Some(rule), format!("[PRNTUTIL7] Attempt to divide by zero in {f} function."))
+            }
+            EngineError::Eval { rule, error } => (Some(rule), format!("[PRODC] {error}")),
+            EngineError::Action { rule, message } => (Some(rule), format!("[PRODC] {message}")),
+            _ => (None, format!("[PRODC] {e}")),
+        };
+        let _ = writeln!(self.out, "{what}");
+        if let Some(rule) = rule.filter(|r| *r != TOP_LEVEL) {
+            let _ = writeln!(
+                self.out,
+                "[PRCCODE4] Execution halted during the actions of defrule {}.",
+                short_name(rule)
+            );
+        }
         self.failed = true;
     }
 

@@ -73,6 +73,7 @@ pub fn action_words(program: &Program, task: Option<&Task>, action: &Action) -> 
         Action::Break => "break".to_string(),
         Action::Return(_) => "return".to_string(),
         Action::CallProc { proc, .. } => format!("call {}", program.procedures[proc.index()].name),
+        Action::FactQuery { query, .. } => format!("{query:?}"),
         Action::Write { router, .. } => format!("printout {router}"),
         Action::Duplicate { .. } => "duplicate".to_string(),
     }

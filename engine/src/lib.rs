@@ -26,8 +26,8 @@ use std::sync::Arc;
 
 use prodc_ir::eval::{self, Effect, Env, EvalError};
 use prodc_ir::{
-    Action, Expr, FieldId, FnId, ModuleId, Program, Rule, RuleId, SignalId, SlotId, TaskId, TemplateId, Type,
-    Value, VarId,
+    Action, Expr, FactQuery, FieldId, FnId, ModuleId, Program, Rule, RuleId, SignalId, SlotId, TaskId,
+    TemplateId, Type, Value, VarId,
 };
 
 pub use agenda::Strategy;
@@ -69,6 +69,9 @@ pub enum EngineError {
     #[error("{0}")]
     Image(String),
 }
+
+/// The name errors give the actions of [`Session::exec_actions`] (run outside any rule).
+pub const TOP_LEVEL: &str = "top level";
 
 /// Where the effects of firings go: the runtime (events, acks, messages, task variables, host
 /// calls, prints), or a test.
@@ -922,7 +925,7 @@ impl Session {
         host: &mut dyn Host,
     ) -> Result<bool, EngineError> {
         let rule = Rc::new(Rule {
-            name: "top level".into(),
+            name: TOP_LEVEL.into(),
             doc: None,
             salience: 0,
             task: None,
@@ -1313,8 +1316,56 @@ impl Session {
                     frame.values[var.index()] = Some(value);
                 }
             }
+            Action::FactQuery { query, args, result } => {
+                let args = self.values(args, frame).map_err(|e| firing.eval_err(e))?;
+                let value = self.fact_query(*query, &args).map_err(|m| firing.action_err(m))?;
+                set_var(frame, *result, value);
+            }
         }
         Ok(Flow::Next)
+    }
+
+    /// The live fact a value names: its address, or its CLIPS index (`f-N`, an int).
+    fn fact_named(&self, v: &Value) -> Option<FactId> {
+        match *v {
+            Value::Fact(bits, _) => Some(FactId::from_bits(bits)).filter(|&id| self.facts.get(id).is_some()),
+            // Time tags are indices + 1 (`f-0` is tag 1).
+            Value::Int(i) => self.facts().find(|(_, f)| f.time_tag as i64 == i + 1).map(|(id, _)| id),
+            _ => None,
+        }
+    }
+
+    /// Answers `Action::FactQuery` of `args[0]`'s fact (`FALSE` if there is none).
+    fn fact_query(&self, query: FactQuery, args: &[Value]) -> Result<Value, String> {
+        let symbols = &self.program.symbols;
+        let no = Value::Symbol(symbols.truth(false));
+        let Some(fact) = args.first().and_then(|v| self.fact_named(v)).and_then(|id| self.facts.fact(id))
+        else {
+            return Ok(no);
+        };
+        let template = &self.program.templates[fact.template.index()];
+        let name = |s: &str| Value::Symbol(symbols.intern(s));
+        Ok(match query {
+            FactQuery::Exists => Value::Symbol(symbols.truth(true)),
+            FactQuery::Relation => name(&template.name),
+            FactQuery::SlotNames => Value::Multi(template.slots.iter().map(|s| name(&s.name)).collect()),
+            FactQuery::SlotValue => {
+                let slot = match args.get(1) {
+                    Some(Value::Symbol(s)) => symbols.name(*s).to_string(),
+                    Some(Value::Str(s)) => s.to_string(),
+                    _ => return Err("fact-slot-value expects a slot name".into()),
+                };
+                match template.slot_by_name(&slot).and_then(|s| fact.slot(s)) {
+                    Some(v) => v.clone(),
+                    None => {
+                        return Err(format!(
+                            "Invalid slot {slot} not defined in corresponding deftemplate {}.",
+                            template.name
+                        ));
+                    }
+                }
+            }
+        })
     }
 
     /// Runs a procedure in a frame of its own; its value is what it returns, else `FALSE`.

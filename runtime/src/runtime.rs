@@ -1034,6 +1034,7 @@ impl Runtime {
             | Action::Break
             | Action::Return(_)
             | Action::CallProc { .. }
+            | Action::FactQuery { .. }
             | Action::Write { .. }
             | Action::Duplicate { .. } => {
                 return Err("procedural CLIPS actions run only in rules, not in task actions".into());

@@ -89,7 +89,8 @@ pub trait Env {
 
 #[derive(Clone, Debug, PartialEq)]
 pub enum EvalError {
-    DivisionByZero,
+    /// By the function named (`/`, `div`, `mod`, `%`).
+    DivisionByZero(&'static str),
     Overflow,
     /// A value of the wrong type reached an operator (only in an unchecked program).
     Type(&'static str),
@@ -102,7 +103,7 @@ pub enum EvalError {
 impl fmt::Display for EvalError {
     fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
         match self {
-            EvalError::DivisionByZero => f.write_str("division by zero"),
+            EvalError::DivisionByZero(_) => f.write_str("division by zero"),
             EvalError::Overflow => f.write_str("integer overflow"),
             EvalError::Type(what) => write!(f, "type error: {what}"),
             EvalError::Unavailable(what) => write!(f, "{what} are not available here"),
@@ -333,7 +334,8 @@ fn int_arith(op: BinOp, x: i64, y: i64) -> Result<i64, EvalError> {
         BinOp::Add => x.checked_add(y),
         BinOp::Sub => x.checked_sub(y),
         BinOp::Mul => x.checked_mul(y),
-        BinOp::Div | BinOp::Rem if y == 0 => return Err(EvalError::DivisionByZero),
+        BinOp::Div if y == 0 => return Err(EvalError::DivisionByZero("/")),
+        BinOp::Rem if y == 0 => return Err(EvalError::DivisionByZero("%")),
         BinOp::Div => x.checked_div(y),
         BinOp::Rem => x.checked_rem(y),
         _ => return Err(EvalError::Type("not an arithmetic operator")),
@@ -427,7 +429,7 @@ mod tests {
         let e = Expr::Binary(BinOp::Div, c(Value::Int(7)), c(Value::Int(2)));
         assert_eq!(eval(&e, &NoVars), Ok(Value::Int(3)));
         let e = Expr::Binary(BinOp::Div, c(Value::Int(7)), c(Value::Int(0)));
-        assert_eq!(eval(&e, &NoVars), Err(EvalError::DivisionByZero));
+        assert_eq!(eval(&e, &NoVars), Err(EvalError::DivisionByZero("/")));
         let e = Expr::Binary(BinOp::Add, c(Value::Int(i64::MAX)), c(Value::Int(1)));
         assert_eq!(eval(&e, &NoVars), Err(EvalError::Overflow));
     }

@@ -397,7 +397,8 @@ fn arith_ints(f: Func, a: i64, b: i64) -> Option<Res> {
         Add => int(a.checked_add(b)),
         Sub => int(a.checked_sub(b)),
         Mul => int(a.checked_mul(b)),
-        IntDiv | Mod if b == 0 => Some(Err(EvalError::DivisionByZero)),
+        IntDiv if b == 0 => Some(Err(EvalError::DivisionByZero("div"))),
+        Mod if b == 0 => Some(Err(EvalError::DivisionByZero("mod"))),
         IntDiv => int(a.checked_div(b)),
         Mod => int(a.checked_rem(b)),
         _ => None,
@@ -432,7 +433,7 @@ pub fn call(f: Func, args: &[Value], env: &dyn Env) -> Res {
             for v in &args[1..] {
                 let d = num(v)?;
                 if d == 0.0 {
-                    return Err(EvalError::DivisionByZero);
+                    return Err(EvalError::DivisionByZero("/"));
                 }
                 acc /= d;
             }
@@ -443,19 +444,19 @@ pub fn call(f: Func, args: &[Value], env: &dyn Env) -> Res {
             for v in &args[1..] {
                 let d = int(v)?;
                 if d == 0 {
-                    return Err(EvalError::DivisionByZero);
+                    return Err(EvalError::DivisionByZero("div"));
                 }
                 acc = acc.checked_div(d).ok_or(EvalError::Overflow)?;
             }
             Ok(Value::Int(acc))
         }
         Mod => match (arg(0), arg(1)) {
-            (Value::Int(_), Value::Int(0)) => Err(EvalError::DivisionByZero),
+            (Value::Int(_), Value::Int(0)) => Err(EvalError::DivisionByZero("mod")),
             (Value::Int(a), Value::Int(b)) => a.checked_rem(*b).map(Value::Int).ok_or(EvalError::Overflow),
             (a, b) => {
                 let (a, b) = (num(a)?, num(b)?);
                 if b == 0.0 {
-                    return Err(EvalError::DivisionByZero);
+                    return Err(EvalError::DivisionByZero("mod"));
                 }
                 Ok(Value::Float(a - b * (a / b).trunc()))
             }

@@ -752,6 +752,32 @@ pub enum Action {
     /// `(duplicate ?f (slot e))`: a copy of the fact with changed slots, asserted as new.
     /// `result` receives the copy's address, or `FALSE` when an equal fact existed.
     Duplicate { fact: VarId, slots: Vec<(SlotId, Expr)>, result: Option<VarId> },
+    /// A question about a fact of the working memory (CLIPS's `fact-existp` and the like), its
+    /// answer into `result`. `args[0]` names the fact: its address, or its CLIPS index (an int).
+    FactQuery { query: FactQuery, args: Vec<Expr>, result: VarId },
+}
+
+/// What `Action::FactQuery` asks; of a fact that does not exist, the answer is `FALSE`.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize)]
+pub enum FactQuery {
+    /// `(fact-existp f)`: `TRUE` or `FALSE`.
+    Exists,
+    /// `(fact-relation f)`: its template's name.
+    Relation,
+    /// `(fact-slot-value f slot)`: a slot's value (`implied` for an ordered fact's fields).
+    SlotValue,
+    /// `(fact-slot-names f)`: its template's slot names, a multifield.
+    SlotNames,
+}
+
+impl FactQuery {
+    /// Each query with its CLIPS name and number of arguments.
+    pub const ALL: &'static [(&'static str, FactQuery, usize)] = &[
+        ("fact-existp", FactQuery::Exists, 1),
+        ("fact-relation", FactQuery::Relation, 1),
+        ("fact-slot-value", FactQuery::SlotValue, 2),
+        ("fact-slot-names", FactQuery::SlotNames, 1),
+    ];
 }
 
 /// `table name { rule ... }`: rules meant to cover every combination of their enum and bool

@@ -17,9 +17,9 @@ use std::sync::Arc;
 
 use prodc_ir::eval::{self, Env, EvalError};
 use prodc_ir::{
-    Action, CmpOp, Condition, Constraint as IrConstraint, Expr, Fact, Func, Global, GlobalId, Module,
-    ModuleId, Part, Pattern as IrPattern, ProcId, Procedure, Program, Rule, Segments, SlotDef, SlotId,
-    SlotView, Span, Symbols, Template, TemplateId, Type, Value, VarDef, VarId,
+    Action, CmpOp, Condition, Constraint as IrConstraint, Expr, Fact, FactQuery, Func, Global, GlobalId,
+    Module, ModuleId, Part, Pattern as IrPattern, ProcId, Procedure, Program, Rule, Segments, SlotDef,
+    SlotId, SlotView, Span, Symbols, Template, TemplateId, Type, Value, VarDef, VarId,
 };
 
 use super::ast::*;
@@ -1915,6 +1915,18 @@ impl Lowerer {
             let t = vars.hidden(Some(Type::Any), call.span);
             vars.bound[t.index()] = true;
             pre.push(Action::CallProc { proc, args, result: Some(t) });
+            return Some(Expr::Var(t));
+        }
+        if let Some(&(_, query, n)) = FactQuery::ALL.iter().find(|q| q.0 == name) {
+            // Read in the firing, where the working memory is.
+            if call.args.len() != n {
+                self.error("P0710", call.span, format!("`{name}` takes {n} argument(s)"), "here");
+                return None;
+            }
+            let args = self.args(&call.args, vars, pre)?;
+            let t = vars.hidden(Some(Type::Any), call.span);
+            vars.bound[t.index()] = true;
+            pre.push(Action::FactQuery { query, args, result: t });
             return Some(Expr::Var(t));
         }
         if name == "if"
