@@ -264,7 +264,7 @@ impl Shell {
         }
         if self.watch.compilations && self.ensure_built() {
             let defined = self.built.as_ref().map_or(&[][..], |b| &b.info.defined[before..]);
-            for (kind, name, joins) in defined {
+            for clips::Defined { kind, name, joins, .. } in defined {
                 let _ = writeln!(
                     self.out,
                     "Defining {kind}: {name}{}",
@@ -416,6 +416,11 @@ impl Shell {
                 self.retract_indices(&call.args);
             }
             "agenda" => self.list_agenda(arg_text(0).as_deref()),
+            "rules" | "list-defrules" => self.list_constructs("defrule", arg_text(0).as_deref()),
+            "list-deffunctions" => self.list_constructs("deffunction", arg_text(0).as_deref()),
+            "list-deffacts" => self.list_constructs("deffacts", arg_text(0).as_deref()),
+            "list-deftemplates" => self.list_constructs("deftemplate", arg_text(0).as_deref()),
+            "list-defglobals" => self.list_constructs("defglobal", arg_text(0).as_deref()),
             "refresh" => match arg_text(0) {
                 Some(rule) => self.refresh(&rule),
                 None => self.error("`(refresh)` needs a rule name"),
@@ -892,6 +897,56 @@ impl Shell {
     /// `(agenda)` of the current module, `(agenda M)` of module M, `(agenda *)` of every
     /// module (each under its name, indented).
     fn list_agenda(&mut self, module: Option<&str>) {
+        self.list_by_module(module, ("activation", "activations"), |b, m| {
+            let agenda = b.session.agenda();
+            let in_module = |a: &&prodc_engine::Activation| {
+                b.program.rules.get(a.rule.index()).map(|r| r.module) == Some(m)
+            };
+            agenda
+                .iter()
+                .filter(in_module)
+                .map(|a| {
+                    let shape = b.rules.get(a.rule.index()).map(|r| r.1.clone()).unwrap_or_default();
+                    format!("{:<6} {}: {}", a.salience, short_name(&a.name), basis(&shape, &a.tags))
+                })
+                .collect()
+        });
+    }
+
+    /// `(list-defrules)`, `(list-deffunctions)`, `(list-deffacts)`, `(list-deftemplates)` (and
+    /// `(rules)`): the constructs of a kind, by module as `list_agenda` lists.
+    fn list_constructs(&mut self, kind: &'static str, module: Option<&str>) {
+        let plural = if kind == "deffacts" { kind.to_string() } else { format!("{kind}s") };
+        self.list_by_module(module, (kind, &plural), |b, m| {
+            let mut names: Vec<String> = Vec::new();
+            if kind == "deftemplate" {
+                // Implied templates too (an ordered relation is a deftemplate of its own).
+                for (i, t) in b.program.templates.iter().enumerate() {
+                    let home = b.info.template_modules.get(i).copied().flatten().unwrap_or(ModuleId::MAIN);
+                    if t.segments.is_none() && home == m {
+                        names.push(t.name.clone());
+                    }
+                }
+                return names;
+            }
+            if kind == "deffacts" && m == ModuleId::MAIN {
+                names.push(clips::INITIAL_FACT.into());
+            }
+            names.extend(
+                b.info.defined.iter().filter(|d| d.kind == kind && d.module == m).map(|d| d.name.clone()),
+            );
+            names
+        });
+    }
+
+    /// Lists `items` of the current module (of module M with `M`; of every module, each under
+    /// its name, with `*`), then `For a total of N things.` when there are any.
+    fn list_by_module(
+        &mut self,
+        module: Option<&str>,
+        (one, many): (&str, &str),
+        items: impl Fn(&Built, ModuleId) -> Vec<String>,
+    ) {
         let wanted = match module {
             Some("*") => None,
             Some(m) => match self.module(m) {
@@ -905,9 +960,10 @@ impl Shell {
                 Some(self.current_module_id())
             }
         };
+        if !self.ensure_built() {
+            return;
+        }
         let Some(b) = self.built.as_ref() else { return };
-        let agenda = b.session.agenda();
-        let module_of = |a: &prodc_engine::Activation| b.program.rules.get(a.rule.index()).map(|r| r.module);
         let mut listed = 0;
         for m in (0..b.program.module_count() as u32).map(ModuleId) {
             if wanted.is_some_and(|w| w != m) {
@@ -919,18 +975,18 @@ impl Shell {
             } else {
                 ""
             };
-            for a in agenda.iter().filter(|a| module_of(a) == Some(m)) {
-                let shape = b.rules.get(a.rule.index()).map(|r| r.1.clone()).unwrap_or_default();
-                let (salience, name) = (a.salience, short_name(&a.name));
-                let _ = writeln!(self.out, "{indent}{salience:<6} {name}: {}", basis(&shape, &a.tags));
+            for item in items(b, m) {
+                let _ = writeln!(self.out, "{indent}{item}");
                 listed += 1;
             }
         }
         match listed {
             0 => {}
-            1 => self.out.push_str("For a total of 1 activation.\n"),
+            1 => {
+                let _ = writeln!(self.out, "For a total of 1 {one}.");
+            }
             n => {
-                let _ = writeln!(self.out, "For a total of {n} activations.");
+                let _ = writeln!(self.out, "For a total of {n} {many}.");
             }
         }
     }

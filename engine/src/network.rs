@@ -136,7 +136,8 @@ impl Functions {
             globals: RefCell::new(Vec::new()),
             gensym: Cell::new(0),
             rng: RefCell::new(GlibcRandom::new(1)),
-            focus: RefCell::new(Vec::new()),
+            // CLIPS: MAIN is focused from the start, as after a reset.
+            focus: RefCell::new(vec![ModuleId::MAIN]),
             duplication: Cell::new(false),
             strategy: Cell::new(Strategy::Depth),
         }

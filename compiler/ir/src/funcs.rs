@@ -119,6 +119,8 @@ pub enum Func {
     PopFocus,
     /// `(get-focus-stack)`: the modules' names, top first.
     GetFocusStack,
+    /// `(get-focus)`: the module on top of the focus stack, by name, or `FALSE`.
+    GetFocus,
     /// `(get-fact-duplication)`: whether equal facts may be asserted.
     GetFactDuplication,
     /// `(set-fact-duplication BOOL)`: sets it (anything but `FALSE` is on); gives the old
@@ -212,6 +214,7 @@ impl Func {
         ("focus", Func::Focus),
         ("pop-focus", Func::PopFocus),
         ("get-focus-stack", Func::GetFocusStack),
+        ("get-focus", Func::GetFocus),
         ("get-fact-duplication", Func::GetFactDuplication),
         ("set-fact-duplication", Func::SetFactDuplication),
         ("get-strategy", Func::GetStrategy),
@@ -246,9 +249,8 @@ impl Func {
             DeleteMember => (2, None),
             Format => (1, None),
             ReplaceMember => (3, None),
-            Gensym | GensymStar | Pi | PopFocus | GetFocusStack | GetFactDuplication | GetStrategy => {
-                (0, Some(0))
-            }
+            Gensym | GensymStar | Pi | PopFocus | GetFocusStack | GetFocus | GetFactDuplication
+            | GetStrategy => (0, Some(0)),
             Focus => (1, None),
             If => (3, Some(3)),
             Pow => (2, Some(2)),
@@ -753,6 +755,13 @@ pub fn call(f: Func, args: &[Value], env: &dyn Env) -> Res {
         GetFocusStack => {
             let s = env.symbols()?;
             Ok(Value::Multi(env.focus_stack()?.iter().map(|n| Value::Symbol(s.intern(n))).collect()))
+        }
+        GetFocus => {
+            let s = env.symbols()?;
+            Ok(Value::Symbol(match env.focus_stack()?.first() {
+                Some(name) => s.intern(name),
+                None => s.truth(false),
+            }))
         }
         Random => {
             let r = env.random()?;

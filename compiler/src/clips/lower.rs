@@ -37,9 +37,9 @@ pub struct ClipsInfo {
     /// By rule: the top-level conditional elements that show in activations, in order: a fact
     /// (`true`) or a `*` for a `not`/`exists` (`false`). Tests show nothing.
     pub shapes: Vec<Vec<bool>>,
-    /// `(load)` prints a line per construct: (kind, name, joins) in definition order, with
-    /// CLIPS's `+j`/`=j` join notation for rules.
-    pub defined: Vec<(String, String, String)>,
+    /// Every construct, in definition order: what `(load)` prints a line of, and the
+    /// `list-def...` commands list.
+    pub defined: Vec<Defined>,
     pub initial_fact: TemplateId,
     /// By module (as `Program::modules`): what it exports and imports.
     pub modules: Vec<ModuleScope>,
@@ -49,6 +49,17 @@ pub struct ClipsInfo {
     /// `(default-dynamic ...)` slots by template: their expressions, lowered into each assert
     /// that does not give the slot (so a fact of such a template is never a constant).
     pub dynamic_defaults: HashMap<TemplateId, Vec<(SlotId, Vec<Sexpr>)>>,
+}
+
+/// A construct as defined.
+#[derive(Clone, Debug)]
+pub struct Defined {
+    /// `deftemplate`, `defrule`, ...
+    pub kind: &'static str,
+    pub name: String,
+    /// For a rule, CLIPS's `+j`/`=j` join notation (what `(load)` shows).
+    pub joins: String,
+    pub module: ModuleId,
 }
 
 /// A module's `export` and `import` specifications, for deftemplates (the constructs whose
@@ -158,8 +169,8 @@ pub fn lower(forms: &[&Form], implied: &[String], symbols: Symbols) -> Lowered {
     for form in forms {
         match &form.kind {
             FormKind::Deftemplate(t) => {
-                let (_, short) = l.qualified(&t.name);
-                l.info.defined.push(("deftemplate".into(), short, String::new()))
+                let (module, name) = l.qualified(&t.name);
+                l.info.defined.push(Defined { kind: "deftemplate", name, joins: String::new(), module })
             }
             FormKind::Deffacts { name, facts } => {
                 let (module, short) = l.qualified(name);
@@ -170,12 +181,13 @@ pub fn lower(forms: &[&Form], implied: &[String], symbols: Symbols) -> Lowered {
                     }
                 }
                 l.current = outer;
-                l.info.defined.push(("deffacts".into(), short, String::new()));
+                l.info.defined.push(Defined { kind: "deffacts", name: short, joins: String::new(), module });
             }
             FormKind::Defglobal { globals, .. } => {
                 for (name, init) in globals {
                     l.defglobal(name, init);
-                    l.info.defined.push(("defglobal".into(), name.text.clone(), String::new()));
+                    let (name, module) = (name.text.clone(), l.current);
+                    l.info.defined.push(Defined { kind: "defglobal", name, joins: String::new(), module });
                 }
             }
             FormKind::Deffunction { name, params, body } => {
@@ -183,19 +195,25 @@ pub fn lower(forms: &[&Form], implied: &[String], symbols: Symbols) -> Lowered {
                 let outer = std::mem::replace(&mut l.current, module);
                 l.deffunction(&Name { text: short.clone(), span: name.span }, params, body);
                 l.current = outer;
-                l.info.defined.push(("deffunction".into(), short, String::new()));
+                l.info.defined.push(Defined {
+                    kind: "deffunction",
+                    name: short,
+                    joins: String::new(),
+                    module,
+                });
             }
             FormKind::Defrule(r) => {
                 let (module, short) = l.qualified(&r.name);
                 let outer = std::mem::replace(&mut l.current, module);
                 let joins = l.defrule(r, module, &short);
                 l.current = outer;
-                l.info.defined.push(("defrule".into(), short, joins));
+                l.info.defined.push(Defined { kind: "defrule", name: short, joins, module });
             }
             FormKind::Defmodule { name, .. } => {
                 l.current = l.program.module_by_name(&name.text).unwrap_or(ModuleId::MAIN);
                 if name.text != "MAIN" {
-                    l.info.defined.push(("defmodule".into(), name.text.clone(), String::new()));
+                    let (name, module) = (name.text.clone(), l.current);
+                    l.info.defined.push(Defined { kind: "defmodule", name, joins: String::new(), module });
                 }
             }
             FormKind::Unsupported { .. } | FormKind::Command(_) => {}
