@@ -619,11 +619,7 @@ impl Shell {
         };
         let _ = writeln!(self.out, "{what}");
         if let Some(rule) = rule.filter(|r| *r != TOP_LEVEL) {
-            let _ = writeln!(
-                self.out,
-                "[PRCCODE4] Execution halted during the actions of defrule {}.",
-                short_name(rule)
-            );
+            self.out.push_str(&halted_in(rule));
         }
         self.failed = true;
     }
@@ -736,6 +732,11 @@ impl Shell {
                 cycle = self.flush_trace_from(cycle);
             }
             if outcome.reason == StopReason::Halt {
+                // CLIPS tells of a halt when it watches rules.
+                if let Some(rule) = outcome.last.filter(|_| watch.rules) {
+                    let name = self.built.as_ref().map(|b| b.program.rules[rule.index()].name.clone());
+                    self.out.push_str(&halted_in(&name.unwrap_or_default()));
+                }
                 break;
             }
             // One CLIPS run ends when the focus stack runs empty (the next step would focus
@@ -990,6 +991,11 @@ impl Shell {
             }
         }
     }
+}
+
+/// CLIPS's line after a rule's actions stopped (an error, or `halt` while rules are watched).
+fn halted_in(rule: &str) -> String {
+    format!("[PRCCODE4] Execution halted during the actions of defrule {}.\n", short_name(rule))
 }
 
 /// A rule's name as CLIPS shows it: without its module (`M1::r` is `r`).

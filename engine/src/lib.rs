@@ -114,6 +114,8 @@ pub enum StopReason {
 pub struct RunOutcome {
     /// Firings in this run.
     pub fired: u64,
+    /// The rule fired last (the one that halted, with `StopReason::Halt`).
+    pub last: Option<RuleId>,
     pub reason: StopReason,
 }
 
@@ -1067,14 +1069,14 @@ impl Session {
     /// next module is chosen after every firing, the limit notwithstanding (so a module whose
     /// agenda the last firing emptied is off the stack when `run` returns).
     pub fn run(&mut self, limit: Option<u64>, host: &mut dyn Host) -> Result<RunOutcome, EngineError> {
-        let mut fired = 0;
+        let (mut fired, mut last) = (0, None);
         let mut top = self.focus_top(true);
         loop {
             if limit.is_some_and(|l| fired >= l) {
-                return Ok(RunOutcome { fired, reason: StopReason::Limit });
+                return Ok(RunOutcome { fired, last, reason: StopReason::Limit });
             }
             let Some(module) = top else {
-                return Ok(RunOutcome { fired, reason: StopReason::Empty });
+                return Ok(RunOutcome { fired, last, reason: StopReason::Empty });
             };
             let Some((rule, token, serial)) = self.net.pop(module) else {
                 top = self.focus_top(false);
@@ -1082,11 +1084,12 @@ impl Session {
             };
             fired += 1;
             self.fired += 1;
+            last = Some(rule);
             let halted = self.fire(rule, token, serial, host);
             self.in_firing = false;
             top = self.focus_top(true);
             if halted? {
-                return Ok(RunOutcome { fired, reason: StopReason::Halt });
+                return Ok(RunOutcome { fired, last, reason: StopReason::Halt });
             }
         }
     }
