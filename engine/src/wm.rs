@@ -270,14 +270,8 @@ impl FactStore {
         key: Option<u64>,
     ) -> FactId {
         let time_tag = self.next_tag();
-        let index = match self.free.pop() {
-            Some(i) => i,
-            None => {
-                self.slots.push(Slot::default());
-                (self.slots.len() - 1) as u32
-            }
-        };
-        let id = FactId { index, generation: self.slots[index as usize].generation };
+        let id = self.free_id();
+        let index = id.index;
         debug_assert_eq!(key, self.content_key(template, &slots));
         if let Some(hash) = key {
             self.by_content.entry(hash).or_default().push(id);
@@ -298,6 +292,18 @@ impl FactStore {
         id
     }
 
+    /// The id the next fact gets: a free slot's, or a new slot's.
+    fn free_id(&mut self) -> FactId {
+        let index = match self.free.pop() {
+            Some(i) => i,
+            None => {
+                self.slots.push(Slot::default());
+                (self.slots.len() - 1) as u32
+            }
+        };
+        FactId { index, generation: self.slots[index as usize].generation }
+    }
+
     /// Adds split number `ordinal` of live fact `owner`, a fact of split template `template`
     /// with the owner's slots, its views for this split, and the owner's tag. It is filed only
     /// under its template (for rules added later), and recorded in the owner's `splits`.
@@ -310,14 +316,8 @@ impl FactStore {
         views: Vec<Value>,
     ) -> FactId {
         let time_tag = self.tag(owner);
-        let index = match self.free.pop() {
-            Some(i) => i,
-            None => {
-                self.slots.push(Slot::default());
-                (self.slots.len() - 1) as u32
-            }
-        };
-        let id = FactId { index, generation: self.slots[index as usize].generation };
+        let id = self.free_id();
+        let index = id.index;
         self.template_facts(template).push(split_key(time_tag, ordinal), id);
         self.slots[index as usize].entry = Some(Entry {
             fact: Fact { template, slots, views, time_tag },
