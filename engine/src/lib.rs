@@ -1180,6 +1180,16 @@ impl Session {
                     set_var(frame, *var, value);
                 }
             }
+            // An address from before the fact's last modify names a fact CLIPS has retracted:
+            // modifying it asserts the changed copy, as `duplicate` does.
+            Action::Modify { fact, slots, result } if !self.is_current(frame, *fact) => {
+                self.exec_one(
+                    &Action::Duplicate { fact: *fact, slots: slots.clone(), result: *result },
+                    frame,
+                    firing,
+                    host,
+                )?;
+            }
             Action::Modify { fact, slots, result } => {
                 let id = self.fact_var(frame, *fact, &firing.rule)?;
                 let changes = self.changes(slots, frame).map_err(|e| firing.eval_err(e))?;
@@ -1202,6 +1212,8 @@ impl Session {
                     set_var(frame, *var, value);
                 }
             }
+            // An address from before a modify names a fact that is gone already.
+            Action::Retract { fact } if !self.is_current(frame, *fact) => {}
             Action::Retract { fact } => {
                 let id = self.fact_var(frame, *fact, &firing.rule)?;
                 self.retract_fact(id);
@@ -1451,6 +1463,17 @@ impl Session {
             true => self.fact_address(id),
             false => Value::Symbol(self.program.symbols.truth(false)),
         }
+    }
+
+    /// Whether fact variable `var` names its fact as it is now: not from before a modify (the
+    /// fact's tag then differs from the one the address was taken with).
+    fn is_current(&self, frame: &Frame, var: VarId) -> bool {
+        let bound = frame.fact_vars.get(var.index()).copied().flatten();
+        let held = match frame.values.get(var.index()) {
+            Some(Some(Value::Fact(bits, tag))) => Some((FactId::from_bits(*bits), *tag)),
+            _ => None,
+        };
+        bound.or(held).is_none_or(|(id, tag)| self.facts.fact(id).is_none_or(|f| f.time_tag == tag))
     }
 
     /// The fact a variable names: bound by a pattern (`?f <- ...`), or holding a fact address.

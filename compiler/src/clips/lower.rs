@@ -1524,16 +1524,15 @@ impl Lowerer {
         result: Option<VarId>,
     ) -> Option<TemplateId> {
         let fact = call.args.first().and_then(|a| self.fact_var(a, vars))?;
-        let template = vars.fact_templates.get(&fact).copied();
         let mut pre = Vec::new();
-        let slots = self.slot_changes(fact, &call.args[1..], vars, &mut pre)?;
+        let (template, slots) = self.slot_changes(fact, &call.args[1..], vars, &mut pre)?;
         out.extend(pre);
         out.push(if call.function.text == "modify" {
             Action::Modify { fact, slots, result }
         } else {
             Action::Duplicate { fact, slots, result }
         });
-        template
+        Some(template)
     }
 
     fn if_action(&mut self, call: &Call, vars: &mut Vars, out: &mut Vec<Action>, tail: Option<Tail>) {
@@ -1775,11 +1774,25 @@ impl Lowerer {
         changes: &[Sexpr],
         vars: &mut Vars,
         pre: &mut Vec<Action>,
-    ) -> Option<Vec<(SlotId, Expr)>> {
-        let Some(&template) = vars.fact_templates.get(&fact) else {
+    ) -> Option<(TemplateId, Vec<(SlotId, Expr)>)> {
+        // A fact address from elsewhere (a deffunction's parameter, a global): the one
+        // deftemplate with every slot named.
+        let named = |t: &Template| {
+            changes.iter().all(|c| matches!(c, Sexpr::Call(c) if t.slot_by_name(&c.function.text).is_some()))
+        };
+        let only = || {
+            let mut candidates = (0..self.program.templates.len())
+                .filter(|&i| !self.info.ordered[i] && self.program.templates[i].segments.is_none())
+                .filter(|&i| named(&self.program.templates[i]));
+            match (candidates.next(), candidates.next()) {
+                (Some(i), None) => Some(TemplateId(i as u32)),
+                _ => None,
+            }
+        };
+        let Some(template) = vars.fact_templates.get(&fact).copied().or_else(only) else {
             let span = changes.first().map_or(Span::default(), Sexpr::span);
-            let message =
-                "`modify` of a fact address not bound by a pattern or an `assert` is not supported yet";
+            let message = "`modify` of a fact address not bound by a pattern or an `assert`, whose slots \
+                           more than one deftemplate (or none) has, is not supported yet";
             self.error("P0705", span, message, "its template is not known here");
             return None;
         };
@@ -1791,7 +1804,7 @@ impl Lowerer {
             };
             out.push(self.slot_value(template, change, vars, pre)?);
         }
-        Some(out)
+        Some((template, out))
     }
 
     fn slot_value(
