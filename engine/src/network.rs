@@ -925,16 +925,17 @@ impl TiePlan {
         let ordinal = tags.get(left).filter(|_| step.join).map_or(0, |&tag| split_ordinal(tag));
         out.push(w(ordinal));
         out.push(w(u64::MAX - step.node.0 as u64));
-        self.creation_key_on(e, &tags[..left], None, !flip, out);
-        let mut t = left;
-        for (i, s) in self.steps[..len].iter().enumerate().skip(e) {
-            if i > e {
-                out.push(w(u64::MAX - s.node.0 as u64));
-            }
+        if left > 0 {
+            self.creation_key_on(e, &tags[..left], None, !flip, out);
+        }
+        // Below the entry: each node, and a join's fact (the entry's own fact is not repeated).
+        let below = &self.steps[e + 1..len];
+        out.reserve(2 * below.len());
+        let mut t = left + usize::from(step.join);
+        for s in below {
+            out.push(w(u64::MAX - s.node.0 as u64));
             if s.join {
-                if i > e {
-                    out.push(w(tags[t]));
-                }
+                out.push(w(tags[t]));
                 t += 1;
             }
         }
@@ -2304,8 +2305,11 @@ impl Network {
         // Pre-order over the child and sibling links, back up by the parent links: no stack.
         let mut t = top;
         loop {
-            self.toks.get_mut(t).parked = parked;
-            let node = self.toks.get(t).node;
+            // The token is read once per visit: most of a subtree's tokens are not terminals
+            // (Miss Manners visits six for each activation it makes again).
+            let tok = self.toks.get_mut(t);
+            tok.parked = parked;
+            let (node, serial, first_child) = (tok.node, tok.serial, tok.first_child);
             if let Kind::Terminal { rule, salience } = self.node(node).kind {
                 self.drop_activation(rule, t, ctx.facts);
                 if parked {
@@ -2313,14 +2317,13 @@ impl Network {
                 } else {
                     self.queue(t, rule, salience, ctx);
                 }
-            } else if self.toks.get(t).serial != 0 {
+            } else if serial != 0 {
                 // A supporting partial match whose fact changed: CLIPS's modify retracts it.
-                let serial = std::mem::take(&mut self.toks.get_mut(t).serial);
+                self.toks.get_mut(t).serial = 0;
                 self.drop_support(t, serial, ctx.facts);
             }
-            let tok = self.toks.get(t);
-            if tok.first_child != NIL {
-                t = TokenId(tok.first_child);
+            if first_child != NIL {
+                t = TokenId(first_child);
                 continue;
             }
             // The next sibling of the nearest token on the way up that has one.
@@ -3112,7 +3115,10 @@ impl Network {
         let facts = self.toks.get(t).facts.iter();
         self.tie_tag_buf.extend(facts.zip(&self.tag_buf).map(|(&f, &tag)| ctx.facts.tie_tag(f, tag)));
         let plan = self.tie_plan(self.toks.get(t).node);
-        let entry = Self::creation_key(&plan, &self.tie_tag_buf, self.entry, &mut self.tie_buf);
+        // `creation_key` finds a join entry from the tags: only a `not` / `exists` entered
+        // needs looking up on the path (most activations are made by joins).
+        let entry = self.entry.filter(|&e| !matches!(self.node(e).kind, Kind::Join(_)));
+        let entry = Self::creation_key(&plan, &self.tie_tag_buf, entry, &mut self.tie_buf);
         self.toks.get_mut(t).entry = entry.map_or(NIL, |n| n.0);
         agenda_key_into(
             self.strategy,
