@@ -460,6 +460,9 @@ struct Token {
     /// In a parked subtree (see `Network::park`): kept up to date, but invisible (no
     /// activations, not in the conflict set or the partial matches).
     parked: bool,
+    /// A terminal's token (made by `Network::activate`): lets `Network::reissue_below` pass
+    /// over the other tokens of a subtree without looking at their nodes.
+    terminal: bool,
     /// Terminal tokens: the activation's identity (serial, 0 for other tokens), the change that
     /// made it, and whether it is on the agenda (false once fired: refraction).
     serial: u64,
@@ -488,6 +491,7 @@ impl Token {
             buckets: [NIL; BUCKET_IDS],
             dying: false,
             parked: false,
+            terminal: false,
             serial: 0,
             stamp: 0,
             queued: false,
@@ -583,6 +587,7 @@ impl Arena {
         tok.buckets = [NIL; BUCKET_IDS];
         tok.dying = false;
         tok.parked = parked;
+        tok.terminal = false;
         tok.serial = 0;
         tok.entry = NIL;
         tok.stamp = 0;
@@ -2310,17 +2315,19 @@ impl Network {
             let tok = self.toks.get_mut(t);
             tok.parked = parked;
             let (node, serial, first_child) = (tok.node, tok.serial, tok.first_child);
-            if let Kind::Terminal { rule, salience } = self.node(node).kind {
+            if !tok.terminal {
+                if serial != 0 {
+                    // A supporting partial match whose fact changed: CLIPS's modify retracts it.
+                    self.toks.get_mut(t).serial = 0;
+                    self.drop_support(t, serial, ctx.facts);
+                }
+            } else if let Kind::Terminal { rule, salience } = self.node(node).kind {
                 self.drop_activation(rule, t, ctx.facts);
                 if parked {
                     self.toks.get_mut(t).serial = 0;
                 } else {
                     self.queue(t, rule, salience, ctx);
                 }
-            } else if serial != 0 {
-                // A supporting partial match whose fact changed: CLIPS's modify retracts it.
-                self.toks.get_mut(t).serial = 0;
-                self.drop_support(t, serial, ctx.facts);
             }
             if first_child != NIL {
                 t = TokenId(first_child);
@@ -3149,7 +3156,9 @@ impl Network {
         let Kind::Terminal { rule, salience } = self.node(n).kind else { return };
         let a = self.toks.alloc(n, t.0, None);
         let memory = &mut self.nodes[n.0 as usize].as_mut().expect("live node id").memory;
-        self.toks.get_mut(a).mem_pos = memory.tokens.len() as u32;
+        let tok = self.toks.get_mut(a);
+        tok.mem_pos = memory.tokens.len() as u32;
+        tok.terminal = true;
         memory.tokens.push(a);
         // A match in a parked subtree: its activation is made when the subtree comes back.
         if self.toks.get(a).parked {
