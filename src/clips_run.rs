@@ -321,6 +321,7 @@ impl Shell {
             }
         };
         session.set_strategy(self.strategy);
+        session.set_modify_makes_new_fact(true);
         if let Some(b) = &self.built {
             session.take_state_from(&b.session);
         }

@@ -152,6 +152,9 @@ pub struct Session {
     slot_buf: Vec<Value>,
     /// By template: the split templates (`Template::segments`) whose facts split its facts.
     split_templates: Rc<[Vec<TemplateId>]>,
+    /// CLIPS's fact addresses (`set_modify_makes_new_fact`): off, a modified fact keeps its
+    /// identity, as the `.rules` language has it.
+    modify_makes_new_fact: bool,
 }
 
 /// Inline for rules of up to 8 variables: firing allocates nothing for them.
@@ -328,6 +331,7 @@ impl Session {
             trace: Vec::new(),
             in_firing: false,
             slot_buf: Vec::new(),
+            modify_makes_new_fact: false,
         };
         s.reset_globals()?;
         Ok(s)
@@ -1465,9 +1469,20 @@ impl Session {
         }
     }
 
-    /// Whether fact variable `var` names its fact as it is now: not from before a modify (the
-    /// fact's tag then differs from the one the address was taken with).
+    /// CLIPS's view of a modify: the fact is retracted and a new one asserted, so an address
+    /// taken before names a retracted fact (modifying it asserts the changed copy, retracting
+    /// it does nothing). Off by default: the fact keeps its identity.
+    pub fn set_modify_makes_new_fact(&mut self, on: bool) {
+        self.modify_makes_new_fact = on;
+    }
+
+    /// Whether fact variable `var` names its fact as it is now: always, unless modifies make
+    /// new facts and this address is from before one (the fact's tag then differs from the
+    /// one the address was taken with).
     fn is_current(&self, frame: &Frame, var: VarId) -> bool {
+        if !self.modify_makes_new_fact {
+            return true;
+        }
         let bound = frame.fact_vars.get(var.index()).copied().flatten();
         let held = match frame.values.get(var.index()) {
             Some(Some(Value::Fact(bits, tag))) => Some((FactId::from_bits(*bits), *tag)),
