@@ -1969,6 +1969,7 @@ impl Network {
     /// reset, before the facts go (so that those rules do not activate while they go). The
     /// matches of facts stay, to go with their facts; `clear` makes the root's again.
     pub fn unroot(&mut self, ctx: &Ctx) {
+        let mut own = Vec::new();
         let mut next = self.toks.first_child(ROOT_TOKEN);
         while let Some(c) = next {
             next = match self.toks.get(c).next_sibling {
@@ -1979,8 +1980,14 @@ impl Network {
             let kind = &self.node(self.toks.get(c).node).kind;
             let exists = matches!(kind, Kind::Neg { exists: true, .. } | Kind::Ncc { exists: true, .. });
             if !matches!(kind, Kind::Join(_)) && !exists {
-                self.delete_token(c, ctx);
+                own.push(c);
             }
+        }
+        // Newest node first, as CLIPS (and however the tokens were made: at build, from an
+        // image, at a reset).
+        own.sort_by_key(|&c| std::cmp::Reverse(self.toks.get(c).node));
+        for c in own {
+            self.delete_token(c, ctx);
         }
     }
 
@@ -2022,8 +2029,9 @@ impl Network {
         // Refill the root's indices, relink its children, let the root token flow.
         self.fill_indices(ctx.facts);
         self.relink_right(ROOT, true);
+        // Newest first, as CLIPS makes the root's matches at a reset (its watch log shows it).
         let children = Nodes::from_slice(&self.node(ROOT).children.0);
-        for c in children {
+        for &c in children.iter().rev() {
             self.left_activate(c, ROOT_TOKEN, &[], ctx);
         }
     }
