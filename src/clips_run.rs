@@ -366,6 +366,10 @@ impl Shell {
                 self.implied.clear();
                 self.built = None;
                 self.dirty = true;
+                // The new environment's `initial-fact` (the old facts go unwatched).
+                if self.watch.facts {
+                    let _ = writeln!(self.out, "==> {:<7} ({})", index(1), clips::INITIAL_FACT);
+                }
             }
             "load" | "load*" | "batch" | "batch*" => match arg_text(0) {
                 Some(file) => {

@@ -1,0 +1,11 @@
+; (clear) with watch facts shows the new environment's initial-fact, not the old facts going
+(watch facts)
+(assert (a 1))
+(clear)
+(assert (b 2))
+(facts)
+(clear)
+(unwatch facts)
+(clear)
+(facts)
+(exit)
