@@ -1187,12 +1187,7 @@ impl Session {
             // An address from before the fact's last modify names a fact CLIPS has retracted:
             // modifying it asserts the changed copy, as `duplicate` does.
             Action::Modify { fact, slots, result } if !self.is_current(frame, *fact) => {
-                self.exec_one(
-                    &Action::Duplicate { fact: *fact, slots: slots.clone(), result: *result },
-                    frame,
-                    firing,
-                    host,
-                )?;
+                self.duplicate(*fact, slots, *result, frame, firing)?;
             }
             Action::Modify { fact, slots, result } => {
                 let id = self.fact_var(frame, *fact, &firing.rule)?;
@@ -1205,16 +1200,7 @@ impl Session {
                 }
             }
             Action::Duplicate { fact, slots, result } => {
-                let id = self.fact_var(frame, *fact, &firing.rule)?;
-                let changes = self.changes(slots, frame).map_err(|e| firing.eval_err(e))?;
-                let new = self.changed_slots(id, &changes).map_err(|e| firing.action_err(e.to_string()))?;
-                let template = self.facts.fact(id).map(|f| f.template).expect("checked live");
-                let stamp = self.net.stamp;
-                let copy = self.assert_fact(template, new, None);
-                if let Some(var) = result {
-                    let value = self.new_fact_value(copy, stamp);
-                    set_var(frame, *var, value);
-                }
+                self.duplicate(*fact, slots, *result, frame, firing)?
             }
             // An address from before a modify names a fact that is gone already.
             Action::Retract { fact } if !self.is_current(frame, *fact) => {}
@@ -1342,6 +1328,29 @@ impl Session {
             }
         }
         Ok(Flow::Next)
+    }
+
+    /// `(duplicate ?f ...)`: the fact's copy with changed slots, asserted; `result` gets its
+    /// address, or `FALSE` when an equal fact existed.
+    fn duplicate(
+        &mut self,
+        fact: VarId,
+        slots: &[(SlotId, Expr)],
+        result: Option<VarId>,
+        frame: &mut Frame,
+        firing: &Firing,
+    ) -> Result<(), EngineError> {
+        let id = self.fact_var(frame, fact, &firing.rule)?;
+        let changes = self.changes(slots, frame).map_err(|e| firing.eval_err(e))?;
+        let new = self.changed_slots(id, &changes).map_err(|e| firing.action_err(e.to_string()))?;
+        let template = self.facts.fact(id).map(|f| f.template).expect("checked live");
+        let stamp = self.net.stamp;
+        let copy = self.assert_fact(template, new, None);
+        if let Some(var) = result {
+            let value = self.new_fact_value(copy, stamp);
+            set_var(frame, var, value);
+        }
+        Ok(())
     }
 
     /// The live fact a value names: its address, or its CLIPS index (`f-N`, an int).
