@@ -408,11 +408,29 @@ impl TemplateDispatch {
 struct BetaTest {
     slot: SlotId,
     op: CmpOp,
-    rhs: Expr,
+    rhs: BetaRhs,
     /// Equality by identity (an untyped CLIPS slot: `1` is not `1.0`).
     exact: bool,
     /// A comparison with a variable of the slot's own type: it cannot fail to evaluate.
     infallible: bool,
+}
+
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+enum BetaRhs {
+    /// An expression over the token (and the candidate fact), compared with the slot.
+    Value(Expr),
+    /// A condition on the candidate fact and the token together (`Constraint::Test` reading
+    /// earlier patterns' variables: CLIPS's `?z&:(< ?x ?z)`, a test of its pattern's join): the
+    /// test holds when it is true; the test's `slot`, `op` and `exact` are unused.
+    Pred(Expr),
+}
+
+impl BetaRhs {
+    fn expr(&self) -> &Expr {
+        match self {
+            BetaRhs::Value(e) | BetaRhs::Pred(e) => e,
+        }
+    }
 }
 
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
@@ -1082,7 +1100,7 @@ fn token_side<'c>(j: &JoinData, tok: &[FactId], ctx: &Ctx<'c>) -> TokenSide<'c> 
     let facts: &'c FactStore = ctx.facts;
     let mut side = [None; 4];
     for (s, t) in side.iter_mut().zip(&j.tests) {
-        if let Expr::Var(v) = t.rhs
+        if let BetaRhs::Value(Expr::Var(v)) = t.rhs
             && let Some(loc) = j.locs.get(v.index())
             && let (Some(&f), Some(slot)) = (tok.get(loc.pos as usize), loc.slot)
         {
@@ -1108,10 +1126,12 @@ fn run_beta_tests(
     }
     let Some(f) = ctx.facts.fact(fact) else { return Ok(false) };
     for (i, t) in j.tests.iter().enumerate() {
-        let Some(lhs) = f.slot(t.slot) else { return Ok(false) };
         let pass = match side.and_then(|s| s.get(i).copied().flatten()) {
-            Some(rhs) => compare_slot(t.op, lhs, rhs, t.exact)?,
-            None => beta_test(j, t, lhs, tok, fact, ctx)?,
+            Some(rhs) => {
+                let Some(lhs) = f.slot(t.slot) else { return Ok(false) };
+                compare_slot(t.op, lhs, rhs, t.exact)?
+            }
+            None => beta_test(j, t, f, tok, fact, ctx)?,
         };
         if !pass {
             return Ok(false);
@@ -1120,18 +1140,23 @@ fn run_beta_tests(
     Ok(true)
 }
 
-/// One test of `j` whose right-hand side is not read beforehand: `lhs` (the candidate fact's
-/// slot) against its variable, located now, or its expression, evaluated.
+/// One test of `j` whose right-hand side is not read beforehand: the candidate fact's slot
+/// against its variable, located now, or its expression, evaluated; or a predicate, evaluated.
 fn beta_test(
     j: &JoinData,
     t: &BetaTest,
-    lhs: &Value,
+    f: &Fact,
     tok: &[FactId],
     fact: FactId,
     ctx: &Ctx,
 ) -> Result<bool, EvalError> {
     let env = MatchEnv { ctx, tok, extra: Some(fact), locs: &j.locs };
-    match &t.rhs {
+    let rhs = match &t.rhs {
+        BetaRhs::Pred(e) => return eval::eval_bool(e, &env),
+        BetaRhs::Value(rhs) => rhs,
+    };
+    let Some(lhs) = f.slot(t.slot) else { return Ok(false) };
+    match rhs {
         // A variable (`sex != ?s1`) is compared in place: no evaluation, no clone.
         Expr::Var(v) => compare_slot(t.op, lhs, env.slot_of(*v)?, t.exact),
         rhs => compare_slot(t.op, lhs, &eval::eval(rhs, &env)?, t.exact),
@@ -1590,17 +1615,22 @@ impl Network {
                 }
                 Constraint::Compare { slot, op, rhs, .. } => (*slot, *op, rhs.clone()),
                 Constraint::Test { expr, .. } => {
-                    let expr = rename_vars(expr, &mut |v| {
-                        let loc = scope.get(v.index()).copied().flatten().filter(|l| l.pos == len);
-                        loc.and_then(|l| l.slot).map(|s| VarId(s.0)).ok_or_else(|| {
-                            format!(
-                                "a pattern's test reads ?{}, not a field of the pattern",
-                                var_name(rule, v)
-                            )
-                        })
-                    })?;
-                    let rhs = AlphaRhs::Pred(expr);
-                    alpha_tests.push(AlphaTest { slot: SlotId(0), op: CmpOp::Eq, rhs, exact: false });
+                    // Over the fact's own fields: an alpha test; else a test of the join.
+                    let own_field = |v: VarId| {
+                        scope.get(v.index()).copied().flatten().filter(|l| l.pos == len).and_then(|l| l.slot)
+                    };
+                    let mut vars = Vec::new();
+                    collect_vars(expr, &mut vars);
+                    if vars.iter().all(|&v| own_field(v).is_some()) {
+                        let expr =
+                            rename_vars(expr, &mut |v| Ok(VarId(own_field(v).expect("checked above").0)))?;
+                        let rhs = AlphaRhs::Pred(expr);
+                        alpha_tests.push(AlphaTest { slot: SlotId(0), op: CmpOp::Eq, rhs, exact: false });
+                    } else {
+                        let rhs = BetaRhs::Pred(localize(expr, scope, &mut locs, rule)?);
+                        let (slot, op) = (SlotId(0), CmpOp::Eq);
+                        tests.push(BetaTest { slot, op, rhs, exact: false, infallible: false });
+                    }
                     continue;
                 }
             };
@@ -1639,7 +1669,7 @@ impl Network {
             let infallible = matches!(rhs, Expr::Var(v)
                 if rule.vars.get(v.index()).and_then(|d| d.ty) == Some(slot_ty)
                     && scope[v.index()].is_some_and(|l| l.slot.is_some()));
-            let rhs = localize(&rhs, scope, &mut locs, rule)?;
+            let rhs = BetaRhs::Value(localize(&rhs, scope, &mut locs, rule)?);
             tests.push(BetaTest { slot, op, rhs, exact, infallible });
         }
         let slot_types: Vec<Type> =

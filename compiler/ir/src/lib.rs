@@ -565,9 +565,10 @@ pub enum Constraint {
     /// `slot op rhs`. The front end folds constant right-hand sides to `Expr::Const`; an
     /// `Expr::Var` right-hand side bound in an earlier pattern is a join.
     Compare { slot: SlotId, op: CmpOp, rhs: Expr, span: Span },
-    /// A condition on the fact alone: it matches only if `expr` is `true`. Its variables are
-    /// bound by earlier `Bind`s of the same pattern (CLIPS's `?x&:(pred ?x)`, tested where the
-    /// fact's slots are, as CLIPS tests it in its pattern network).
+    /// A condition (without effects) the fact must satisfy: it matches only if `expr` is
+    /// `true`. Its variables are bound by earlier `Bind`s of the same pattern (CLIPS's
+    /// `?x&:(pred ?x)`, a test of the fact alone, as CLIPS tests it in its pattern network) or
+    /// by earlier conditions (`?z&:(< ?x ?z)`, a test of the pattern's join).
     Test { expr: Expr, span: Span },
 }
 

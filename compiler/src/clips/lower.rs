@@ -5,9 +5,9 @@
 //! variables `Type::Multi`. A pattern on a multifield addresses its parts through the
 //! template's views (`Part::Nth`, `Part::Range`, `Part::Length`), so element constraints and
 //! joins are alpha tests and hashed joins like any slot's. Connectives with `|` and `:`
-//! predicates become tests after the pattern (inside the same `not`/`exists` group), except a
-//! `:` predicate over the pattern's own fields, which is a test of the fact alone
-//! (`Constraint::Test`).
+//! predicates are the pattern's `Constraint::Test`s (a test of the fact alone when they read
+//! only its fields, else of its join), except those with effects, which become tests after
+//! the pattern (inside the same `not`/`exists` group).
 //! Right-hand sides are CLIPS expressions: calls with effects (`assert`, deffunctions, `bind`
 //! ...) become actions, and when one is an argument it is hoisted into a temporary first, so
 //! that IR expressions stay free of effects.
@@ -2188,16 +2188,17 @@ struct PatternOut {
 }
 
 impl PatternOut {
-    /// A field's test (a `:` predicate, a `|` disjunction). When it reads only variables this
-    /// pattern binds (and globals), it is a test of the fact alone, as CLIPS makes it an alpha
-    /// test, tried in order with the pattern's other alpha tests (`?x&:(numberp ?x)&:(> ?x 4)`
-    /// never compares a symbol with 4); unless it has effects: it then runs after the pattern's
-    /// join, where a `test` CE would.
+    /// A field's test (a `:` predicate, a `|` disjunction): a constraint of the pattern, as
+    /// CLIPS makes it. Over this pattern's own fields (and globals) it is an alpha test, tried
+    /// in order with the pattern's other alpha tests (`?x&:(numberp ?x)&:(> ?x 4)` never
+    /// compares a symbol with 4); reading earlier patterns' variables, a test of the pattern's
+    /// join (so that a `not` of one such pattern stays one `not` node). With effects it runs
+    /// after the pattern's join instead, where a `test` CE would.
     fn test(&mut self, expr: Expr, span: Span) {
-        if !expr.has_effects() && binds_every_var(&self.constraints, &expr) {
-            self.constraints.push(IrConstraint::Test { expr, span });
-        } else {
+        if expr.has_effects() {
             self.tests.push(Condition::Test(expr, span));
+        } else {
+            self.constraints.push(IrConstraint::Test { expr, span });
         }
     }
 }
@@ -2214,19 +2215,6 @@ fn templates_named(words: &[&str]) -> Names {
             Names::These(names.iter().filter(|n| !n.starts_with('?')).map(|n| n.to_string()).collect())
         }
         _ => Names::These(Vec::new()),
-    }
-}
-
-/// Whether every variable `e` reads is bound by one of `constraints` (a pattern's, so far).
-fn binds_every_var(constraints: &[IrConstraint], e: &Expr) -> bool {
-    match e {
-        Expr::Var(v) => constraints.iter().any(|c| matches!(c, IrConstraint::Bind { var, .. } if var == v)),
-        Expr::Const(_) | Expr::TaskVar(_) | Expr::Data(_) | Expr::Global(_) => true,
-        Expr::Component(e, _) | Expr::Unary(_, e) => binds_every_var(constraints, e),
-        Expr::Binary(_, a, b) => binds_every_var(constraints, a) && binds_every_var(constraints, b),
-        Expr::Builtin(_, args) | Expr::Call(_, args) | Expr::Fn(_, args) => {
-            args.iter().all(|a| binds_every_var(constraints, a))
-        }
     }
 }
 

@@ -16,7 +16,7 @@ use super::{
 
 /// Bumped whenever the image's shape or meaning changes: an image of another version is
 /// refused, not misread.
-pub const IMAGE_VERSION: u32 = 2;
+pub const IMAGE_VERSION: u32 = 3;
 
 /// A built network's static structure (see the module comment).
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
@@ -343,7 +343,9 @@ fn check(image: &NetworkImage, program: &Program) -> Result<(), String> {
                     return node_err("index number out of range");
                 }
                 // Variables are read from the token or (position = its length) the candidate.
-                if !locs_ok(&j.locs, plen) || !j.tests.iter().all(|t| vars_in_range(&t.rhs, j.locs.len())) {
+                if !locs_ok(&j.locs, plen)
+                    || !j.tests.iter().all(|t| vars_in_range(t.rhs.expr(), j.locs.len()))
+                {
                     return node_err("variable location out of range");
                 }
                 let a_len = a.indices[j.right_index].spec.len();
