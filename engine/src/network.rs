@@ -22,8 +22,8 @@ use smallvec::SmallVec;
 
 use prodc_ir::eval::{self, Env, EvalError};
 use prodc_ir::{
-    CmpOp, Condition, Constraint, Expr, FnId, ModuleId, Pattern, Program, Rule, RuleId, SlotId, TemplateId,
-    Type, Value, VarId,
+    BinOp, CmpOp, Condition, Constraint, Expr, FnId, Func, ModuleId, Pattern, Program, Rule, RuleId, SlotId,
+    TemplateId, Type, Value, VarId,
 };
 
 use crate::agenda::{Agenda, Strategy, agenda_key, agenda_key_into};
@@ -423,14 +423,38 @@ enum BetaRhs {
     /// earlier patterns' variables: CLIPS's `?z&:(< ?x ?z)`, a test of its pattern's join): the
     /// test holds when it is true; the test's `slot`, `op` and `exact` are unused.
     Pred(Expr),
+    /// The first conjuncts of a later `test` condition, each a test of its own (see
+    /// `test_filters`): a token for which they are false cannot pass the test, so it is
+    /// dropped here, before the joins in between multiply it. The test holds unless they are
+    /// false: an error is left for the `test` itself to meet (and report) where the rule has
+    /// it. The first `head` conjuncts are an earlier join's filter, which the token passed.
+    Filter { conjuncts: Vec<Expr>, head: usize },
 }
 
 impl BetaRhs {
-    fn expr(&self) -> &Expr {
+    fn exprs(&self) -> &[Expr] {
         match self {
-            BetaRhs::Value(e) | BetaRhs::Pred(e) => e,
+            BetaRhs::Value(e) | BetaRhs::Pred(e) => std::slice::from_ref(e),
+            BetaRhs::Filter { conjuncts, .. } => conjuncts,
         }
     }
+}
+
+/// Whether the conjuncts of a filter are false: in order, as `and` evaluates them, each true up
+/// to one that is false (an error on the way, or none false: not false). The conjuncts after
+/// `head` go first: those before passed an earlier filter, and are only looked at again when a
+/// later one is false (they may have failed to evaluate there).
+fn filter_is_false(conjuncts: &[Expr], head: usize, env: &dyn Env) -> bool {
+    let holds = |c: &Expr| eval::eval_bool(c, env);
+    let (before, after) = conjuncts.split_at(head);
+    for c in after {
+        match holds(c) {
+            Ok(true) => {}
+            Ok(false) => return before.iter().all(|c| holds(c) == Ok(true)),
+            Err(_) => return false,
+        }
+    }
+    false
 }
 
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
@@ -1153,6 +1177,7 @@ fn beta_test(
     let env = MatchEnv { ctx, tok, extra: Some(fact), locs: &j.locs };
     let rhs = match &t.rhs {
         BetaRhs::Pred(e) => return eval::eval_bool(e, &env),
+        BetaRhs::Filter { conjuncts, head } => return Ok(!filter_is_false(conjuncts, *head, &env)),
         BetaRhs::Value(rhs) => rhs,
     };
     let Some(lhs) = f.slot(t.slot) else { return Ok(false) };
@@ -1319,6 +1344,129 @@ fn rename_vars(e: &Expr, map: &mut dyn FnMut(VarId) -> Result<VarId, String>) ->
     })
 }
 
+/// Per top-level condition of `rule`, the filters its join gets: first conjuncts of a later
+/// `test` condition that read only variables bound by then, run where the last of them is
+/// bound (`BetaRhs::Filter`) so that the joins in between do not build the partial matches the
+/// test would reject. `(e ?x ?y) (e ?y ?z) (e ?z ?x) (test (and (< ?x ?y) (< ?x ?z)))` drops a
+/// token at the first join when `?x < ?y` is false, and at the second when the two are.
+///
+/// Nothing of this is observable; the `test` itself stays where it is. A filter drops a token
+/// only when it evaluates to false; then so does the test for every extension of the token:
+/// the same conjuncts (`and` of the test's first ones, in order, as CLIPS evaluates them: with
+/// `?x < ?y` false, the test is false without its later conjuncts being evaluated) over the
+/// same values. Hence the conditions on a filter:
+/// - its conjuncts depend on their variables alone: no effects, no globals, nothing read from
+///   the session (`Expr::reads_only_vars`), so evaluating them earlier gives the same value;
+/// - the conditions it moves past are positive patterns whose join tests cannot fail to
+///   evaluate (equality and inequality with a variable; fact-only tests are alpha tests, run
+///   for every fact anyway): dropping a token there hides no error and no evaluation;
+/// - an error in a filter keeps the token, for the test to report where the rule has it.
+fn test_filters(rule: &Rule) -> Vec<Vec<Filter>> {
+    let mut filters = vec![Vec::new(); rule.conditions.len()];
+    // The top-level pattern that binds each variable.
+    let mut bound_at: Vec<Option<usize>> = vec![None; rule.vars.len()];
+    // The last condition so far that a filter may not move past.
+    let mut floor = 0;
+    for (t, cond) in rule.conditions.iter().enumerate() {
+        match cond {
+            Condition::Pattern(p) => {
+                let own: Vec<VarId> = p
+                    .constraints
+                    .iter()
+                    .filter_map(|c| match c {
+                        Constraint::Bind { var, .. } if bound_at.get(var.index()) == Some(&None) => {
+                            Some(*var)
+                        }
+                        _ => None,
+                    })
+                    .collect();
+                if !p.constraints.iter().all(|c| join_test_cannot_fail(c, &own)) {
+                    floor = t;
+                }
+                for v in own.into_iter().chain(p.fact_var) {
+                    if let Some(b) = bound_at.get_mut(v.index()) {
+                        *b = Some(t);
+                    }
+                }
+            }
+            Condition::Test(expr, _) => {
+                let mut vars = Vec::new();
+                // (pattern, how many conjuncts its filter takes), in order.
+                let mut placed: Vec<(usize, usize)> = Vec::new();
+                let conjuncts = conjuncts(expr);
+                for (k, (conjunct, _)) in conjuncts.iter().enumerate() {
+                    if !conjunct.reads_only_vars() {
+                        break;
+                    }
+                    collect_vars(conjunct, &mut vars);
+                    let levels: Option<Vec<usize>> =
+                        vars.iter().map(|v| bound_at.get(v.index()).copied().flatten()).collect();
+                    let Some(at) = levels.map(|l| l.into_iter().fold(floor, usize::max)) else { break };
+                    if at + 1 >= t || !matches!(rule.conditions[at], Condition::Pattern(_)) {
+                        break;
+                    }
+                    // The longest prefix placed at a pattern implies the shorter ones there.
+                    match placed.last_mut() {
+                        Some((last, n)) if *last == at => *n = k + 1,
+                        _ => placed.push((at, k + 1)),
+                    }
+                }
+                let mut head = 0;
+                for (at, n) in placed {
+                    let tests = conjuncts[..n].iter().map(|(_, test)| test.clone()).collect();
+                    filters[at].push((tests, head));
+                    head = n;
+                }
+                floor = t;
+            }
+            Condition::Not(..) | Condition::Exists(..) => floor = t,
+        }
+    }
+    filters
+}
+
+/// Whether a pattern's constraint, as a test of its join, cannot fail to evaluate (`own`: the
+/// variables the pattern binds): a binding, an equality join, an (in)equality with a variable,
+/// or a test of the fact alone (an alpha test, not a join's).
+fn join_test_cannot_fail(c: &Constraint, own: &[VarId]) -> bool {
+    let local = |e: &Expr| {
+        let mut vars = Vec::new();
+        collect_vars(e, &mut vars);
+        vars.iter().all(|v| own.contains(v))
+    };
+    match c {
+        Constraint::Bind { .. } => true,
+        Constraint::Compare { op, rhs, .. } => {
+            local(rhs) || (matches!(op, CmpOp::Eq | CmpOp::Ne) && matches!(rhs, Expr::Var(_)))
+        }
+        Constraint::Test { expr, .. } => local(expr),
+    }
+}
+
+/// A test's conjuncts in evaluation order, each as an expression and as a test of its own:
+/// CLIPS's `(and a b)` (under `Truth`) gives `a` with `(Truth a)` and `b` with `(Truth b)`; a
+/// left-nested `a && b && c` gives `a`, `b` and `c`; anything else is one conjunct, the whole.
+fn conjuncts(test: &Expr) -> Vec<(&Expr, Expr)> {
+    match test {
+        Expr::Fn(Func::Truth, wrapped) => match wrapped.as_slice() {
+            [Expr::Fn(Func::And, args)] => {
+                args.iter().map(|a| (a, Expr::Fn(Func::Truth, vec![a.clone()]))).collect()
+            }
+            _ => vec![(test, test.clone())],
+        },
+        Expr::Binary(BinOp::And, a, b) => {
+            let mut out = conjuncts(a);
+            out.push((b, (**b).clone()));
+            out
+        }
+        _ => vec![(test, test.clone())],
+    }
+}
+
+/// A filter of a join: the conjuncts of a test, each a test, and how many of them an earlier
+/// join's filter has (`BetaRhs::Filter`).
+type Filter = (Vec<Expr>, usize);
+
 /// Maps a rule's variables to a node-local location table, so that nodes of different rules with
 /// the same tests compare (and share) equal.
 fn localize(e: &Expr, scope: &[Option<Loc>], locs: &mut Vec<Loc>, rule: &Rule) -> Result<Expr, String> {
@@ -1359,6 +1507,8 @@ struct Build {
     new_nodes: Vec<NodeId>,
     alphas: Vec<AlphaId>,
     patterns: Vec<(AlphaId, TemplateId, bool)>,
+    /// The filters (`test_filters`) of the top-level pattern being compiled.
+    filters: Vec<Filter>,
 }
 
 impl Network {
@@ -1483,7 +1633,9 @@ impl Network {
         let mut scope = vec![None; rule.vars.len()];
         let mut top_nodes = Vec::new();
         let mut parent = ROOT;
-        for cond in &rule.conditions {
+        let mut filters = test_filters(rule);
+        for (i, cond) in rule.conditions.iter().enumerate() {
+            b.filters = std::mem::take(&mut filters[i]);
             parent =
                 self.compile_condition(&mut b, id, rule, program, ctx, parent, cond, &mut scope, false)?;
             top_nodes.push(parent);
@@ -1671,6 +1823,16 @@ impl Network {
                     && scope[v.index()].is_some_and(|l| l.slot.is_some()));
             let rhs = BetaRhs::Value(localize(&rhs, scope, &mut locs, rule)?);
             tests.push(BetaTest { slot, op, rhs, exact, infallible });
+        }
+        if !nested {
+            for (conjuncts, head) in std::mem::take(&mut b.filters) {
+                let conjuncts = conjuncts
+                    .iter()
+                    .map(|c| localize(c, scope, &mut locs, rule))
+                    .collect::<Result<_, _>>()?;
+                let rhs = BetaRhs::Filter { conjuncts, head };
+                tests.push(BetaTest { slot: SlotId(0), op: CmpOp::Eq, rhs, exact: false, infallible: false });
+            }
         }
         let slot_types: Vec<Type> =
             (0..template.addressable()).filter_map(|i| template.slot_type(SlotId(i as u32))).collect();

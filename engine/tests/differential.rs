@@ -68,6 +68,13 @@ impl RuleGen<'_> {
         }
     }
 
+    fn comparison(&mut self, bound: &[VarId]) -> Expr {
+        let a = self.operand(bound);
+        let b = self.operand(bound);
+        let op = OPS[self.rng.below(6) as usize];
+        Expr::Binary(BinOp::Cmp(op), Box::new(a), Box::new(b))
+    }
+
     /// A pattern; `bound` holds the variables visible here and gets the ones it binds.
     fn pattern(&mut self, bound: &mut Vec<VarId>) -> Pattern {
         let template = TemplateId(self.rng.below(TEMPLATES as u64) as u32);
@@ -87,6 +94,12 @@ impl RuleGen<'_> {
                     let op = OPS[self.rng.below(6) as usize];
                     let rhs = Expr::Const(Value::Int(self.rng.below(VALUES as u64) as i64));
                     constraints.push(Constraint::Compare { slot, op, rhs, span: Span::default() });
+                }
+                4 if !bound.is_empty() && self.rng.chance(30) => {
+                    // A condition on the fact and earlier patterns' variables (a join's test, or
+                    // the fact's alone when it reads only this pattern's).
+                    let expr = self.comparison(bound);
+                    constraints.push(Constraint::Test { expr, span: Span::default() });
                 }
                 _ => {
                     // A join (or an intra-pattern test when the variable is from this pattern).
@@ -116,13 +129,13 @@ impl RuleGen<'_> {
                     Condition::Exists(group, Span::default())
                 });
             } else if !bound.is_empty() {
-                let a = self.operand(bound);
-                let b = self.operand(bound);
-                let op = OPS[self.rng.below(6) as usize];
-                conds.push(Condition::Test(
-                    Expr::Binary(BinOp::Cmp(op), Box::new(a), Box::new(b)),
-                    Span::default(),
-                ));
+                // One comparison, or a conjunction of two (whose first conjunct the engine may
+                // try at an earlier join).
+                let mut test = self.comparison(bound);
+                if self.rng.chance(40) {
+                    test = Expr::Binary(BinOp::And, Box::new(test), Box::new(self.comparison(bound)));
+                }
+                conds.push(Condition::Test(test, Span::default()));
             }
         }
         conds
@@ -132,7 +145,7 @@ impl RuleGen<'_> {
 fn random_rule(rng: &mut Rng, name: String) -> Rule {
     let mut g = RuleGen { rng, vars: Vec::new() };
     let mut bound = Vec::new();
-    let conditions = g.conditions(&mut bound, 0, 3);
+    let conditions = g.conditions(&mut bound, 0, 4);
     Rule {
         name,
         doc: None,

@@ -230,6 +230,13 @@ impl Func {
 
     /// Whether calling the function has an effect (a generator advances, the focus stack or a
     /// setting changes): evaluating such a call twice is not evaluating it once.
+    /// Whether a call's value depends on more than its arguments: it has effects, or reads the
+    /// session's state (the focus stack, the strategy, a setting).
+    pub fn reads_session(self) -> bool {
+        use Func::*;
+        self.has_effects() || matches!(self, GetFocusStack | GetFocus | GetFactDuplication | GetStrategy)
+    }
+
     pub fn has_effects(self) -> bool {
         use Func::*;
         matches!(self, Gensym | GensymStar | SetGen | Random | Seed | Focus | PopFocus | SetFactDuplication)

@@ -688,6 +688,20 @@ impl Expr {
     /// Whether evaluating the expression may have an effect: a call of a CLIPS function that
     /// has one, or of a host function (whose effects are unknown), anywhere in it. Without,
     /// evaluating it again while nothing changed gives the same value and changes nothing.
+    /// Whether the value depends on the expression's variables alone: no effects, and nothing
+    /// read from the session (globals, task variables, data, procedures, the focus stack...),
+    /// so that it is the same whenever it is evaluated.
+    pub fn reads_only_vars(&self) -> bool {
+        match self {
+            Expr::Const(_) | Expr::Var(_) => true,
+            Expr::TaskVar(_) | Expr::Data(_) | Expr::Global(_) | Expr::Call(..) => false,
+            Expr::Component(e, _) | Expr::Unary(_, e) => e.reads_only_vars(),
+            Expr::Binary(_, a, b) => a.reads_only_vars() && b.reads_only_vars(),
+            Expr::Fn(f, args) => !f.reads_session() && args.iter().all(Expr::reads_only_vars),
+            Expr::Builtin(_, args) => args.iter().all(Expr::reads_only_vars),
+        }
+    }
+
     pub fn has_effects(&self) -> bool {
         match self {
             Expr::Const(_) | Expr::Var(_) | Expr::TaskVar(_) | Expr::Data(_) | Expr::Global(_) => false,

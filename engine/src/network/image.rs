@@ -344,7 +344,7 @@ fn check(image: &NetworkImage, program: &Program) -> Result<(), String> {
                 }
                 // Variables are read from the token or (position = its length) the candidate.
                 if !locs_ok(&j.locs, plen)
-                    || !j.tests.iter().all(|t| vars_in_range(t.rhs.expr(), j.locs.len()))
+                    || !j.tests.iter().all(|t| t.rhs.exprs().iter().all(|e| vars_in_range(e, j.locs.len())))
                 {
                     return node_err("variable location out of range");
                 }
