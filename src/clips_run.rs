@@ -213,6 +213,16 @@ impl Shell {
         }
     }
 
+    /// The Rete network of a program's constructs (`prodc graph FILE.clp`): loaded, not run.
+    pub fn network_of(&mut self, path: &Path) -> Option<prodc_engine::NetworkDescription> {
+        self.watch.compilations = false;
+        self.load(path);
+        if self.failed || !self.ensure_built() {
+            return None;
+        }
+        self.built.as_ref().map(|b| b.session.network_description())
+    }
+
     fn define(&mut self, form: Form) {
         if let FormKind::Defmodule { name, .. } = &form.kind {
             self.current_module = name.text.clone();

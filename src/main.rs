@@ -504,6 +504,9 @@ fn graph(
     hierarchy: bool,
     svg: Option<&std::path::Path>,
 ) -> Result<(), Failure> {
+    if clips_kind(path).is_some() {
+        return clips_graph(path, task.is_some() || hierarchy, svg);
+    }
     let (program, networks) = load_into(path, &mut Sources::default())?;
     let text = match task {
         Some(name) => {
@@ -531,6 +534,31 @@ fn graph(
             graph::rete_dot(&session.network_description())
         }
     };
+    print!("{text}");
+    if let Some(out) = svg {
+        render_svg(&text, out)?;
+    }
+    Ok(())
+}
+
+/// `prodc graph FILE.clp`: the Rete network of a CLIPS program's rules.
+fn clips_graph(path: &std::path::Path, tasks: bool, svg: Option<&std::path::Path>) -> Result<(), Failure> {
+    let refuse = |why: &str| {
+        Err(Failure::Usage(format!(
+            "{}: {why}; `prodc graph FILE.clp` draws a CLIPS program's Rete network",
+            path.display()
+        )))
+    };
+    if tasks {
+        return refuse("a CLIPS program has no tasks");
+    }
+    if clips_kind(path) != Some(prodc_compiler::clips::FileKind::Program) {
+        return refuse("a batch file runs commands");
+    }
+    let mut shell = clips_run::Shell::new(PathBuf::new());
+    let network = shell.network_of(path);
+    eprint!("{}", shell.err);
+    let text = graph::rete_dot(&network.ok_or(Failure::Input)?);
     print!("{text}");
     if let Some(out) = svg {
         render_svg(&text, out)?;

@@ -1,5 +1,5 @@
 //! `prodc graph`: LOOK's state machine is Fig. 6 of the paper, Miss Manners's Rete network
-//! shares its nodes, and Graphviz accepts every graph.
+//! shares its nodes, a CLIPS program's network is drawn too, and Graphviz accepts every graph.
 
 use std::process::{Command, Stdio};
 
@@ -26,6 +26,15 @@ fn manners_rete_network() {
     insta::assert_snapshot!(dot);
 }
 
+/// A CLIPS program's network: views named (`length(implied)`), the test's filter at the second
+/// join (`3 tests`), the test itself after the third.
+#[test]
+fn clips_program_rete_network() {
+    let (code, dot) = prodc(&["graph", "rules/bench/clips/join3.clp"]);
+    assert_eq!(code, Some(0));
+    insta::assert_snapshot!(dot);
+}
+
 #[test]
 fn graphviz_accepts_every_task_graph_and_the_hierarchy() {
     if Command::new("dot").arg("-V").stderr(Stdio::null()).status().is_err() {
@@ -36,6 +45,7 @@ fn graphviz_accepts_every_task_graph_and_the_hierarchy() {
         prodc(&["graph", "rules/grasp.rules", "--hierarchy"]).1,
         prodc(&["graph", "rules/grasp.rules"]).1,
         prodc(&["graph", "rules/bench/manners.rules"]).1,
+        prodc(&["graph", "rules/bench/clips/waltz.clp"]).1,
     ];
     for task in ["TOP", "LOOK", "MOVE", "CATCH", "FINGCNT"] {
         graphs.push(prodc(&["graph", "rules/grasp.rules", "--task", task]).1);

@@ -3620,11 +3620,7 @@ impl Network {
     pub fn describe(&self, program: &Program, rule_name: &dyn Fn(RuleId) -> String) -> NetworkDescription {
         let template_name = |t: TemplateId| program.templates.get(t.index()).map_or("?", |d| d.name.as_str());
         let slot_name = |t: TemplateId, s: SlotId| {
-            program
-                .templates
-                .get(t.index())
-                .and_then(|d| d.slots.get(s.index()))
-                .map_or("?", |d| d.name.as_str())
+            program.templates.get(t.index()).map_or_else(|| "?".to_string(), |d| d.slot_label(s))
         };
         let mut nodes = Vec::new();
         let mut alpha_ids = FxMap::default();
@@ -3665,7 +3661,7 @@ impl Network {
                         KeyPart::Slot(pos, slot) => {
                             let t = positions.get(pos as usize).copied();
                             let name = t.map_or("?", template_name);
-                            let slot = t.map_or("?", |t| slot_name(t, slot));
+                            let slot = t.map_or_else(|| "?".to_string(), |t| slot_name(t, slot));
                             format!("{} == {name}[{pos}].{slot}", slot_name(template, *r))
                         }
                         KeyPart::Fact(pos) => format!("fact [{pos}]"),

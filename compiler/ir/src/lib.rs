@@ -233,6 +233,26 @@ impl Template {
     }
 
     /// How many slots and views a pattern may address.
+    /// How a description names an addressable slot: a slot by its name, a view by its slot's
+    /// (`length(items)`, `items[0]` from the start, `items[-1]` the last, `items[1..-0]` a
+    /// range, `items#2` a split's element).
+    pub fn slot_label(&self, slot: SlotId) -> String {
+        if let Some(def) = self.slots.get(slot.index()) {
+            return def.name.clone();
+        }
+        let Some(view) = slot.index().checked_sub(self.slots.len()).and_then(|i| self.views.get(i)) else {
+            return "?".to_string();
+        };
+        let of = self.slots.get(view.slot.index()).map_or("?", |d| d.name.as_str());
+        match view.part {
+            Part::Length => format!("length({of})"),
+            Part::Nth(i) => format!("{of}[{i}]"),
+            Part::NthFromEnd(i) => format!("{of}[-{}]", i + 1),
+            Part::Range { from, to_end } => format!("{of}[{from}..-{to_end}]"),
+            Part::Element { index, .. } => format!("{of}#{index}"),
+        }
+    }
+
     pub fn addressable(&self) -> usize {
         self.slots.len() + self.views.len()
     }
