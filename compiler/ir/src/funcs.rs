@@ -228,8 +228,6 @@ impl Func {
         Func::ALL.iter().find(|(_, f)| *f == self).map_or("?", |(n, _)| n)
     }
 
-    /// Whether calling the function has an effect (a generator advances, the focus stack or a
-    /// setting changes): evaluating such a call twice is not evaluating it once.
     /// Whether a call's value depends on more than its arguments: it has effects, or reads the
     /// session's state (the focus stack, the strategy, a setting).
     pub fn reads_session(self) -> bool {
@@ -237,6 +235,8 @@ impl Func {
         self.has_effects() || matches!(self, GetFocusStack | GetFocus | GetFactDuplication | GetStrategy)
     }
 
+    /// Whether calling the function has an effect (a generator advances, the focus stack or a
+    /// setting changes): evaluating such a call twice is not evaluating it once.
     pub fn has_effects(self) -> bool {
         use Func::*;
         matches!(self, Gensym | GensymStar | SetGen | Random | Seed | Focus | PopFocus | SetFactDuplication)

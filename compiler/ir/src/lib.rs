@@ -232,7 +232,6 @@ impl Template {
         }
     }
 
-    /// How many slots and views a pattern may address.
     /// How a description names an addressable slot: a slot by its name, a view by its slot's
     /// (`length(items)`, `items[0]` from the start, `items[-1]` the last, `items[1..-0]` a
     /// range, `items#2` a split's element).
@@ -253,6 +252,7 @@ impl Template {
         }
     }
 
+    /// How many slots and views a pattern may address.
     pub fn addressable(&self) -> usize {
         self.slots.len() + self.views.len()
     }
@@ -705,9 +705,6 @@ pub enum Expr {
 }
 
 impl Expr {
-    /// Whether evaluating the expression may have an effect: a call of a CLIPS function that
-    /// has one, or of a host function (whose effects are unknown), anywhere in it. Without,
-    /// evaluating it again while nothing changed gives the same value and changes nothing.
     /// Whether the value depends on the expression's variables alone: no effects, and nothing
     /// read from the session (globals, task variables, data, procedures, the focus stack...),
     /// so that it is the same whenever it is evaluated.
@@ -722,6 +719,9 @@ impl Expr {
         }
     }
 
+    /// Whether evaluating the expression may have an effect: a call of a CLIPS function that
+    /// has one, or of a host function (whose effects are unknown), anywhere in it. Without,
+    /// evaluating it again while nothing changed gives the same value and changes nothing.
     pub fn has_effects(&self) -> bool {
         match self {
             Expr::Const(_) | Expr::Var(_) | Expr::TaskVar(_) | Expr::Data(_) | Expr::Global(_) => false,
