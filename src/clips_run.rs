@@ -275,6 +275,11 @@ impl Shell {
         if self.watch.compilations && self.ensure_built() {
             let defined = self.built.as_ref().map_or(&[][..], |b| &b.info.defined[before..]);
             for clips::Defined { kind, name, joins, .. } in defined {
+                if *kind == "defmodule" && name == "MAIN" {
+                    // MAIN exists from the start: CLIPS redefines it.
+                    self.out.push_str("\n[CSTRCPSR1] WARNING: Redefining defmodule: MAIN\n");
+                    continue;
+                }
                 let _ = writeln!(
                     self.out,
                     "Defining {kind}: {name}{}",

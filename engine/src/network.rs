@@ -2294,7 +2294,11 @@ impl Network {
         }
         // One alpha memory at a time, each one's successors deepest first: a node is right-
         // activated before the fact can reach it from the left, so no match is made twice.
-        for &a in &mems {
+        // Newest memory first, as CLIPS visits its alpha nodes: a fact that both joins a group's
+        // first pattern and blocks the group's inner `not` (an older pattern, a newer `not`) is
+        // in the `not`'s memory when the group's new partial match looks there, so the rule's
+        // activation does not go and come back (which would reorder the agenda).
+        for &a in mems.iter().rev() {
             self.alpha_insert(a, id, fact, ctx);
         }
         *self.fact_alphas.slot(id) = mems;

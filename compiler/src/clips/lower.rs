@@ -166,6 +166,7 @@ pub fn lower(forms: &[&Form], implied: &[String], symbols: Symbols) -> Lowered {
             l.implied_template(name, Span::default());
         }
     }
+    let mut main_seen = false;
     for form in forms {
         match &form.kind {
             FormKind::Deftemplate(t) => {
@@ -211,7 +212,10 @@ pub fn lower(forms: &[&Form], implied: &[String], symbols: Symbols) -> Lowered {
             }
             FormKind::Defmodule { name, .. } => {
                 l.current = l.program.module_by_name(&name.text).unwrap_or(ModuleId::MAIN);
-                if name.text != "MAIN" {
+                // MAIN is defined once more (CLIPS warns that it redefines it), later ones are
+                // errors (P0706).
+                let first_main = name.text == "MAIN" && !std::mem::replace(&mut main_seen, true);
+                if name.text != "MAIN" || first_main {
                     let (name, module) = (name.text.clone(), l.current);
                     l.info.defined.push(Defined { kind: "defmodule", name, joins: String::new(), module });
                 }
@@ -735,11 +739,15 @@ impl Lowerer {
     /// CLIPS 6.30's `+j`/`=j` for a rule: a join per pattern, `not` or `exists` (tests ride on
     /// the join before them), the joins inside a group of several patterns and one for the
     /// group, and a last one for the terminal. A join is shared (`=j`) when an earlier rule has
-    /// one with the same path from the top.
+    /// one with the same path from the top. The environment's first rule without conditions
+    /// also makes the join all such rules start from, shown as a `+j`; later ones show none.
     fn join_notation(&mut self, conditions: &[Condition]) -> String {
         self.key_patterns = 0;
         self.key_locations.clear();
         let mut out = String::new();
+        if conditions.is_empty() && self.joins.insert("/no-conditions".to_string()) {
+            out.push_str("+j");
+        }
         self.joins_of(conditions, String::new(), &mut out);
         out.push_str("+j");
         out
