@@ -109,6 +109,8 @@ pub(crate) fn agenda_key(
 
 /// The key's words, into `order` (cleared first): no allocation once the buffer has grown.
 /// `specificity` is the rule's (`Rule::specificity`); only simplicity and complexity read it.
+/// `tags` are the time tags of its conditions in order (`TiePlan::condition_tags`); only lex
+/// and mea read them.
 #[allow(clippy::too_many_arguments)]
 pub(crate) fn agenda_key_into(
     strategy: Strategy,

@@ -933,9 +933,24 @@ struct TieStep {
     /// `Network::alpha_rank`.
     rank: u32,
     join: bool,
+    /// A `not` / `exists` (of a pattern or a group).
+    negated: bool,
 }
 
 impl TiePlan {
+    /// The time tags of an activation's conditions in order (`tags`: its facts'), as CLIPS's
+    /// lex and mea strategies read them: a pattern's fact's, 0 for a `not` / `exists`, which
+    /// matches no fact (so `(a) (not (b))` is more recent than `(a)` alone).
+    fn condition_tags(&self, tags: &[u64]) -> ActTags {
+        let mut facts = tags.iter().copied();
+        let tag = |s: &TieStep| match (s.join, s.negated) {
+            (true, _) => facts.next(),
+            (false, true) => Some(0),
+            (false, false) => None,
+        };
+        self.steps.iter().filter_map(tag).collect()
+    }
+
     /// The index in `steps` of the join of the newest fact's first position (a fact in two
     /// patterns of a rule enters at the first, the later join meeting it in its alpha memory).
     /// Returns it with the newest tag.
@@ -3297,7 +3312,8 @@ impl Network {
         let mut cur = Some(node);
         while let Some(n) = cur.filter(|&n| n != ROOT) {
             let join = matches!(self.node(n).kind, Kind::Join(_));
-            steps.push(TieStep { node: n, rank: self.alpha_rank(n), join });
+            let negated = matches!(self.node(n).kind, Kind::Neg { .. } | Kind::Ncc { .. });
+            steps.push(TieStep { node: n, rank: self.alpha_rank(n), join, negated });
             cur = self.node(n).parent;
         }
         steps.reverse();
@@ -3332,13 +3348,18 @@ impl Network {
         let entry = self.entry.filter(|&e| !matches!(self.node(e).kind, Kind::Join(_)));
         let entry = Self::creation_key(&plan, &self.tie_tag_buf, entry, &mut self.tie_buf);
         self.toks.get_mut(t).entry = entry.map_or(NIL, |n| n.0);
+        // Only lex and mea read the tags.
+        let condition_tags = match self.strategy {
+            Strategy::Lex | Strategy::Mea => plan.condition_tags(&self.tag_buf),
+            _ => ActTags::new(),
+        };
         agenda_key_into(
             self.strategy,
             salience,
             self.rule_specificity.get(rule.index()).copied().unwrap_or(0),
             rule,
             self.stamp,
-            &self.tag_buf,
+            &condition_tags,
             &self.tie_tag_buf,
             &self.tie_buf,
             &mut self.key_buf,
@@ -3572,6 +3593,7 @@ impl Network {
                 let mut tie = Vec::new();
                 Self::creation_key(plan, &tie_tags, entry, &mut tie);
                 let specificity = net.rule_specificity.get(rule.index()).copied().unwrap_or(0);
+                let tags = plan.condition_tags(&tags);
                 Some(agenda_key(strategy, *salience, specificity, *rule, tok.stamp, &tags, &tie_tags, &tie))
             });
         }
