@@ -436,6 +436,7 @@ impl Shell {
                 self.retract_indices(&call.args);
             }
             "agenda" => self.list_agenda(arg_text(0).as_deref()),
+            "list-focus-stack" => self.list_focus_stack(),
             "rules" | "list-defrules" => self.list_constructs("defrule", arg_text(0).as_deref()),
             "list-deffunctions" => self.list_constructs("deffunction", arg_text(0).as_deref()),
             "list-deffacts" => self.list_constructs("deffacts", arg_text(0).as_deref()),
@@ -958,6 +959,17 @@ impl Shell {
             );
             names
         });
+    }
+
+    /// `(list-focus-stack)`: the focused modules, top first, one per line.
+    fn list_focus_stack(&mut self) {
+        if !self.ensure_built() {
+            return;
+        }
+        let b = self.built.as_ref().expect("built");
+        for m in b.session.focus_stack() {
+            let _ = writeln!(self.out, "{}", b.program.module_name(m));
+        }
     }
 
     /// Lists `items` of the current module (of module M with `M`; of every module, each under
