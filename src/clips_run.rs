@@ -634,6 +634,9 @@ impl Shell {
             EngineError::Eval { rule, error: EvalError::DivisionByZero(f) } => {
                 (Some(rule), format!("[PRNTUTIL7] Attempt to divide by zero in {f} function."))
             }
+            EngineError::Eval { rule, error: EvalError::FormatFlag(c) } => {
+                (Some(rule), format!("[IOFUN3] Invalid format flag \"%{c}\" specified in format function."))
+            }
             EngineError::Eval { rule, error } => (Some(rule), format!("[PRODC] {error}")),
             EngineError::Action { rule, message } => (Some(rule), format!("[PRODC] {message}")),
             _ => (None, format!("[PRODC] {e}")),

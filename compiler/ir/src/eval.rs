@@ -98,6 +98,8 @@ pub enum EvalError {
     Unavailable(&'static str),
     /// A host function reported an error.
     Host(String),
+    /// A `format` directive with a flag CLIPS does not take (`+`, ` `, `#`: only `-` and `0`).
+    FormatFlag(char),
 }
 
 impl fmt::Display for EvalError {
@@ -108,6 +110,7 @@ impl fmt::Display for EvalError {
             EvalError::Type(what) => write!(f, "type error: {what}"),
             EvalError::Unavailable(what) => write!(f, "{what} are not available here"),
             EvalError::Host(msg) => write!(f, "host function failed: {msg}"),
+            EvalError::FormatFlag(c) => write!(f, "`format`: no flag `{c}`"),
         }
     }
 }

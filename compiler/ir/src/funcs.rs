@@ -858,6 +858,9 @@ fn format_text(control: &str, args: &[Value], env: &dyn Env) -> Result<String, E
         }
         let mut flags = String::new();
         while let Some(&f) = chars.peek().filter(|f| "-+ 0#".contains(**f)) {
+            if !"-0".contains(f) {
+                return Err(EvalError::FormatFlag(f));
+            }
             flags.push(f);
             chars.next();
         }
@@ -898,7 +901,7 @@ fn format_text(control: &str, args: &[Value], env: &dyn Env) -> Result<String, E
                     Some(p) if digits.len() < p => format!("{}{digits}", "0".repeat(p - digits.len())),
                     _ => digits,
                 };
-                signed(v < 0, digits, &flags)
+                signed(v < 0, digits)
             }
             'f' | 'e' | 'g' => {
                 let v = num(arg()?)?;
@@ -906,10 +909,32 @@ fn format_text(control: &str, args: &[Value], env: &dyn Env) -> Result<String, E
                 let digits = match conversion {
                     'f' => format!("{:.p$}", v.abs()),
                     'e' => c_exponent(v.abs(), p),
-                    _ => c_general(v.abs(), p, flags.contains('#')),
+                    _ => c_general(v.abs(), p),
                 };
-                signed(v.is_sign_negative() && v != 0.0, digits, &flags)
+                signed(v.is_sign_negative() && v != 0.0, digits)
             }
+            'x' | 'o' => {
+                // C's: the 64-bit two's complement of a negative number.
+                let v = int(arg()?)?;
+                let digits = if conversion == 'x' { format!("{v:x}") } else { format!("{v:o}") };
+                let digits = match precision {
+                    Some(p) if digits.len() < p => format!("{}{digits}", "0".repeat(p - digits.len())),
+                    _ => digits,
+                };
+                digits
+            }
+            'c' => match arg()? {
+                Value::Int(code) => u32::try_from(*code)
+                    .ok()
+                    .and_then(char::from_u32)
+                    .ok_or(EvalError::Type("`format`: `%c` of a number that is no character"))?
+                    .to_string(),
+                other => {
+                    let mut text = String::new();
+                    write_value(&mut text, other, env.symbols()?, false);
+                    text.chars().take(1).collect()
+                }
+            },
             's' => {
                 let mut text = String::new();
                 write_value(&mut text, arg()?, env.symbols()?, false);
@@ -924,7 +949,7 @@ fn format_text(control: &str, args: &[Value], env: &dyn Env) -> Result<String, E
         if flags.contains('-') {
             out.push_str(&body);
             out.extend(std::iter::repeat_n(' ', pad));
-        } else if flags.contains('0') && matches!(conversion, 'd' | 'i' | 'f' | 'e' | 'g') {
+        } else if flags.contains('0') && matches!(conversion, 'd' | 'i' | 'f' | 'e' | 'g' | 'x' | 'o') {
             // Zeros go after the sign.
             let (sign, rest) = body.split_at(body.starts_with(['-', '+', ' ']) as usize);
             out.push_str(sign);
@@ -938,18 +963,9 @@ fn format_text(control: &str, args: &[Value], env: &dyn Env) -> Result<String, E
     Ok(out)
 }
 
-/// A number's digits with its sign, or the `+` / space flag's.
-fn signed(negative: bool, digits: String, flags: &str) -> String {
-    let sign = if negative {
-        "-"
-    } else if flags.contains('+') {
-        "+"
-    } else if flags.contains(' ') {
-        " "
-    } else {
-        ""
-    };
-    format!("{sign}{digits}")
+/// A number's digits with its sign.
+fn signed(negative: bool, digits: String) -> String {
+    if negative { format!("-{digits}") } else { digits }
 }
 
 /// C's `%.pe` of a non-negative number: `d.ddde+XX`, at least two exponent digits.
@@ -961,8 +977,8 @@ fn c_exponent(v: f64, p: usize) -> String {
 }
 
 /// C's `%.pg`: `%e` when the exponent is below -4 or at least the precision, else `%f`; with
-/// trailing zeros removed unless `#`.
-fn c_general(v: f64, p: usize, keep_zeros: bool) -> String {
+/// trailing zeros removed.
+fn c_general(v: f64, p: usize) -> String {
     let p = p.max(1);
     let exp = if v == 0.0 {
         0
@@ -975,7 +991,7 @@ fn c_general(v: f64, p: usize, keep_zeros: bool) -> String {
     } else {
         format!("{v:.*}", (p as i32 - 1 - exp).max(0) as usize)
     };
-    if keep_zeros || !text.contains('.') {
+    if !text.contains('.') {
         return text;
     }
     let (number, exponent) = match text.find('e') {
