@@ -896,12 +896,7 @@ fn format_text(control: &str, args: &[Value], env: &dyn Env) -> Result<String, E
             }
             'd' | 'i' => {
                 let v = int(arg()?)?;
-                let digits = v.unsigned_abs().to_string();
-                let digits = match precision {
-                    Some(p) if digits.len() < p => format!("{}{digits}", "0".repeat(p - digits.len())),
-                    _ => digits,
-                };
-                signed(v < 0, digits)
+                signed(v < 0, min_digits(v.unsigned_abs().to_string(), precision))
             }
             'f' | 'e' | 'g' => {
                 let v = num(arg()?)?;
@@ -916,12 +911,7 @@ fn format_text(control: &str, args: &[Value], env: &dyn Env) -> Result<String, E
             'x' | 'o' => {
                 // C's: the 64-bit two's complement of a negative number.
                 let v = int(arg()?)?;
-                let digits = if conversion == 'x' { format!("{v:x}") } else { format!("{v:o}") };
-                let digits = match precision {
-                    Some(p) if digits.len() < p => format!("{}{digits}", "0".repeat(p - digits.len())),
-                    _ => digits,
-                };
-                digits
+                min_digits(if conversion == 'x' { format!("{v:x}") } else { format!("{v:o}") }, precision)
             }
             'c' => match arg()? {
                 Value::Int(code) => u32::try_from(*code)
@@ -961,6 +951,14 @@ fn format_text(control: &str, args: &[Value], env: &dyn Env) -> Result<String, E
         }
     }
     Ok(out)
+}
+
+/// An integer's digits, zeros in front up to `precision` digits (C's `%.5d`).
+fn min_digits(digits: String, precision: Option<usize>) -> String {
+    match precision {
+        Some(p) if digits.len() < p => format!("{}{digits}", "0".repeat(p - digits.len())),
+        _ => digits,
+    }
 }
 
 /// A number's digits with its sign.
