@@ -629,7 +629,13 @@ impl Shell {
 
     /// A run-time error, on standard output as CLIPS prints it: what went wrong, then which
     /// rule's actions stopped.
-    fn run_error(&mut self, e: EngineError) {
+    fn run_error(&mut self, mut e: EngineError) {
+        // From the innermost deffunction out, as CLIPS unwinds.
+        let mut procedures = Vec::new();
+        while let EngineError::InProcedure { procedure, error } = e {
+            procedures.push(procedure);
+            e = *error;
+        }
         let (rule, what) = match &e {
             EngineError::Eval { rule, error: EvalError::DivisionByZero(f) } => {
                 (Some(rule), format!("[PRNTUTIL7] Attempt to divide by zero in {f} function."))
@@ -637,11 +643,22 @@ impl Shell {
             EngineError::Eval { rule, error: EvalError::FormatFlag(c) } => {
                 (Some(rule), format!("[IOFUN3] Invalid format flag \"%{c}\" specified in format function."))
             }
+            EngineError::Eval { rule, error: EvalError::Argument { func, position, expected } } => (
+                Some(rule),
+                format!("[ARGACCES5] Function {func} expected argument #{position} to be of type {expected}"),
+            ),
             EngineError::Eval { rule, error } => (Some(rule), format!("[PRODC] {error}")),
             EngineError::Action { rule, message } => (Some(rule), format!("[PRODC] {message}")),
             _ => (None, format!("[PRODC] {e}")),
         };
         let _ = writeln!(self.out, "{what}");
+        for p in procedures.iter().rev() {
+            let _ = writeln!(
+                self.out,
+                "[PRCCODE4] Execution halted during the actions of deffunction {}.",
+                short_name(p)
+            );
+        }
         if let Some(rule) = rule.filter(|r| *r != TOP_LEVEL) {
             self.out.push_str(&halted_in(rule));
         }

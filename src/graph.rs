@@ -74,6 +74,11 @@ pub fn action_words(program: &Program, task: Option<&Task>, action: &Action) -> 
         Action::Return(_) => "return".to_string(),
         Action::CallProc { proc, .. } => format!("call {}", program.procedures[proc.index()].name),
         Action::FactQuery { query, .. } => format!("{query:?}"),
+        Action::Sort { .. } => "sort".to_string(),
+        Action::FactSet { kind, .. } => {
+            let name = prodc_ir::FactSetKind::ALL.iter().find(|k| k.1 == *kind).map_or("?", |k| k.0);
+            name.to_string()
+        }
         Action::Write { router, .. } => format!("printout {router}"),
         Action::Duplicate { .. } => "duplicate".to_string(),
     }

@@ -26,8 +26,8 @@ use std::sync::Arc;
 
 use prodc_ir::eval::{self, Effect, Env, EvalError};
 use prodc_ir::{
-    Action, Expr, FactQuery, FieldId, FnId, ModuleId, Program, Rule, RuleId, SignalId, SlotId, TaskId,
-    TemplateId, Type, Value, VarId,
+    Action, Expr, FactQuery, FactSetKind, FieldId, FnId, ModuleId, Program, Rule, RuleId, SignalId, SlotId,
+    TaskId, TemplateId, Type, Value, VarId,
 };
 
 pub use agenda::Strategy;
@@ -68,6 +68,9 @@ pub enum EngineError {
     Host { rule: String, message: String },
     #[error("{0}")]
     Image(String),
+    /// An error in the actions of a procedure (a CLIPS deffunction), with the procedure's name.
+    #[error("{error} (in function `{procedure}`)")]
+    InProcedure { procedure: String, error: Box<EngineError> },
 }
 
 /// The name errors give the actions of [`Session::exec_actions`] (run outside any rule).
@@ -155,6 +158,10 @@ pub struct Session {
     /// CLIPS's fact addresses (`set_modify_makes_new_fact`): off, a modified fact keeps its
     /// identity, as the `.rules` language has it.
     modify_makes_new_fact: bool,
+    /// The facts of the sets that fact-set queries' bodies are running on, as they were
+    /// found: `(address bits, time tag, template, slots)`. CLIPS reads a member's slots as they
+    /// were when its set was found, even once the body has retracted or modified the fact.
+    query_facts: Vec<(u64, u64, TemplateId, Vec<Value>)>,
 }
 
 /// Inline for rules of up to 8 variables: firing allocates nothing for them.
@@ -210,6 +217,24 @@ enum Flow {
     Next,
     Break,
     Return(Option<Value>),
+}
+
+/// The parts of an `Action::FactSet`, borrowed.
+struct FactSet<'a> {
+    kind: FactSetKind,
+    members: &'a [(VarId, Vec<TemplateId>)],
+    pre: &'a [Action],
+    query: &'a Expr,
+    body: &'a [Action],
+    result: VarId,
+}
+
+/// The comparison of an `Action::Sort`, borrowed.
+struct SortOrder<'a> {
+    a: VarId,
+    b: VarId,
+    pre: &'a [Action],
+    swap: &'a Expr,
 }
 
 /// The firing that runs actions: for error messages, logical support and `halt`.
@@ -332,6 +357,7 @@ impl Session {
             in_firing: false,
             slot_buf: Vec::new(),
             modify_makes_new_fact: false,
+            query_facts: Vec::new(),
         };
         s.reset_globals()?;
         Ok(s)
@@ -1249,8 +1275,25 @@ impl Session {
                 self.effect(Effect::Print(text), host, &firing.rule)?;
             }
             Action::Write { router, parts } => {
-                let parts = self.values(parts, frame).map_err(|e| firing.eval_err(e))?;
-                self.effect(Effect::Write { router: router.clone(), parts }, host, &firing.rule)?;
+                // CLIPS prints each part as it is evaluated: a part that fails leaves those
+                // before it printed.
+                let mut values = Vec::with_capacity(parts.len());
+                let mut failed = None;
+                for p in parts {
+                    match eval(p, frame) {
+                        Ok(v) => values.push(v),
+                        Err(e) => {
+                            failed = Some(e);
+                            break;
+                        }
+                    }
+                }
+                if failed.is_none() || !values.is_empty() {
+                    self.effect(Effect::Write { router: router.clone(), parts: values }, host, &firing.rule)?;
+                }
+                if let Some(e) = failed {
+                    return Err(firing.eval_err(e));
+                }
             }
             Action::Halt => {
                 firing.halted = true;
@@ -1326,8 +1369,158 @@ impl Session {
                 let value = self.fact_query(*query, &args).map_err(|m| firing.action_err(m))?;
                 set_var(frame, *result, value);
             }
+            Action::Sort { items, a, b, pre, swap, result } => {
+                let items = match eval(items, frame).map_err(|e| firing.eval_err(e))? {
+                    Value::Multi(items) => items.to_vec(),
+                    item => vec![item],
+                };
+                let order = SortOrder { a: *a, b: *b, pre, swap };
+                let sorted = self.merge_sort(items, &order, frame, firing, host)?;
+                set_var(frame, *result, Value::Multi(sorted.into()));
+            }
+            Action::FactSet { kind, members, pre, query, body, result } => {
+                let set = FactSet { kind: *kind, members, pre, query, body, result: *result };
+                let saved = self.query_facts.len();
+                let flow = self.fact_set(&set, frame, firing, host);
+                self.query_facts.truncate(saved);
+                if let flow @ Flow::Return(_) = flow? {
+                    return Ok(flow);
+                }
+            }
         }
         Ok(Flow::Next)
+    }
+
+    /// Runs `Action::FactSet` (see there): the sets' members are found with a cursor per member
+    /// (its template's place in its list, the key of its last fact), the first member's
+    /// outermost.
+    fn fact_set(
+        &mut self,
+        set: &FactSet,
+        frame: &mut Frame,
+        firing: &mut Firing,
+        host: &mut dyn Host,
+    ) -> Result<Flow, EngineError> {
+        let truth = |s: &Session, b: bool| Value::Symbol(s.program.symbols.truth(b));
+        set_var(frame, set.result, truth(self, false));
+        let mut found: Vec<Value> = Vec::new();
+        let mut cursors = vec![(0usize, 0u64); set.members.len()];
+        let mut depth = 0;
+        loop {
+            let (var, templates) = &set.members[depth];
+            let (place, key) = &mut cursors[depth];
+            let next = loop {
+                let Some(&template) = templates.get(*place) else { break None };
+                match self.facts.template_fact_after(template, *key) {
+                    Some((k, id)) => {
+                        *key = k;
+                        break Some(id);
+                    }
+                    None => (*place, *key) = (*place + 1, 0),
+                }
+            };
+            let Some(id) = next else {
+                if depth == 0 {
+                    break;
+                }
+                depth -= 1;
+                continue;
+            };
+            set_var(frame, *var, self.fact_address(id));
+            if depth + 1 < set.members.len() {
+                depth += 1;
+                cursors[depth] = (0, 0);
+                continue;
+            }
+            if let flow @ Flow::Return(_) = self.exec(set.pre, frame, firing, host)? {
+                return Ok(flow);
+            }
+            if !eval::eval_bool(set.query, frame).map_err(|e| firing.eval_err(e))? {
+                continue;
+            }
+            match set.kind {
+                FactSetKind::Do | FactSetKind::DoAll => {
+                    self.keep_query_facts(set, frame);
+                    match self.exec(set.body, frame, firing, host)? {
+                        Flow::Next if set.kind == FactSetKind::DoAll => {}
+                        Flow::Next | Flow::Break => break,
+                        flow @ Flow::Return(_) => return Ok(flow),
+                    }
+                }
+                _ => {
+                    found.extend(set.members.iter().map(|(v, _)| frame.var(*v).expect("bound above")));
+                    if matches!(set.kind, FactSetKind::Any | FactSetKind::Find) {
+                        break;
+                    }
+                }
+            }
+        }
+        let value = match set.kind {
+            FactSetKind::Any => truth(self, !found.is_empty()),
+            FactSetKind::Find | FactSetKind::FindAll => Value::Multi(found.into()),
+            FactSetKind::Do | FactSetKind::DoAll => return Ok(Flow::Next),
+            FactSetKind::DelayedDoAll => {
+                for facts in found.chunks(set.members.len()) {
+                    for ((var, _), fact) in set.members.iter().zip(facts) {
+                        set_var(frame, *var, fact.clone());
+                    }
+                    self.keep_query_facts(set, frame);
+                    match self.exec(set.body, frame, firing, host)? {
+                        Flow::Next => {}
+                        Flow::Break => break,
+                        flow @ Flow::Return(_) => return Ok(flow),
+                    }
+                }
+                return Ok(Flow::Next);
+            }
+        };
+        set_var(frame, set.result, value);
+        Ok(Flow::Next)
+    }
+
+    /// `items` sorted as CLIPS's `sort` sorts them: a stable top-down merge sort, the left half
+    /// the larger, which takes the right item first only when `order` swaps the two.
+    fn merge_sort(
+        &mut self,
+        mut items: Vec<Value>,
+        order: &SortOrder,
+        frame: &mut Frame,
+        firing: &mut Firing,
+        host: &mut dyn Host,
+    ) -> Result<Vec<Value>, EngineError> {
+        if items.len() < 2 {
+            return Ok(items);
+        }
+        let right = items.split_off(items.len().div_ceil(2));
+        let left = self.merge_sort(items, order, frame, firing, host)?;
+        let right = self.merge_sort(right, order, frame, firing, host)?;
+        let mut merged = Vec::with_capacity(left.len() + right.len());
+        let (mut left, mut right) = (left.into_iter().peekable(), right.into_iter().peekable());
+        while let (Some(l), Some(r)) = (left.peek(), right.peek()) {
+            set_var(frame, order.a, l.clone());
+            set_var(frame, order.b, r.clone());
+            // The calls the comparison needs (a deffunction's): they cannot return or break.
+            self.exec(order.pre, frame, firing, host)?;
+            let swap = eval::eval_bool(order.swap, frame).map_err(|e| firing.eval_err(e))?;
+            merged.extend(if swap { right.next() } else { left.next() });
+        }
+        merged.extend(left.chain(right));
+        Ok(merged)
+    }
+
+    /// Records the slots of the set's facts, live ones, as they are now (see `query_facts`).
+    fn keep_query_facts(&mut self, set: &FactSet, frame: &Frame) {
+        for (var, _) in set.members {
+            if let Some(Some(Value::Fact(bits, tag))) = frame.values.get(var.index())
+                && let Some(fact) = self.facts.fact(FactId::from_bits(*bits))
+            {
+                let kept = (*bits, *tag, fact.template, fact.slots.clone());
+                match self.query_facts.iter_mut().rev().find(|k| k.0 == *bits && k.1 == *tag) {
+                    Some(k) => *k = kept,
+                    None => self.query_facts.push(kept),
+                }
+            }
+        }
     }
 
     /// `(duplicate ?f ...)`: the fact's copy with changed slots, asserted; `result` gets its
@@ -1363,27 +1556,49 @@ impl Session {
         }
     }
 
+    /// The template and slots of the fact `v` names: a live fact, or with `as_found`, a
+    /// fact-set query's member as its set found it (`query_facts`), which CLIPS still reads
+    /// once it is gone.
+    fn fact_contents(&self, v: &Value, as_found: bool) -> Option<(TemplateId, &[Value])> {
+        if let Value::Fact(bits, tag) = *v
+            && as_found
+            && let Some(k) = self.query_facts.iter().rev().find(|k| k.0 == bits && k.1 == tag)
+            && self.facts.fact(FactId::from_bits(bits)).is_none_or(|f| f.time_tag != tag)
+        {
+            return Some((k.2, &k.3));
+        }
+        let fact = self.fact_named(v).and_then(|id| self.facts.fact(id))?;
+        // An address from before a modify names a fact CLIPS has retracted.
+        if let Value::Fact(_, tag) = *v
+            && self.modify_makes_new_fact
+            && fact.time_tag != tag
+        {
+            return None;
+        }
+        Some((fact.template, &fact.slots[..]))
+    }
+
     /// Answers `Action::FactQuery` of `args[0]`'s fact (`FALSE` if there is none).
     fn fact_query(&self, query: FactQuery, args: &[Value]) -> Result<Value, String> {
         let symbols = &self.program.symbols;
         let no = Value::Symbol(symbols.truth(false));
-        let Some(fact) = args.first().and_then(|v| self.fact_named(v)).and_then(|id| self.facts.fact(id))
-        else {
+        let as_found = query == FactQuery::MemberSlot;
+        let Some((template, slots)) = args.first().and_then(|v| self.fact_contents(v, as_found)) else {
             return Ok(no);
         };
-        let template = &self.program.templates[fact.template.index()];
+        let template = &self.program.templates[template.index()];
         let name = |s: &str| Value::Symbol(symbols.intern(s));
         Ok(match query {
             FactQuery::Exists => Value::Symbol(symbols.truth(true)),
             FactQuery::Relation => name(&template.name),
             FactQuery::SlotNames => Value::Multi(template.slots.iter().map(|s| name(&s.name)).collect()),
-            FactQuery::SlotValue => {
+            FactQuery::SlotValue | FactQuery::MemberSlot => {
                 let slot = match args.get(1) {
                     Some(Value::Symbol(s)) => symbols.name(*s).to_string(),
                     Some(Value::Str(s)) => s.to_string(),
                     _ => return Err("fact-slot-value expects a slot name".into()),
                 };
-                match template.slot_by_name(&slot).and_then(|s| fact.slot(s)) {
+                match template.slot_by_name(&slot).and_then(|s| slots.get(s.index())) {
                     Some(v) => v.clone(),
                     None => {
                         return Err(format!(
@@ -1439,7 +1654,9 @@ impl Session {
         }
         let mut frame = Frame { values, fact_vars: FactVars::new(), fns: self.fns.clone() };
         firing.depth += 1;
-        let flow = self.exec(&proc.body, &mut frame, firing, host);
+        let flow = self
+            .exec(&proc.body, &mut frame, firing, host)
+            .map_err(|e| EngineError::InProcedure { procedure: proc.name.clone(), error: Box::new(e) });
         firing.depth -= 1;
         // Without a value to return, a function gives CLIPS's "void", which prints as nothing.
         Ok(match flow? {

@@ -139,6 +139,12 @@ impl TagLog {
         self.entries[self.head..].iter().filter_map(|e| e.1)
     }
 
+    /// The oldest live fact logged under a key above `key`, with its key.
+    fn after(&self, key: u64) -> Option<(u64, FactId)> {
+        let start = self.entries.partition_point(|e| e.0 <= key).max(self.head);
+        self.entries[start..].iter().find_map(|&(k, id)| id.map(|id| (k, id)))
+    }
+
     fn len(&self) -> usize {
         self.live
     }
@@ -455,6 +461,13 @@ impl FactStore {
 
     pub fn of_template(&self, template: TemplateId) -> impl Iterator<Item = FactId> + '_ {
         self.by_template.get(template.index()).into_iter().flat_map(TagLog::iter)
+    }
+
+    /// The oldest live fact of `template` newer than `key` (a time tag; 0 for the oldest of
+    /// all), with its key: a cursor over the template's facts that reaches facts asserted
+    /// while it moves, and steps over those retracted.
+    pub fn template_fact_after(&self, template: TemplateId, key: u64) -> Option<(u64, FactId)> {
+        self.by_template.get(template.index())?.after(key)
     }
 
     pub fn iter(&self) -> impl Iterator<Item = (FactId, &Fact)> {

@@ -1035,6 +1035,8 @@ impl Runtime {
             | Action::Return(_)
             | Action::CallProc { .. }
             | Action::FactQuery { .. }
+            | Action::FactSet { .. }
+            | Action::Sort { .. }
             | Action::Write { .. }
             | Action::Duplicate { .. } => {
                 return Err("procedural CLIPS actions run only in rules, not in task actions".into());

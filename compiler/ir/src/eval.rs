@@ -100,6 +100,13 @@ pub enum EvalError {
     Host(String),
     /// A `format` directive with a flag CLIPS does not take (`+`, ` `, `#`: only `-` and `0`).
     FormatFlag(char),
+    /// Argument number `position` (from 1) of the function named `func` is not of the kind
+    /// `expected` (as CLIPS names it: `integer or float`, `multifield`, ...).
+    Argument {
+        func: &'static str,
+        position: usize,
+        expected: &'static str,
+    },
 }
 
 impl fmt::Display for EvalError {
@@ -111,6 +118,9 @@ impl fmt::Display for EvalError {
             EvalError::Unavailable(what) => write!(f, "{what} are not available here"),
             EvalError::Host(msg) => write!(f, "host function failed: {msg}"),
             EvalError::FormatFlag(c) => write!(f, "`format`: no flag `{c}`"),
+            EvalError::Argument { func, position, expected } => {
+                write!(f, "`{func}` expected argument #{position} to be of type {expected}")
+            }
         }
     }
 }

@@ -359,7 +359,7 @@ pub fn call2(f: Func, a: &Value, b: &Value, env: &dyn Env) -> Option<Res> {
         return Some(truth(t, env));
     }
     // Read in place: the general call would need the list in an argument array (a clone).
-    (f == Func::Nth).then(|| nth(a, b, env))
+    (f == Func::Nth).then(|| nth(a, b, env).map_err(|e| argument_error(f, &[a, b], e)))
 }
 
 /// The truth of a two-argument predicate that [`call2`] takes a fast path for (`eq`, `neq`, and
@@ -414,9 +414,99 @@ fn arith_ints(f: Func, a: i64, b: i64) -> Option<Res> {
     }
 }
 
+/// What an argument of a function must be (for a type error's message).
+#[derive(Clone, Copy, Debug, PartialEq)]
+enum ArgKind {
+    Any,
+    Number,
+    Int,
+    Lexeme,
+    Str,
+    Multi,
+}
+
+impl ArgKind {
+    /// The kind a type error of the helpers above (`num`, `int`, ...) is about.
+    fn of_error(what: &str) -> Option<ArgKind> {
+        Some(match what {
+            "expected a number" => ArgKind::Number,
+            "expected an integer" => ArgKind::Int,
+            "expected a symbol or a string" => ArgKind::Lexeme,
+            "expected a string" => ArgKind::Str,
+            "expected a multifield" => ArgKind::Multi,
+            _ => return None,
+        })
+    }
+
+    fn admits(self, v: &Value) -> bool {
+        match self {
+            ArgKind::Any => true,
+            ArgKind::Number => v.as_f64().is_some(),
+            ArgKind::Int => matches!(v, Value::Int(_)),
+            ArgKind::Lexeme => matches!(v, Value::Str(_) | Value::Symbol(_)),
+            ArgKind::Str => matches!(v, Value::Str(_)),
+            ArgKind::Multi => matches!(v, Value::Multi(_)),
+        }
+    }
+
+    /// As CLIPS names it in `[ARGACCES5]`.
+    fn clips_name(self) -> &'static str {
+        match self {
+            ArgKind::Any => "any value",
+            ArgKind::Number => "integer or float",
+            ArgKind::Int => "integer",
+            ArgKind::Lexeme => "symbol or string",
+            ArgKind::Str => "string",
+            ArgKind::Multi => "multifield",
+        }
+    }
+}
+
+impl Func {
+    /// The kinds of the function's arguments, the last one's for any further ones; empty for
+    /// the functions whose type errors are not told by argument.
+    fn arg_kinds(self) -> &'static [ArgKind] {
+        use ArgKind::{Any, Int, Lexeme, Multi, Number, Str};
+        use Func::*;
+        match self {
+            Add | Sub | Mul | Div | IntDiv | Mod | Abs | Min | Max | Integer | Float | Sqrt | Round | Pow
+            | Exp | Log | Log10 | Sin | Cos | Tan | Atan | Asin | Acos | DegRad | RadDeg | NumEq | NumNe
+            | Lt | Le | Gt | Ge => &[Number],
+            EvenP | OddP | SetGen | Seed | Random => &[Int],
+            SubString => &[Int, Int, Lexeme],
+            StrLength | Upcase | Lowcase | StrIndex | StrCompare | StringToField => &[Lexeme],
+            Nth => &[Int, Multi],
+            Length | Subsetp | Implode | Rest | First => &[Multi],
+            Member => &[Any, Multi],
+            Explode => &[Str],
+            Subseq | DeleteRange => &[Multi, Int, Int],
+            InsertAt => &[Multi, Int, Any],
+            ReplaceRange => &[Multi, Int, Int, Any],
+            DeleteMember | ReplaceMember => &[Multi, Any],
+            _ => &[],
+        }
+    }
+}
+
+/// A type error of `f` on `args` told as CLIPS tells it: which argument is not of the kind
+/// the error is about (the first such argument, where the function takes that kind).
+fn argument_error(f: Func, args: &[&Value], error: EvalError) -> EvalError {
+    let EvalError::Type(what) = error else { return error };
+    let (Some(kind), kinds) = (ArgKind::of_error(what), f.arg_kinds()) else { return error };
+    let kind_at = |i: usize| kinds.get(i).or(kinds.last()).copied();
+    match args.iter().enumerate().position(|(i, v)| kind_at(i) == Some(kind) && !kind.admits(v)) {
+        Some(i) => EvalError::Argument { func: f.name(), position: i + 1, expected: kind.clips_name() },
+        None => error,
+    }
+}
+
 /// Calls a function on evaluated arguments. `and` and `or` reach here only with every
 /// argument evaluated; `crate::eval` short-circuits them before.
 pub fn call(f: Func, args: &[Value], env: &dyn Env) -> Res {
+    call_unchecked(f, args, env).map_err(|e| argument_error(f, &args.iter().collect::<Vec<_>>(), e))
+}
+
+fn call_unchecked(f: Func, args: &[Value], env: &dyn Env) -> Res {
     use Func::*;
     let (min, max) = f.arity();
     if args.len() < min || max.is_some_and(|m| args.len() > m) {

@@ -790,6 +790,61 @@ pub enum Action {
     /// A question about a fact of the working memory (CLIPS's `fact-existp` and the like), its
     /// answer into `result`. `args[0]` names the fact: its address, or its CLIPS index (an int).
     FactQuery { query: FactQuery, args: Vec<Expr>, result: VarId },
+    /// A CLIPS fact-set query (`any-factp`, `do-for-all-facts`, ...): every combination of
+    /// facts, one for each member `(var, templates)`, each of one of its templates, is bound
+    /// to the members' variables (fact addresses) and kept when `query` (after `pre`) is true.
+    /// The first member varies slowest; a member takes its templates in turn, each template's
+    /// facts oldest first, reaching facts asserted on the way (the next fact is the first
+    /// newer than the last one taken). What is done with the sets, and what goes into
+    /// `result`, is `kind`'s.
+    FactSet {
+        kind: FactSetKind,
+        members: Vec<(VarId, Vec<TemplateId>)>,
+        pre: Vec<Action>,
+        query: Expr,
+        body: Vec<Action>,
+        result: VarId,
+    },
+    /// CLIPS's `(sort f items...)`: `items` (a multifield) in the order of a stable merge
+    /// sort that puts `b` before `a` where `swap` (after `pre`) is true with the two bound to
+    /// `a` and `b` (CLIPS's `f`, called on them); into `result`.
+    Sort { items: Expr, a: VarId, b: VarId, pre: Vec<Action>, swap: Expr, result: VarId },
+}
+
+/// What `Action::FactSet` does with the fact sets its query keeps.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize)]
+pub enum FactSetKind {
+    /// `any-factp`: stops at the first; `TRUE` if there is one, else `FALSE`.
+    Any,
+    /// `find-fact`: stops at the first; its facts (a multifield, empty if none).
+    Find,
+    /// `find-all-facts`: the facts of every set, one after the other (a multifield).
+    FindAll,
+    /// `do-for-fact`: runs the body for the first (`body` leaves its value in `result`,
+    /// which is `FALSE` when there is none).
+    Do,
+    /// `do-for-all-facts`: runs the body for each set as it is found (`break` stops); `result`
+    /// as for `Do`, from the last run.
+    DoAll,
+    /// `delayed-do-for-all-facts`: finds every set first, then runs the body for each.
+    DelayedDoAll,
+}
+
+impl FactSetKind {
+    /// Each kind with its CLIPS name.
+    pub const ALL: &'static [(&'static str, FactSetKind)] = &[
+        ("any-factp", FactSetKind::Any),
+        ("find-fact", FactSetKind::Find),
+        ("find-all-facts", FactSetKind::FindAll),
+        ("do-for-fact", FactSetKind::Do),
+        ("do-for-all-facts", FactSetKind::DoAll),
+        ("delayed-do-for-all-facts", FactSetKind::DelayedDoAll),
+    ];
+
+    /// Whether the kind runs a body of actions (the others only look).
+    pub fn has_body(self) -> bool {
+        matches!(self, FactSetKind::Do | FactSetKind::DoAll | FactSetKind::DelayedDoAll)
+    }
 }
 
 /// What `Action::FactQuery` asks; of a fact that does not exist, the answer is `FALSE`.
@@ -803,6 +858,10 @@ pub enum FactQuery {
     SlotValue,
     /// `(fact-slot-names f)`: its template's slot names, a multifield.
     SlotNames,
+    /// `?f:slot` in a fact-set query (`FactSet`): as `SlotValue`, but of the fact as its set
+    /// was found, also once the query's actions have retracted or modified it (as CLIPS reads
+    /// it). Not a CLIPS function.
+    MemberSlot,
 }
 
 impl FactQuery {

@@ -17,9 +17,9 @@ use std::sync::Arc;
 
 use prodc_ir::eval::{self, Env, EvalError};
 use prodc_ir::{
-    Action, CmpOp, Condition, Constraint as IrConstraint, Expr, Fact, FactQuery, Func, Global, GlobalId,
-    Module, ModuleId, Part, Pattern as IrPattern, ProcId, Procedure, Program, Rule, Segments, SlotDef,
-    SlotId, SlotView, Span, Symbols, Template, TemplateId, Type, Value, VarDef, VarId,
+    Action, CmpOp, Condition, Constraint as IrConstraint, Expr, Fact, FactQuery, FactSetKind, Func, Global,
+    GlobalId, Module, ModuleId, Part, Pattern as IrPattern, ProcId, Procedure, Program, Rule, Segments,
+    SlotDef, SlotId, SlotView, Span, Symbols, Template, TemplateId, Type, Value, VarDef, VarId,
 };
 
 use super::ast::*;
@@ -265,6 +265,9 @@ struct Vars {
     hidden: u32,
     /// Fact variables: the template of the pattern that binds each.
     fact_templates: HashMap<VarId, TemplateId>,
+    /// The variables of the fact-set queries being lowered, with their templates (`?p:slot`
+    /// reads a slot of one).
+    members: HashMap<VarId, Vec<TemplateId>>,
 }
 
 impl Vars {
@@ -874,7 +877,7 @@ impl Lowerer {
                     self.error(
                         "P0705",
                         *span,
-                        "a test that calls a deffunction is not supported yet",
+                        format!("a test that {} is not supported yet", what_needs_actions(&pre)),
                         "here",
                     );
                     return false;
@@ -1223,7 +1226,7 @@ impl Lowerer {
                     self.error(
                         "P0705",
                         span,
-                        "a constraint that calls a deffunction is not supported yet",
+                        format!("a constraint that {} is not supported yet", what_needs_actions(&pre)),
                         "here",
                     );
                     return false;
@@ -1280,7 +1283,7 @@ impl Lowerer {
                     self.error(
                         "P0705",
                         term.span,
-                        "a constraint that calls a deffunction is not supported yet",
+                        format!("a constraint that {} is not supported yet", what_needs_actions(&pre)),
                         "here",
                     );
                     return None;
@@ -1748,6 +1751,166 @@ impl Lowerer {
         }
     }
 
+    /// A fact-set query, `(KIND ((?var template...) ...) query action...)`, into `pre`; its
+    /// value is a temporary's. Its variables are its own: they hide any of the same name
+    /// while the query and its actions are lowered.
+    fn fact_set(
+        &mut self,
+        kind: FactSetKind,
+        call: &Call,
+        vars: &mut Vars,
+        pre: &mut Vec<Action>,
+    ) -> Option<Expr> {
+        let usage = format!(
+            "expected `({} ((?var template...) ...) query{})`",
+            call.function.text,
+            if kind.has_body() { " action..." } else { "" }
+        );
+        let spec = match (call.args.first(), call.args.len()) {
+            (Some(Sexpr::Call(spec)), n)
+                if spec.function.text.is_empty() && (n == 2 || kind.has_body() && n > 2) =>
+            {
+                spec
+            }
+            _ => {
+                self.error("P0710", call.span, usage, "here");
+                return None;
+            }
+        };
+        let mut members = Vec::new();
+        let mut hidden_names = Vec::new();
+        let mut ok = !spec.args.is_empty();
+        for m in &spec.args {
+            let member = match m {
+                Sexpr::Call(m) if m.function.text.len() > 1 && !m.args.is_empty() => {
+                    m.function.text.strip_prefix('?').map(|name| (name, m))
+                }
+                _ => None,
+            };
+            let Some((name, m)) = member else {
+                ok = false;
+                continue;
+            };
+            let mut templates = Vec::new();
+            for t in &m.args {
+                match t {
+                    Sexpr::Atom(Atom::Symbol(t), span) => match self.templates.get(t) {
+                        Some(&id) => templates.push(id),
+                        None => {
+                            self.error(
+                                "P0708",
+                                *span,
+                                format!("no deftemplate `{t}`"),
+                                "not defined before the query",
+                            );
+                            return None;
+                        }
+                    },
+                    _ => ok = false,
+                }
+            }
+            hidden_names.push((name.to_string(), vars.by_name.remove(name)));
+            let v = vars.id(name, Some(Type::Any), m.function.span);
+            vars.bound[v.index()] = true;
+            if let [t] = templates[..] {
+                vars.fact_templates.insert(v, t);
+            }
+            vars.members.insert(v, templates.clone());
+            members.push((v, templates));
+        }
+        if !ok {
+            self.error("P0710", spec.span, usage, "each member is `(?var template...)`");
+            return None;
+        }
+        let mut query_pre = Vec::new();
+        let query = self.value(&call.args[1], vars, &mut query_pre);
+        let result = vars.hidden(Some(Type::Any), call.span);
+        vars.bound[result.index()] = true;
+        let mut body = Vec::new();
+        if kind.has_body() {
+            self.body(&call.args[2..], vars, &mut body, Some(Tail::Assign(result)));
+        }
+        for (name, earlier) in hidden_names.into_iter().rev() {
+            match earlier {
+                Some(v) => vars.by_name.insert(name, v),
+                None => vars.by_name.remove(&name),
+            };
+        }
+        pre.push(Action::FactSet { kind, members, pre: query_pre, query: truth(query?), body, result });
+        Some(Expr::Var(result))
+    }
+
+    /// `(sort f items...)` and `(funcall f args...)`, where `f` names a function or a
+    /// deffunction: a `funcall` is a call of `f`; a sort compares by a call of `f` on two
+    /// temporaries (`Action::Sort`).
+    fn call_by_name(&mut self, call: &Call, vars: &mut Vars, pre: &mut Vec<Action>) -> Option<Expr> {
+        let what = call.function.text.as_str();
+        let Some(Sexpr::Atom(Atom::Symbol(f), f_span)) = call.args.first() else {
+            let message = format!(
+                "`{what}` needs the name of a function (a name computed when it runs is not supported yet)"
+            );
+            self.error("P0705", call.span, message, "here");
+            return None;
+        };
+        let named = |args: Vec<Sexpr>| Call {
+            function: Name { text: f.clone(), span: *f_span },
+            args,
+            span: call.span,
+        };
+        if what == "funcall" {
+            return self.call_value(&named(call.args[1..].to_vec()), vars, pre);
+        }
+        let items = Expr::Fn(Func::Create, self.args(&call.args[1..], vars, pre)?);
+        let [a, b] = [(); 2].map(|_| {
+            let v = vars.hidden(Some(Type::Any), call.span);
+            vars.bound[v.index()] = true;
+            v
+        });
+        let var = |v: VarId| Sexpr::Atom(Atom::Variable(vars.defs[v.index()].name.clone()), call.span);
+        let compare = named(vec![var(a), var(b)]);
+        let mut compare_pre = Vec::new();
+        let swap = self.call_value(&compare, vars, &mut compare_pre)?;
+        let result = vars.hidden(Some(Type::Any), call.span);
+        vars.bound[result.index()] = true;
+        pre.push(Action::Sort { items, a, b, pre: compare_pre, swap: truth(swap), result });
+        Some(Expr::Var(result))
+    }
+
+    /// `?p:slot` in a fact-set query: the slot of the fact that member `?p` names, read where
+    /// the working memory is.
+    fn member_slot(
+        &mut self,
+        name: &str,
+        span: Span,
+        vars: &mut Vars,
+        pre: &mut Vec<Action>,
+    ) -> Option<Expr> {
+        let (member, slot) = name.split_once(':').expect("checked by the caller");
+        let Some(templates) = vars.by_name.get(member).and_then(|v| vars.members.get(v)) else {
+            self.error(
+                "P0709",
+                span,
+                format!("`?{name}` is not bound"),
+                "`?var:slot` reads a fact-set query's member",
+            );
+            return None;
+        };
+        let missing =
+            templates.iter().find(|t| self.program.templates[t.index()].slot_by_name(slot).is_none());
+        if let Some(t) = missing {
+            let message =
+                format!("deftemplate `{}` has no slot `{slot}`", self.program.templates[t.index()].name);
+            self.error("P0708", span, message, "not a slot of the member's template");
+            return None;
+        }
+        let fact = Expr::Var(vars.by_name[member]);
+        let t = vars.hidden(Some(Type::Any), span);
+        vars.bound[t.index()] = true;
+        let slot = Expr::Const(Value::Symbol(self.program.symbols.intern(slot)));
+        pre.push(Action::FactQuery { query: FactQuery::MemberSlot, args: vec![fact, slot], result: t });
+        Some(Expr::Var(t))
+    }
+
     fn fact_var(&mut self, a: &Sexpr, vars: &mut Vars) -> Option<VarId> {
         match a {
             Sexpr::Atom(Atom::Variable(name), span) => match vars.by_name.get(name) {
@@ -1912,6 +2075,11 @@ impl Lowerer {
     /// An expression's value; calls with effects go into `pre`, their values into temporaries.
     fn value(&mut self, e: &Sexpr, vars: &mut Vars, pre: &mut Vec<Action>) -> Option<Expr> {
         match e {
+            Sexpr::Atom(Atom::Variable(name), span)
+                if name.contains(':') && !vars.by_name.contains_key(name) =>
+            {
+                self.member_slot(name, *span, vars, pre)
+            }
             Sexpr::Atom(Atom::Variable(name) | Atom::MultiVariable(name), span) => {
                 match vars.by_name.get(name) {
                     Some(&v) if vars.is_bound(v) => Some(Expr::Var(v)),
@@ -1955,6 +2123,12 @@ impl Lowerer {
             vars.bound[t.index()] = true;
             pre.push(Action::CallProc { proc, args, result: Some(t) });
             return Some(Expr::Var(t));
+        }
+        if let Some(&(_, kind)) = FactSetKind::ALL.iter().find(|k| k.0 == name) {
+            return self.fact_set(kind, call, vars, pre);
+        }
+        if name == "sort" || name == "funcall" {
+            return self.call_by_name(call, vars, pre);
         }
         if let Some(&(_, query, n)) = FactQuery::ALL.iter().find(|q| q.0 == name) {
             // Read in the firing, where the working memory is.
@@ -2263,6 +2437,15 @@ fn substitute(body: &Expr, args: &[Expr]) -> Expr {
 }
 
 /// What a body's last value becomes: the function's result, or the variable's value.
+/// What makes a condition's expression need actions run first (`pre`, not empty), for a
+/// message: conditions are matched, and take no actions.
+fn what_needs_actions(pre: &[Action]) -> &'static str {
+    match pre.iter().any(|a| matches!(a, Action::FactSet { .. } | Action::FactQuery { .. })) {
+        true => "queries the facts",
+        false => "calls a deffunction",
+    }
+}
+
 fn tail_value(v: Expr, out: &mut Vec<Action>, tail: Tail) {
     out.push(match tail {
         Tail::Return => Action::Return(Some(v)),
@@ -2309,6 +2492,11 @@ fn make_logical(actions: &mut [Action]) {
                 make_logical(body);
             }
             Action::ForEach { body, .. } => make_logical(body),
+            Action::FactSet { pre, body, .. } => {
+                make_logical(pre);
+                make_logical(body);
+            }
+            Action::Sort { pre, .. } => make_logical(pre),
             _ => {}
         }
     }

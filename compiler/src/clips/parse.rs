@@ -306,8 +306,16 @@ impl Builder {
         self.call_parts(span, node.into_inner())
     }
 
-    fn call_parts<'i>(&self, span: Span, mut parts: impl Iterator<Item = Node<'i>>) -> Call {
-        let function = self.name(parts.next().expect("grammar: the function name"));
+    fn call_parts<'i>(&self, span: Span, parts: impl Iterator<Item = Node<'i>>) -> Call {
+        let mut parts = parts.peekable();
+        let function = match parts.peek().map(|p| p.as_rule()) {
+            // A list (`((?p person))`): no name, an empty one where it would be.
+            Some(Rule::sexpr) | None => Name {
+                text: String::new(),
+                span: Span { start: span.start + 1, end: span.start + 1, ..span },
+            },
+            _ => self.name(parts.next().expect("grammar: the function name")),
+        };
         Call { function, args: parts.map(|p| self.sexpr(p)).collect(), span }
     }
 

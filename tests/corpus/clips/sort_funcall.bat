@@ -1,0 +1,18 @@
+; sort and funcall: builtin and deffunction comparisons (stable for equal keys), multifield
+; arguments spliced, fact addresses sorted by a slot, an empty sort
+(printout t (sort > 3 1 2 5 4) crlf)
+(printout t (sort < 3 1 2) crlf)
+(printout t (sort > (create$ 3 1) 2 (create$)) crlf)
+(deffunction by-len (?a ?b) (> (str-length ?a) (str-length ?b)))
+(printout t (sort by-len "ccc" "a" "bb" "dd" "e") crlf)
+(printout t (sort > ) crlf)
+(printout t (sort >) crlf)
+(deftemplate p (slot n) (slot age))
+(deffunction older (?a ?b) (> (fact-slot-value ?a age) (fact-slot-value ?b age)))
+(assert (p (n x) (age 30)) (p (n y) (age 20)) (p (n z) (age 25)))
+(printout t (sort older (find-all-facts ((?p p)) TRUE)) crlf)
+(progn$ (?f (sort older (find-all-facts ((?p p)) TRUE))) (printout t (fact-slot-value ?f n) crlf))
+(printout t (funcall + 1 2 3) crlf)
+(printout t (funcall str-cat a b) crlf)
+(printout t (funcall by-len "aa" "b") crlf)
+(exit)
