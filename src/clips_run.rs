@@ -45,6 +45,9 @@ pub struct Shell {
     forms: Vec<Form>,
     implied: Vec<String>,
     built: Option<Built>,
+    /// The session a `(clear)` dropped, until the next one is built: what CLIPS keeps across a
+    /// clear comes from it (`Session::take_settings_from`).
+    cleared: Option<Session>,
     dirty: bool,
     watch: Watching,
     strategy: Strategy,
@@ -111,6 +114,7 @@ impl Shell {
             forms: Vec::new(),
             implied: Vec::new(),
             built: None,
+            cleared: None,
             dirty: true,
             watch: Watching {
                 facts: false,
@@ -339,6 +343,8 @@ impl Shell {
         session.set_modify_makes_new_fact(true);
         if let Some(b) = &self.built {
             session.take_state_from(&b.session);
+        } else if let Some(old) = self.cleared.take() {
+            session.take_settings_from(&old);
         }
         // The facts of the old session, with their indices (at the start: `initial-fact`).
         match &self.built {
@@ -379,7 +385,7 @@ impl Shell {
             "clear" => {
                 self.forms.clear();
                 self.implied.clear();
-                self.built = None;
+                self.cleared = self.built.take().map(|b| b.session).or(self.cleared.take());
                 self.dirty = true;
                 // The new environment's `initial-fact` (the old facts go unwatched).
                 if self.watch.facts {
@@ -544,7 +550,7 @@ impl Shell {
             }
         }
         let b = self.built.as_mut().expect("built");
-        match clips::fact_values(&b.program, fact) {
+        match clips::fact_values(&b.program, &b.info, fact) {
             Ok((template, slots)) => {
                 b.session.set_watch(watch_of(self.watch));
                 if let Err(e) = b.session.insert(template, slots) {
@@ -552,7 +558,13 @@ impl Shell {
                 }
                 self.flush_trace();
             }
-            Err(e) => self.error(e),
+            Err(d) => {
+                if let Some(text) = &d.clips {
+                    self.out.push_str(text);
+                }
+                self.report(&diagnostics::human(&self.sources, &d));
+                self.failed = true;
+            }
         }
     }
 
@@ -587,6 +599,10 @@ impl Shell {
         let lowered = clips::lower(&forms, &self.implied, symbols);
         let errors: Vec<_> = lowered.diagnostics.iter().filter(|d| d.is_error()).collect();
         if !errors.is_empty() {
+            // CLIPS stops reading the command at its first error, and prints that one.
+            if let Some(text) = &errors[0].clips {
+                self.out.push_str(text);
+            }
             for d in errors {
                 self.report(&diagnostics::human(&self.sources, d));
             }
@@ -649,6 +665,9 @@ impl Shell {
             ),
             EngineError::Eval { rule, error } => (Some(rule), format!("[PRODC] {error}")),
             EngineError::Action { rule, message } => (Some(rule), format!("[PRODC] {message}")),
+            EngineError::NoFactIndex { rule, index } => {
+                (Some(rule), format!("[PRNTUTIL1] Unable to find fact f-{index}."))
+            }
             _ => (None, format!("[PRODC] {e}")),
         };
         let _ = writeln!(self.out, "{what}");

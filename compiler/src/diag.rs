@@ -32,6 +32,10 @@ pub struct Diagnostic {
     pub help: Option<String>,
     /// Extra facts (witness facts of an overlap, uncovered combinations, ...).
     pub notes: Vec<String>,
+    /// Of a CLIPS program: what CLIPS 6.30 prints on its standard output for the same error,
+    /// for a shell that prints what CLIPS prints (`prodc batch`).
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub clips: Option<String>,
 }
 
 impl Diagnostic {
@@ -52,7 +56,14 @@ impl Diagnostic {
             labels: Vec::new(),
             help: None,
             notes: Vec::new(),
+            clips: None,
         }
+    }
+
+    /// Records what CLIPS prints for this error (see `clips`).
+    pub fn clips_says(mut self, text: impl Into<String>) -> Diagnostic {
+        self.clips = Some(text.into());
+        self
     }
 
     /// Adds the primary label (call it first).

@@ -68,6 +68,9 @@ pub enum EngineError {
     Host { rule: String, message: String },
     #[error("{0}")]
     Image(String),
+    /// A rule's action named a fact by a CLIPS fact index that no live fact has.
+    #[error("rule `{rule}`: no fact f-{index}")]
+    NoFactIndex { rule: String, index: i64 },
     /// An error in the actions of a procedure (a CLIPS deffunction), with the procedure's name.
     #[error("{error} (in function `{procedure}`)")]
     InProcedure { procedure: String, error: Box<EngineError> },
@@ -379,13 +382,19 @@ impl Session {
     /// random generator) from a session of an earlier version of the same program.
     pub fn take_state_from(&mut self, other: &Session) {
         let theirs = other.fns.globals.borrow();
-        let mut ours = self.fns.globals.borrow_mut();
-        for (o, t) in ours.iter_mut().zip(theirs.iter()) {
+        for (o, t) in self.fns.globals.borrow_mut().iter_mut().zip(theirs.iter()) {
             *o = t.clone();
         }
+        self.fns.focus.borrow_mut().clone_from(&other.fns.focus.borrow());
+        self.take_settings_from(other);
+    }
+
+    /// Carries over what outlives the program itself from any earlier session: the `gensym`
+    /// counter, the random generator and the fact-duplication setting (what CLIPS's `(clear)`
+    /// keeps).
+    pub fn take_settings_from(&mut self, other: &Session) {
         self.fns.gensym.set(other.fns.gensym.get());
         *self.fns.rng.borrow_mut() = other.fns.rng.borrow().clone();
-        self.fns.focus.borrow_mut().clone_from(&other.fns.focus.borrow());
         self.fns.duplication.set(other.fns.duplication.get());
     }
 
@@ -512,8 +521,16 @@ impl Session {
         self.reset_globals()?;
         let program = self.program.clone();
         for f in &program.facts {
-            self.validate(f.template, &f.slots)?;
-            self.assert_fact(f.template, f.slots.clone(), None);
+            let mut slots = f.slots.clone();
+            for (slot, e) in &f.dynamic {
+                let value = eval::eval(e, &*self.fns)
+                    .map_err(|error| EngineError::Eval { rule: "deffacts".into(), error })?;
+                if let Some(v) = slots.get_mut(slot.index()) {
+                    *v = value;
+                }
+            }
+            self.validate(f.template, &slots)?;
+            self.assert_fact(f.template, slots, None);
         }
         self.after_change()
     }
@@ -1722,6 +1739,11 @@ impl Session {
         let bound = frame.fact_vars.get(var.index()).copied().flatten().map(|(id, _)| id);
         let held = match frame.values.get(var.index()) {
             Some(Some(Value::Fact(bits, _))) => Some(FactId::from_bits(*bits)),
+            // A fact index (`(modify 3 ...)`): the live fact of that index, or CLIPS's error.
+            Some(Some(index @ Value::Int(i))) => match self.fact_named(index) {
+                Some(id) => Some(id),
+                None => return Err(EngineError::NoFactIndex { rule: rule.name.clone(), index: *i }),
+            },
             _ => None,
         };
         let id = bound.or(held).ok_or_else(|| EngineError::Action {

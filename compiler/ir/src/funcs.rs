@@ -246,14 +246,17 @@ impl Func {
     pub fn arity(self) -> (usize, Option<usize>) {
         use Func::*;
         match self {
-            Add | Mul | And | Or | StrCat | SymCat | Create => (0, None),
-            Sub | Div | IntDiv => (1, None),
-            Min | Max => (1, None),
-            NumEq | NumNe | Lt | Le | Gt | Ge | Eq | Neq => (1, None),
+            // As CLIPS 6.30 counts them (`(+ 1)` and `(- 1)` are errors there).
+            Create => (0, None),
+            StrCat | SymCat => (1, None),
+            Add | Mul | Sub | Div | IntDiv | And | Or | Min | Max => (2, None),
+            NumEq | NumNe | Lt | Le | Gt | Ge | Eq | Neq => (2, None),
             Mod | StrIndex | StrCompare | Nth | Member | Subsetp => (2, Some(2)),
             SubString | Subseq | DeleteRange => (3, Some(3)),
-            InsertAt | ReplaceRange => (3, None),
+            InsertAt => (3, None),
+            ReplaceRange => (4, None),
             DeleteMember => (2, None),
+            // The control string and its arguments (the router is the front end's).
             Format => (1, None),
             ReplaceMember => (3, None),
             Gensym | GensymStar | Pi | PopFocus | GetFocusStack | GetFocus | GetFactDuplication
@@ -476,7 +479,7 @@ impl Func {
             SubString => &[Int, Int, Lexeme],
             StrLength | Upcase | Lowcase | StrIndex | StrCompare | StringToField => &[Lexeme],
             Nth => &[Int, Multi],
-            Length | Subsetp | Implode | Rest | First => &[Multi],
+            Subsetp | Implode | Rest | First => &[Multi],
             Member => &[Any, Multi],
             Explode => &[Str],
             Subseq | DeleteRange => &[Multi, Int, Int],
@@ -485,6 +488,19 @@ impl Func {
             DeleteMember | ReplaceMember => &[Multi, Any],
             _ => &[],
         }
+    }
+}
+
+/// What CLIPS says argument number `position` (from 0) of `f` must be, when a literal `v`
+/// written there is not of that kind: CLIPS refuses such a call when it reads it.
+pub fn literal_refusal(f: Func, position: usize, v: &Value) -> Option<&'static str> {
+    let kinds = f.arg_kinds();
+    let kind = kinds.get(position).or(kinds.last())?;
+    match kind.admits(v) {
+        true => None,
+        // Read, not run: CLIPS names the instance names it would also take.
+        false if *kind == ArgKind::Lexeme => Some("symbol, string, or instance name"),
+        false => Some(kind.clips_name()),
     }
 }
 

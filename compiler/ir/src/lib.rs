@@ -24,7 +24,7 @@ pub use funcs::Func;
 pub use value::{Symbol, Symbols, Type, Value};
 
 /// Version of the IR's serialized form; bumped on every incompatible change.
-pub const IR_VERSION: u32 = 7;
+pub const IR_VERSION: u32 = 8;
 
 macro_rules! handle {
     ($($(#[$doc:meta])* $name:ident),* $(,)?) => {$(
@@ -1044,6 +1044,10 @@ impl Trigger {
 pub struct Fact {
     pub template: TemplateId,
     pub slots: Vec<Value>,
+    /// Slots whose values are worked out each time the fact is asserted, in this order (a
+    /// CLIPS deffacts' `default-dynamic` slot, a `(gensym*)` in a deffacts: evaluated at
+    /// `reset`); their `slots` entries are placeholders.
+    pub dynamic: Vec<(SlotId, Expr)>,
     pub span: Span,
 }
 

@@ -19,7 +19,7 @@ use prodc_ir::eval::{self, Env, EvalError};
 use prodc_ir::{
     Action, CmpOp, Condition, Constraint as IrConstraint, Expr, Fact, FactQuery, FactSetKind, Func, Global,
     GlobalId, Module, ModuleId, Part, Pattern as IrPattern, ProcId, Procedure, Program, Rule, Segments,
-    SlotDef, SlotId, SlotView, Span, Symbols, Template, TemplateId, Type, Value, VarDef, VarId,
+    SlotDef, SlotId, SlotView, Span, Symbols, Template, TemplateId, Type, Value, VarDef, VarId, funcs,
 };
 
 use super::ast::*;
@@ -49,6 +49,8 @@ pub struct ClipsInfo {
     /// `(default-dynamic ...)` slots by template: their expressions, lowered into each assert
     /// that does not give the slot (so a fact of such a template is never a constant).
     pub dynamic_defaults: HashMap<TemplateId, Vec<(SlotId, Vec<Sexpr>)>>,
+    /// By deftemplate, by slot: what CLIPS checks of the literal values an assert gives.
+    constraints: HashMap<TemplateId, Vec<SlotConstraints>>,
 }
 
 /// A construct as defined.
@@ -113,6 +115,7 @@ impl Default for ClipsInfo {
             modules: Vec::new(),
             template_modules: Vec::new(),
             dynamic_defaults: HashMap::new(),
+            constraints: HashMap::new(),
         }
     }
 }
@@ -139,7 +142,12 @@ pub fn lower(forms: &[&Form], implied: &[String], symbols: Symbols) -> Lowered {
     l.info.initial_fact = initial;
     // Like a deftemplate of MAIN: other modules see it when MAIN exports it.
     l.info.template_modules = vec![Some(ModuleId::MAIN)];
-    l.program.facts.push(Fact { template: initial, slots: Vec::new(), span: Span::default() });
+    l.program.facts.push(Fact {
+        template: initial,
+        slots: Vec::new(),
+        dynamic: Vec::new(),
+        span: Span::default(),
+    });
     // Modules and templates first (a rule may name a template defined after it); each
     // construct belongs to the module of the last defmodule before it, unless qualified.
     for form in forms {
@@ -255,6 +263,66 @@ struct Lowerer {
     main_defined: bool,
 }
 
+/// A slot's facets that CLIPS checks of a literal value given to the slot, and of an assert
+/// that gives none (static constraint checking, on by default in CLIPS; the values that
+/// expressions compute are not checked, as in CLIPS without dynamic constraint checking).
+#[derive(Clone, Debug, Default)]
+pub(crate) struct SlotConstraints {
+    /// `(default ?NONE)`: an assert must give the slot.
+    required: bool,
+    /// `(type ...)`: the CLIPS type names allowed (empty: any).
+    types: Vec<String>,
+    /// `(allowed-values ...)`, `(allowed-symbols ...)`, ...: the facet and its values.
+    allowed: Vec<(String, Vec<Value>)>,
+    /// `(range low high)`: each bound, `None` for `?VARIABLE`, with its text.
+    range: Option<[(Option<f64>, String); 2]>,
+}
+
+/// Which facet a literal breaks (`SlotConstraints::refuses`).
+enum Refusal {
+    Types,
+    Values,
+    /// The range's bounds, as written.
+    Range(String, String),
+}
+
+impl SlotConstraints {
+    /// Why literal `v` may not be the slot's value (the facet it breaks), if it may not.
+    fn refuses(&self, v: &Value) -> Option<Refusal> {
+        let kinds: &[&str] = match v {
+            Value::Symbol(_) => &["SYMBOL", "LEXEME"],
+            Value::Str(_) => &["STRING", "LEXEME"],
+            Value::Int(_) => &["INTEGER", "NUMBER"],
+            Value::Float(_) => &["FLOAT", "NUMBER"],
+            _ => return None,
+        };
+        if !self.types.is_empty() && !self.types.iter().any(|t| kinds.contains(&t.as_str())) {
+            return Some(Refusal::Types);
+        }
+        for (facet, values) in &self.allowed {
+            let restricts = match facet.as_str() {
+                "allowed-values" => true,
+                "allowed-symbols" => matches!(v, Value::Symbol(_)),
+                "allowed-strings" => matches!(v, Value::Str(_)),
+                "allowed-lexemes" => matches!(v, Value::Symbol(_) | Value::Str(_)),
+                "allowed-integers" => matches!(v, Value::Int(_)),
+                "allowed-floats" => matches!(v, Value::Float(_)),
+                "allowed-numbers" => matches!(v, Value::Int(_) | Value::Float(_)),
+                _ => false,
+            };
+            if restricts && !values.contains(v) {
+                return Some(Refusal::Values);
+            }
+        }
+        if let (Some([(low, low_text), (high, high_text)]), Some(x)) = (&self.range, v.as_f64())
+            && (low.is_some_and(|l| x < l) || high.is_some_and(|h| x > h))
+        {
+            return Some(Refusal::Range(low_text.clone(), high_text.clone()));
+        }
+        None
+    }
+}
+
 /// The variables of the rule or procedure being lowered.
 #[derive(Default)]
 struct Vars {
@@ -325,6 +393,19 @@ impl Lowerer {
         self.diagnostics.push(Diagnostic::error(code, message).primary(span, label.to_string()));
     }
 
+    /// `error`, with what CLIPS prints for it (`Diagnostic::clips`).
+    fn error_clips_says(
+        &mut self,
+        code: &'static str,
+        span: Span,
+        message: String,
+        label: &str,
+        clips: String,
+    ) {
+        self.diagnostics
+            .push(Diagnostic::error(code, message).primary(span, label.to_string()).clips_says(clips));
+    }
+
     fn implied_template(&mut self, name: &str, span: Span) -> TemplateId {
         // A relation's name is a symbol of the environment too (`gensym*` skips it).
         self.program.symbols.intern(name);
@@ -376,11 +457,15 @@ impl Lowerer {
             return;
         }
         let mut dynamic = Vec::new();
-        let slots = t.slots.iter().enumerate().map(|(i, s)| self.slot_def(s, i, &mut dynamic)).collect();
+        let mut checks = vec![SlotConstraints::default(); t.slots.len()];
+        let slots = (t.slots.iter().zip(&mut checks).enumerate())
+            .map(|(i, (s, c))| self.slot_def(s, i, &mut dynamic, c))
+            .collect();
         let id = TemplateId(self.program.templates.len() as u32);
         if !dynamic.is_empty() {
             self.info.dynamic_defaults.insert(id, dynamic);
         }
+        self.info.constraints.insert(id, checks);
         self.program.templates.push(Template::new(short.as_str(), slots, t.name.span));
         self.templates.insert(short, id);
         self.info.ordered.resize(id.index() + 1, false);
@@ -463,17 +548,24 @@ impl Lowerer {
     /// low end of a range, or the zero of the first allowed type; `nil` or `()` otherwise.
     /// A `(default-dynamic e)` is kept in `dynamic` (its slot's index) to be evaluated at each
     /// assert; the derived default stands in the template.
-    fn slot_def(&mut self, s: &SlotSpec, index: usize, dynamic: &mut Vec<(SlotId, Vec<Sexpr>)>) -> SlotDef {
+    fn slot_def(
+        &mut self,
+        s: &SlotSpec,
+        index: usize,
+        dynamic: &mut Vec<(SlotId, Vec<Sexpr>)>,
+        checks: &mut SlotConstraints,
+    ) -> SlotDef {
         let mut default = None;
         let (mut allowed, mut range, mut of_type) = (None, None, None);
         for (facet, values) in &s.facets {
             match facet.text.as_str() {
                 "default" | "default-dynamic" => {
-                    // `?DERIVE` (and `?NONE`, which CLIPS also checks at assert: not here) leave
-                    // the default to be derived from the other facets.
+                    // `?DERIVE` and `?NONE` (a slot an assert must give) leave the default to
+                    // be derived from the other facets.
                     if let [Sexpr::Atom(Atom::Variable(w), _)] = values.as_slice()
                         && (w == "DERIVE" || w == "NONE")
                     {
+                        checks.required |= w == "NONE";
                         continue;
                     }
                     if facet.text == "default-dynamic" {
@@ -490,13 +582,28 @@ impl Lowerer {
                 "allowed-values" | "allowed-symbols" | "allowed-strings" | "allowed-numbers"
                 | "allowed-integers" | "allowed-floats" | "allowed-lexemes" => {
                     allowed = allowed.or_else(|| values.first().and_then(|v| self.constant(v)));
+                    let listed = values.iter().filter_map(|v| self.constant(v)).collect();
+                    checks.allowed.push((facet.text.clone(), listed));
                 }
                 "range" => {
                     range = range.or_else(|| {
                         values.first().and_then(|v| self.constant(v)).filter(|v| v.as_f64().is_some())
                     });
+                    let bound = |v: Option<&Sexpr>| match v {
+                        Some(Sexpr::Atom(Atom::Int(i), _)) => (Some(*i as f64), i.to_string()),
+                        Some(Sexpr::Atom(Atom::Float(f), _)) => (Some(*f), funcs::format_float(*f)),
+                        _ => (None, "?VARIABLE".to_string()),
+                    };
+                    checks.range = Some([bound(values.first()), bound(values.get(1))]);
                 }
                 "type" => {
+                    checks.types = values
+                        .iter()
+                        .filter_map(|v| match v {
+                            Sexpr::Atom(Atom::Symbol(t), _) => Some(t.clone()),
+                            _ => None,
+                        })
+                        .collect();
                     of_type = of_type.or_else(|| {
                         values.first().and_then(|v| match v {
                             Sexpr::Atom(Atom::Symbol(t), _) => match t.as_str() {
@@ -563,16 +670,20 @@ impl Lowerer {
         let (template, slots) = self.fact_exprs(f, &mut vars, &mut pre)?;
         let mut values: Vec<Value> =
             self.program.template(template).slots.iter().map(|s| s.default.clone()).collect();
+        let mut dynamic = Vec::new();
         for (slot, e) in slots {
             match eval::eval(&e, &ConstEnv(&self.program)) {
                 Ok(v) => values[slot.index()] = v,
+                // What needs the session (`gensym*`, `random`) is worked out at each `reset`,
+                // as CLIPS evaluates a deffacts' expressions.
+                Err(EvalError::Unavailable(_)) => dynamic.push((slot, e)),
                 Err(err) => {
                     self.error("P0707", f.span(), format!("cannot evaluate this fact: {err}"), "in deffacts");
                     return None;
                 }
             }
         }
-        Some(Fact { template, slots: values, span: f.span() })
+        Some(Fact { template, slots: values, dynamic, span: f.span() })
     }
 
     fn defglobal(&mut self, name: &Name, init: &Sexpr) {
@@ -1377,7 +1488,7 @@ impl Lowerer {
             }
             "retract" => {
                 for a in args {
-                    if let Some(v) = self.fact_var(a, vars) {
+                    if let Some(v) = self.fact_var(a, vars, out) {
                         out.push(Action::Retract { fact: v });
                     }
                 }
@@ -1534,8 +1645,8 @@ impl Lowerer {
         out: &mut Vec<Action>,
         result: Option<VarId>,
     ) -> Option<TemplateId> {
-        let fact = call.args.first().and_then(|a| self.fact_var(a, vars))?;
         let mut pre = Vec::new();
+        let fact = call.args.first().and_then(|a| self.fact_var(a, vars, &mut pre))?;
         let (template, slots) = self.slot_changes(fact, &call.args[1..], vars, &mut pre)?;
         out.extend(pre);
         out.push(if call.function.text == "modify" {
@@ -1911,7 +2022,10 @@ impl Lowerer {
         Some(Expr::Var(t))
     }
 
-    fn fact_var(&mut self, a: &Sexpr, vars: &mut Vars) -> Option<VarId> {
+    /// The variable that names the fact of a `retract`, `modify` or `duplicate`: a fact
+    /// variable, or a temporary (assigned in `pre`) holding what an expression gives, a fact
+    /// address or a fact index (`(modify 3 ...)`).
+    fn fact_var(&mut self, a: &Sexpr, vars: &mut Vars, pre: &mut Vec<Action>) -> Option<VarId> {
         match a {
             Sexpr::Atom(Atom::Variable(name), span) => match vars.by_name.get(name) {
                 // Bound by `?f <- (pattern)` or holding a fact address (checked when it runs).
@@ -1927,13 +2041,11 @@ impl Lowerer {
                 }
             },
             other => {
-                self.error(
-                    "P0705",
-                    other.span(),
-                    "only fact-address variables are supported here yet",
-                    "here",
-                );
-                None
+                let value = self.value(other, vars, pre)?;
+                let v = vars.hidden(Some(Type::Any), other.span());
+                vars.bound[v.index()] = true;
+                pre.push(Action::Bind { var: v, value });
+                Some(v)
             }
         }
     }
@@ -1993,6 +2105,7 @@ impl Lowerer {
         };
         let multi = t.slots[slot.index()].ty == Type::Multi;
         let items = change.args.iter().map(|a| self.value(a, vars, pre)).collect::<Option<Vec<_>>>()?;
+
         let value = if multi {
             Expr::Fn(Func::Create, items)
         } else {
@@ -2039,7 +2152,17 @@ impl Lowerer {
                 );
                 return None;
             };
-            slots.push(self.slot_value(template, change, vars, pre)?);
+            let given = self.slot_value(template, change, vars, pre)?;
+            if let Some(refused) = refused_literal(&self.info, &self.program, template, given.0, change) {
+                self.diagnostics.push(refused);
+                return None;
+            }
+            slots.push(given);
+        }
+        let given: Vec<SlotId> = slots.iter().map(|(s, _)| *s).collect();
+        if let Some(missing) = missing_required(&self.info, &self.program, template, &given, call) {
+            self.diagnostics.push(missing);
+            return None;
         }
         let dynamic = self.info.dynamic_defaults.get(&template).cloned().unwrap_or_default();
         for (slot, exprs) in dynamic {
@@ -2099,6 +2222,45 @@ impl Lowerer {
         }
     }
 
+    /// Reports a call of a function of CLIPS's with a number of arguments outside `(min, max)`
+    /// (`max` `None`: no upper bound), as CLIPS does.
+    fn check_arity(&mut self, call: &Call, (min, max): (usize, Option<usize>)) -> Option<()> {
+        let n = call.args.len();
+        if n >= min && max.is_none_or(|m| n <= m) {
+            return Some(());
+        }
+        let expected = match max {
+            Some(m) if m == min => format!("exactly {m}"),
+            Some(m) if n > m => format!("no more than {m}"),
+            _ => format!("at least {min}"),
+        };
+        let name = &call.function.text;
+        let message = format!("`{name}` takes {expected} argument(s), {n} given");
+        let clips = format!("[ARGACCES4] Function {name} expected {expected} argument(s)\n");
+        self.error_clips_says("P0710", call.span, message, "wrong number of arguments", clips);
+        None
+    }
+
+    /// Reports a literal argument of a function of CLIPS's that is not of the kind the function
+    /// takes there (`(+ a 1)`), as CLIPS does when it reads the call.
+    fn check_literal_args(&mut self, f: Func, call: &Call) -> Option<()> {
+        for (i, a) in call.args.iter().enumerate() {
+            let Sexpr::Atom(atom, span) = a else { continue };
+            let Some(value) = atom_constant(atom, &self.program.symbols) else { continue };
+            if let Some(expected) = funcs::literal_refusal(f, i, &value) {
+                let name = &call.function.text;
+                let message = format!("argument #{} of `{name}` must be of type {expected}", i + 1);
+                let clips = format!(
+                    "[ARGACCES5] Function {name} expected argument #{} to be of type {expected}\n",
+                    i + 1
+                );
+                self.error_clips_says("P0710", *span, message, "not of that type", clips);
+                return None;
+            }
+        }
+        Some(())
+    }
+
     fn call_value(&mut self, call: &Call, vars: &mut Vars, pre: &mut Vec<Action>) -> Option<Expr> {
         let name = call.function.text.as_str();
         if let Some(&proc) = self.procs.get(name) {
@@ -2111,12 +2273,10 @@ impl Lowerer {
             let p = &self.program.procedures[proc.index()];
             let (n, rest) = (p.params as usize, p.rest.is_some());
             if args.len() < n || (!rest && args.len() > n) {
-                let message = format!(
-                    "`{name}` takes {}{n} argument(s), {} given",
-                    if rest { "at least " } else { "" },
-                    args.len()
-                );
-                self.error("P0710", call.span, message, "here");
+                let expected = format!("{}{n} argument(s)", if rest { "at least " } else { "exactly " });
+                let message = format!("`{name}` takes {expected}, {} given", args.len());
+                let clips = format!("[ARGACCES4] Function {name} expected {expected}\n");
+                self.error_clips_says("P0710", call.span, message, "here", clips);
                 return None;
             }
             let t = vars.hidden(Some(Type::Any), call.span);
@@ -2162,6 +2322,7 @@ impl Lowerer {
             return Some(Expr::Var(t));
         }
         if name == "format" {
+            self.check_arity(call, (2, None))?;
             // `(format ROUTER control args...)`: the text is its value; a logical name other
             // than `nil` prints it too.
             let router = match call.args.first() {
@@ -2219,6 +2380,7 @@ impl Lowerer {
             return Some(target);
         }
         if name == "and" || name == "or" {
+            self.check_arity(call, Func::And.arity())?;
             return self.and_or(name == "and", &call.args, vars, pre);
         }
         if name == "get-current-module" {
@@ -2248,16 +2410,8 @@ impl Lowerer {
         }
         if let Some(f) = Func::by_name(name) {
             let args = self.args(&call.args, vars, pre)?;
-            let (min, max) = f.arity();
-            if args.len() < min || max.is_some_and(|m| args.len() > m) {
-                self.error(
-                    "P0710",
-                    call.span,
-                    format!("`{name}` cannot take {} argument(s)", args.len()),
-                    "wrong number of arguments",
-                );
-                return None;
-            }
+            self.check_arity(call, f.arity())?;
+            self.check_literal_args(f, call)?;
             return Some(Expr::Fn(f, args));
         }
         let known_action = [
@@ -2283,11 +2437,12 @@ impl Lowerer {
                 "use it as an action",
             );
         } else {
-            self.error(
+            self.error_clips_says(
                 "P0711",
                 call.function.span,
                 format!("unknown function `{name}`"),
                 "not a CLIPS function prodc knows, nor a deffunction defined before",
+                format!("\n[EXPRNPSR3] Missing function declaration for {name}.\n"),
             );
         }
         None
@@ -2578,17 +2733,103 @@ fn contains_or(ce: &Ce) -> bool {
 
 /// The values of a constant fact, `(relation a b)` or `(template (slot v) ...)`, as `assert` at
 /// the top level and `load-facts` read it. Symbols are interned into the program's table.
-pub fn fact_values(program: &Program, call: &Call) -> Result<(TemplateId, Vec<Value>), String> {
+/// An assert's literal value that the slot's facets refuse (`SlotConstraints`), reported as
+/// CLIPS reports it when it reads the assert.
+fn refused_literal(
+    info: &ClipsInfo,
+    program: &Program,
+    template: TemplateId,
+    slot: SlotId,
+    change: &Call,
+) -> Option<Diagnostic> {
+    let checks = info.constraints.get(&template)?.get(slot.index())?;
+    let (span, refusal) = change.args.iter().find_map(|a| match a {
+        Sexpr::Atom(atom, span) => {
+            checks.refuses(&atom_constant(atom, &program.symbols)?).map(|r| (*span, r))
+        }
+        Sexpr::Call(_) => None,
+    })?;
+    let name = &change.function.text;
+    let why = match refusal {
+        Refusal::Types => format!("match the allowed types for slot {name}"),
+        Refusal::Values => format!("match the allowed values for slot {name}"),
+        Refusal::Range(low, high) => format!("fall in the allowed range {low} to {high} for slot {name}"),
+    };
+    let message = format!(
+        "a value of slot `{name}` of `{}` that its facets do not allow",
+        program.template(template).name
+    );
+    let clips = format!("\n[CSTRNCHK1] A literal slot value found in the assert command\ndoes not {why}.\n");
+    Some(Diagnostic::error("P0708", message).primary(span, format!("does not {why}")).clips_says(clips))
+}
+
+/// The first slot with `(default ?NONE)` that an assert of `template` giving `given` leaves
+/// out, reported as CLIPS reports it.
+fn missing_required(
+    info: &ClipsInfo,
+    program: &Program,
+    template: TemplateId,
+    given: &[SlotId],
+    call: &Call,
+) -> Option<Diagnostic> {
+    let checks = info.constraints.get(&template)?;
+    let slot = (0..checks.len()).find(|&i| checks[i].required && !given.contains(&SlotId(i as u32)))?;
+    let t = program.template(template);
+    let name = &t.slots[slot].name;
+    let message = format!("slot `{name}` of `{}` needs a value: its default is `?NONE`", t.name);
+    let clips =
+        format!("\n[TMPLTRHS1] Slot {name} requires a value because of its (default ?NONE) attribute.\n");
+    Some(Diagnostic::error("P0708", message).primary(call.span, "the slot is not given").clips_says(clips))
+}
+
+/// A literal's value (`None` for a variable or a wildcard).
+fn atom_constant(atom: &Atom, symbols: &Symbols) -> Option<Value> {
+    Some(match atom {
+        Atom::Int(i) => Value::Int(*i),
+        Atom::Float(f) => Value::Float(*f),
+        Atom::Str(s) => Value::Str(Arc::from(s.as_str())),
+        Atom::Symbol(s) => Value::Symbol(symbols.intern(s)),
+        _ => return None,
+    })
+}
+
+/// The values of a constant fact (an `(assert ...)` command's, a facts file's), defaults
+/// filled in; an error, with what CLIPS prints for it, when it is not one.
+pub fn fact_values(
+    program: &Program,
+    info: &ClipsInfo,
+    call: &Call,
+) -> Result<(TemplateId, Vec<Value>), Box<Diagnostic>> {
+    let (template, values) = fact_values_unchecked(program, call).map_err(|message| {
+        Box::new(Diagnostic::error("P0708", message).primary(call.span, "in this fact"))
+    })?;
+    let slots = || {
+        call.args.iter().filter_map(|a| match a {
+            Sexpr::Call(change) => Some(change),
+            Sexpr::Atom(..) => None,
+        })
+    };
+    // Every slot is the template's: `fact_values_unchecked` refuses the others.
+    let t = program.template(template);
+    let given: Vec<SlotId> = slots().filter_map(|c| t.slot_by_name(&c.function.text)).collect();
+    let refused = slots().zip(&given).find_map(|(c, &s)| refused_literal(info, program, template, s, c));
+    match refused.or_else(|| missing_required(info, program, template, &given, call)) {
+        Some(d) => Err(Box::new(d)),
+        None => Ok((template, values)),
+    }
+}
+
+fn fact_values_unchecked(program: &Program, call: &Call) -> Result<(TemplateId, Vec<Value>), String> {
     let name = call.function.text.as_str();
     let template =
         program.template_by_name(name).ok_or_else(|| format!("no template or relation `{name}`"))?;
     let t = program.template(template);
-    let atom = |e: &Sexpr| match e {
-        Sexpr::Atom(Atom::Int(i), _) => Ok(Value::Int(*i)),
-        Sexpr::Atom(Atom::Float(f), _) => Ok(Value::Float(*f)),
-        Sexpr::Atom(Atom::Str(s), _) => Ok(Value::Str(Arc::from(s.as_str()))),
-        Sexpr::Atom(Atom::Symbol(s), _) => Ok(Value::Symbol(program.symbols.intern(s))),
-        _ => Err(format!("only constants are allowed in a fact here (in `{name}`)")),
+    let atom = |e: &Sexpr| {
+        match e {
+            Sexpr::Atom(a, _) => atom_constant(a, &program.symbols),
+            Sexpr::Call(_) => None,
+        }
+        .ok_or_else(|| format!("only constants are allowed in a fact here (in `{name}`)"))
     };
     let ordered = matches!(t.slots.as_slice(), [s] if s.name == IMPLIED_SLOT && s.ty == Type::Multi);
     if ordered || t.slots.is_empty() {

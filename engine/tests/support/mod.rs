@@ -161,7 +161,12 @@ impl ProgramBuilder {
                 None => panic!("fact values are constants"),
             };
         }
-        self.program.facts.push(prodc_ir::Fact { template: t, slots: values, span: Span::default() });
+        self.program.facts.push(prodc_ir::Fact {
+            template: t,
+            slots: values,
+            dynamic: Vec::new(),
+            span: Span::default(),
+        });
     }
 
     fn constant(&mut self, e: &E) -> Option<Value> {
