@@ -661,7 +661,10 @@ impl Shell {
             }
             EngineError::Eval { rule, error: EvalError::Argument { func, position, expected } } => (
                 Some(rule),
-                format!("[ARGACCES5] Function {func} expected argument #{position} to be of type {expected}"),
+                format!(
+                    "[ARGACCES5] Function {} expected argument #{position} to be of type {expected}",
+                    func.name()
+                ),
             ),
             EngineError::Eval { rule, error } => (Some(rule), format!("[PRODC] {error}")),
             EngineError::Action { rule, message } => (Some(rule), format!("[PRODC] {message}")),

@@ -1291,27 +1291,7 @@ impl Session {
                 }
                 self.effect(Effect::Print(text), host, &firing.rule)?;
             }
-            Action::Write { router, parts } => {
-                // CLIPS prints each part as it is evaluated: a part that fails leaves those
-                // before it printed.
-                let mut values = Vec::with_capacity(parts.len());
-                let mut failed = None;
-                for p in parts {
-                    match eval(p, frame) {
-                        Ok(v) => values.push(v),
-                        Err(e) => {
-                            failed = Some(e);
-                            break;
-                        }
-                    }
-                }
-                if failed.is_none() || !values.is_empty() {
-                    self.effect(Effect::Write { router: router.clone(), parts: values }, host, &firing.rule)?;
-                }
-                if let Some(e) = failed {
-                    return Err(firing.eval_err(e));
-                }
-            }
+            Action::Write { router, parts } => self.write(router, parts, frame, firing, host)?,
             Action::Halt => {
                 firing.halted = true;
                 if self.watch.rules {
@@ -1387,13 +1367,8 @@ impl Session {
                 set_var(frame, *result, value);
             }
             Action::Sort { items, a, b, pre, swap, result } => {
-                let items = match eval(items, frame).map_err(|e| firing.eval_err(e))? {
-                    Value::Multi(items) => items.to_vec(),
-                    item => vec![item],
-                };
                 let order = SortOrder { a: *a, b: *b, pre, swap };
-                let sorted = self.merge_sort(items, &order, frame, firing, host)?;
-                set_var(frame, *result, Value::Multi(sorted.into()));
+                self.sort(items, &order, *result, frame, firing, host)?;
             }
             Action::FactSet { kind, members, pre, query, body, result } => {
                 let set = FactSet { kind: *kind, members, pre, query, body, result: *result };
@@ -1411,6 +1386,7 @@ impl Session {
     /// Runs `Action::FactSet` (see there): the sets' members are found with a cursor per member
     /// (its template's place in its list, the key of its last fact), the first member's
     /// outermost.
+    #[inline(never)]
     fn fact_set(
         &mut self,
         set: &FactSet,
@@ -1493,6 +1469,57 @@ impl Session {
         };
         set_var(frame, set.result, value);
         Ok(Flow::Next)
+    }
+
+    /// `(printout router parts...)`: CLIPS prints each part as it is evaluated, so a part that
+    /// fails leaves those before it printed. Out of line: `exec_one` stays small.
+    #[inline(never)]
+    fn write(
+        &mut self,
+        router: &str,
+        parts: &[Expr],
+        frame: &Frame,
+        firing: &Firing,
+        host: &mut dyn Host,
+    ) -> Result<(), EngineError> {
+        let mut values = Vec::with_capacity(parts.len());
+        let mut failed = None;
+        for p in parts {
+            match eval::eval(p, frame) {
+                Ok(v) => values.push(v),
+                Err(e) => {
+                    failed = Some(e);
+                    break;
+                }
+            }
+        }
+        if failed.is_none() || !values.is_empty() {
+            self.effect(Effect::Write { router: router.to_string(), parts: values }, host, &firing.rule)?;
+        }
+        match failed {
+            Some(e) => Err(firing.eval_err(e)),
+            None => Ok(()),
+        }
+    }
+
+    /// `Action::Sort`: `items`' value (a multifield, or one value) sorted into `result`.
+    #[inline(never)]
+    fn sort(
+        &mut self,
+        items: &Expr,
+        order: &SortOrder,
+        result: VarId,
+        frame: &mut Frame,
+        firing: &mut Firing,
+        host: &mut dyn Host,
+    ) -> Result<(), EngineError> {
+        let items = match eval::eval(items, frame).map_err(|e| firing.eval_err(e))? {
+            Value::Multi(items) => items.to_vec(),
+            item => vec![item],
+        };
+        let sorted = self.merge_sort(items, order, frame, firing, host)?;
+        set_var(frame, result, Value::Multi(sorted.into()));
+        Ok(())
     }
 
     /// `items` sorted as CLIPS's `sort` sorts them: a stable top-down merge sort, the left half

@@ -100,11 +100,12 @@ pub enum EvalError {
     Host(String),
     /// A `format` directive with a flag CLIPS does not take (`+`, ` `, `#`: only `-` and `0`).
     FormatFlag(char),
-    /// Argument number `position` (from 1) of the function named `func` is not of the kind
-    /// `expected` (as CLIPS names it: `integer or float`, `multifield`, ...).
+    /// Argument number `position` (from 1) of `func` is not of the kind `expected` (as CLIPS
+    /// names it: `integer or float`, `multifield`, ...). Small fields: every `eval` returns
+    /// this type, and a larger one is copied through memory.
     Argument {
-        func: &'static str,
-        position: usize,
+        func: Func,
+        position: u32,
         expected: &'static str,
     },
 }
@@ -119,7 +120,7 @@ impl fmt::Display for EvalError {
             EvalError::Host(msg) => write!(f, "host function failed: {msg}"),
             EvalError::FormatFlag(c) => write!(f, "`format`: no flag `{c}`"),
             EvalError::Argument { func, position, expected } => {
-                write!(f, "`{func}` expected argument #{position} to be of type {expected}")
+                write!(f, "`{}` expected argument #{position} to be of type {expected}", func.name())
             }
         }
     }
@@ -445,6 +446,14 @@ mod tests {
         assert_eq!(eval(&e, &NoVars), Err(EvalError::DivisionByZero("/")));
         let e = Expr::Binary(BinOp::Add, c(Value::Int(i64::MAX)), c(Value::Int(1)));
         assert_eq!(eval(&e, &NoVars), Err(EvalError::Overflow));
+    }
+
+    /// Every `eval` returns `Result<Value, EvalError>`: an error larger than a value makes
+    /// that result larger, and it is then copied through memory on every call.
+    #[test]
+    fn errors_are_no_larger_than_values() {
+        assert!(std::mem::size_of::<EvalError>() <= std::mem::size_of::<Value>());
+        assert!(std::mem::size_of::<Result<Value, EvalError>>() <= std::mem::size_of::<Value>() + 8);
     }
 
     #[test]

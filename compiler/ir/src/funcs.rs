@@ -511,7 +511,7 @@ fn argument_error(f: Func, args: &[&Value], error: EvalError) -> EvalError {
     let (Some(kind), kinds) = (ArgKind::of_error(what), f.arg_kinds()) else { return error };
     let kind_at = |i: usize| kinds.get(i).or(kinds.last()).copied();
     match args.iter().enumerate().position(|(i, v)| kind_at(i) == Some(kind) && !kind.admits(v)) {
-        Some(i) => EvalError::Argument { func: f.name(), position: i + 1, expected: kind.clips_name() },
+        Some(i) => EvalError::Argument { func: f, position: i as u32 + 1, expected: kind.clips_name() },
         None => error,
     }
 }
