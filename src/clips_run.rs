@@ -646,6 +646,11 @@ impl Shell {
     /// A run-time error, on standard output as CLIPS prints it: what went wrong, then which
     /// rule's actions stopped.
     fn run_error(&mut self, mut e: EngineError) {
+        // `(exit)` in a rule or a deffunction: CLIPS ends there, printing nothing more.
+        if let EngineError::Exit { .. } = e {
+            self.exited = true;
+            return;
+        }
         // From the innermost deffunction out, as CLIPS unwinds.
         let mut procedures = Vec::new();
         while let EngineError::InProcedure { procedure, error } = e {
@@ -776,6 +781,10 @@ impl Shell {
                 Err(e) => {
                     self.flush_trace();
                     self.run_error(e);
+                    // After `(exit)`, CLIPS prints nothing more, not even the statistics.
+                    if self.exited {
+                        return;
+                    }
                     break;
                 }
             };

@@ -68,6 +68,9 @@ pub enum EngineError {
     Host { rule: String, message: String },
     #[error("{0}")]
     Image(String),
+    /// `Action::Exit` ran: not a failure, the program asked its host to end.
+    #[error("rule `{rule}` asked to exit")]
+    Exit { rule: String },
     /// A rule's action named a fact by a CLIPS fact index that no live fact has.
     #[error("rule `{rule}`: no fact f-{index}")]
     NoFactIndex { rule: String, index: i64 },
@@ -1292,6 +1295,8 @@ impl Session {
                 self.effect(Effect::Print(text), host, &firing.rule)?;
             }
             Action::Write { router, parts } => self.write(router, parts, frame, firing, host)?,
+            // An error, so that it unwinds every loop and procedure the firing is in.
+            Action::Exit => return Err(EngineError::Exit { rule: firing.rule.name.clone() }),
             Action::Halt => {
                 firing.halted = true;
                 if self.watch.rules {
@@ -1698,9 +1703,10 @@ impl Session {
         }
         let mut frame = Frame { values, fact_vars: FactVars::new(), fns: self.fns.clone() };
         firing.depth += 1;
-        let flow = self
-            .exec(&proc.body, &mut frame, firing, host)
-            .map_err(|e| EngineError::InProcedure { procedure: proc.name.clone(), error: Box::new(e) });
+        let flow = self.exec(&proc.body, &mut frame, firing, host).map_err(|e| match e {
+            EngineError::Exit { .. } => e,
+            e => EngineError::InProcedure { procedure: proc.name.clone(), error: Box::new(e) },
+        });
         firing.depth -= 1;
         // Without a value to return, a function gives CLIPS's "void", which prints as nothing.
         Ok(match flow? {

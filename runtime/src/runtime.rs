@@ -1024,6 +1024,7 @@ impl Runtime {
                 return Err("`modify` and `retract` need a fact variable bound by a rule".into());
             }
             Action::Halt => Step::Halt,
+            Action::Exit => return Err("`exit` is a CLIPS action: it runs only in rules".into()),
             // The `.rules` language has no procedural actions: only CLIPS programs, which run
             // in the engine, have them.
             Action::Bind { .. }

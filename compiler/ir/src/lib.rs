@@ -764,6 +764,9 @@ pub enum Action {
     Print { parts: Vec<Expr> },
     /// `halt`: stops the rule engine after this activation.
     Halt,
+    /// CLIPS's `(exit)`: stops at once (no later action of the firing runs, nor any
+    /// procedure's) and asks the host to end.
+    Exit,
     /// `(bind ?x e)`: assigns a variable of the rule or procedure.
     Bind { var: VarId, value: Expr },
     /// `(bind ?*g* e)`

@@ -1452,7 +1452,7 @@ impl Lowerer {
                     return tail_value(self.false_value(), out, tail);
                 }
                 "progn$" | "foreach" => return self.foreach(call, vars, out, Some(tail)),
-                "printout" | "return" | "halt" | "retract" | "break" => {
+                "printout" | "return" | "halt" | "exit" | "retract" | "break" => {
                     return self.action(e, vars, out);
                 }
                 _ => {}
@@ -1579,6 +1579,7 @@ impl Lowerer {
             }
             "break" => out.push(Action::Break),
             "halt" => out.push(Action::Halt),
+            "exit" => out.push(Action::Exit),
             "set-current-module" => self.error(
                 "P0705",
                 span,
@@ -2428,8 +2429,38 @@ impl Lowerer {
             "return",
             "break",
             "halt",
+            "exit",
         ];
-        if known_action.contains(&name) {
+        // Commands of CLIPS's top level that the batch shell runs, and not an action can.
+        let shell_command = [
+            "facts",
+            "agenda",
+            "watch",
+            "unwatch",
+            "reset",
+            "run",
+            "clear",
+            "load",
+            "load-facts",
+            "set-strategy",
+            "rules",
+            "list-defrules",
+            "list-deftemplates",
+            "list-deffacts",
+            "list-deffunctions",
+            "list-defglobals",
+            "list-focus-stack",
+            "refresh",
+            "batch",
+        ];
+        if shell_command.contains(&name) {
+            self.error(
+                "P0705",
+                call.span,
+                format!("`({name})` inside a rule or a deffunction is not supported yet"),
+                "a command of the top level of a batch file",
+            );
+        } else if known_action.contains(&name) {
             self.error(
                 "P0705",
                 call.span,
