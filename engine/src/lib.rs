@@ -1401,6 +1401,8 @@ impl Session {
     ) -> Result<Flow, EngineError> {
         let truth = |s: &Session, b: bool| Value::Symbol(s.program.symbols.truth(b));
         set_var(frame, set.result, truth(self, false));
+        // The members' facts as found, of the set being run on (the caller drops them).
+        let kept_from = self.query_facts.len();
         let mut found: Vec<Value> = Vec::new();
         let mut cursors = vec![(0usize, 0u64); set.members.len()];
         let mut depth = 0;
@@ -1438,7 +1440,7 @@ impl Session {
             }
             match set.kind {
                 FactSetKind::Do | FactSetKind::DoAll => {
-                    self.keep_query_facts(set, frame);
+                    self.keep_query_facts(set, frame, kept_from);
                     match self.exec(set.body, frame, firing, host)? {
                         Flow::Next if set.kind == FactSetKind::DoAll => {}
                         Flow::Next | Flow::Break => break,
@@ -1446,7 +1448,9 @@ impl Session {
                     }
                 }
                 _ => {
-                    found.extend(set.members.iter().map(|(v, _)| frame.var(*v).expect("bound above")));
+                    for (v, _) in set.members {
+                        found.push(frame.var(*v).map_err(|e| firing.eval_err(e))?);
+                    }
                     if matches!(set.kind, FactSetKind::Any | FactSetKind::Find) {
                         break;
                     }
@@ -1462,7 +1466,7 @@ impl Session {
                     for ((var, _), fact) in set.members.iter().zip(facts) {
                         set_var(frame, *var, fact.clone());
                     }
-                    self.keep_query_facts(set, frame);
+                    self.keep_query_facts(set, frame, kept_from);
                     match self.exec(set.body, frame, firing, host)? {
                         Flow::Next => {}
                         Flow::Break => break,
@@ -1557,17 +1561,18 @@ impl Session {
         Ok(merged)
     }
 
-    /// Records the slots of the set's facts, live ones, as they are now (see `query_facts`).
-    fn keep_query_facts(&mut self, set: &FactSet, frame: &Frame) {
-        for (var, _) in set.members {
+    /// Records the slots of the set's facts as they are now (see `query_facts`), one entry per
+    /// member from `from` on. A member still bound to the fact it had keeps its entry: that fact
+    /// was found before the actions run on the previous set changed it.
+    fn keep_query_facts(&mut self, set: &FactSet, frame: &Frame, from: usize) {
+        let none = (0, 0, TemplateId(0), Vec::new()); // tag 0: no fact's
+        self.query_facts.resize(from + set.members.len(), none);
+        for (i, (var, _)) in set.members.iter().enumerate() {
             if let Some(Some(Value::Fact(bits, tag))) = frame.values.get(var.index())
+                && (self.query_facts[from + i].0, self.query_facts[from + i].1) != (*bits, *tag)
                 && let Some(fact) = self.facts.fact(FactId::from_bits(*bits))
             {
-                let kept = (*bits, *tag, fact.template, fact.slots.clone());
-                match self.query_facts.iter_mut().rev().find(|k| k.0 == *bits && k.1 == *tag) {
-                    Some(k) => *k = kept,
-                    None => self.query_facts.push(kept),
-                }
+                self.query_facts[from + i] = (*bits, *tag, fact.template, fact.slots.clone());
             }
         }
     }
