@@ -651,7 +651,7 @@ impl Shell {
             self.exited = true;
             return;
         }
-        // From the innermost deffunction out, as CLIPS unwinds.
+        // The deffunctions the error left, outermost first (CLIPS names them innermost first).
         let mut procedures = Vec::new();
         while let EngineError::InProcedure { procedure, error } = e {
             procedures.push(procedure);

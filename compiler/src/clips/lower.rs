@@ -2041,6 +2041,15 @@ impl Lowerer {
                     None
                 }
             },
+            Sexpr::Atom(Atom::Symbol(star), span) if star == "*" => {
+                self.error(
+                    "P0705",
+                    *span,
+                    "`*` (every fact) in a rule or a deffunction is not supported yet",
+                    "here",
+                );
+                None
+            }
             other => {
                 let value = self.value(other, vars, pre)?;
                 let v = vars.hidden(Some(Type::Any), other.span());
