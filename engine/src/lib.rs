@@ -1605,7 +1605,9 @@ impl Session {
         match *v {
             Value::Fact(bits, _) => Some(FactId::from_bits(bits)).filter(|&id| self.facts.get(id).is_some()),
             // Time tags are indices + 1 (`f-0` is tag 1).
-            Value::Int(i) => self.facts().find(|(_, f)| f.time_tag as i64 == i + 1).map(|(id, _)| id),
+            Value::Int(i) => {
+                i.checked_add(1).and_then(|t| u64::try_from(t).ok()).and_then(|t| self.facts.with_tag(t))
+            }
             _ => None,
         }
     }

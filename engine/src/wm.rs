@@ -139,6 +139,12 @@ impl TagLog {
         self.entries[self.head..].iter().filter_map(|e| e.1)
     }
 
+    /// The live fact logged under `key`.
+    fn get(&self, key: u64) -> Option<FactId> {
+        let i = self.entries.binary_search_by_key(&key, |e| e.0).ok()?;
+        self.entries[i].1
+    }
+
     /// The oldest live fact logged under a key above `key`, with its key.
     fn after(&self, key: u64) -> Option<(u64, FactId)> {
         let start = self.entries.partition_point(|e| e.0 <= key).max(self.head);
@@ -468,6 +474,11 @@ impl FactStore {
     /// while it moves, and steps over those retracted.
     pub fn template_fact_after(&self, template: TemplateId, key: u64) -> Option<(u64, FactId)> {
         self.by_template.get(template.index())?.after(key)
+    }
+
+    /// The live fact with time tag `tag` (CLIPS's fact `f-(tag - 1)`).
+    pub fn with_tag(&self, tag: u64) -> Option<FactId> {
+        self.by_tag.get(tag)
     }
 
     pub fn iter(&self) -> impl Iterator<Item = (FactId, &Fact)> {
