@@ -26,8 +26,8 @@ use std::sync::Arc;
 
 use prodc_ir::eval::{self, Effect, Env, EvalError};
 use prodc_ir::{
-    Action, Expr, FactQuery, FactSetKind, FieldId, FnId, ModuleId, Program, Rule, RuleId, SignalId, SlotId,
-    TaskId, TemplateId, Type, Value, VarId,
+    Action, Expr, FactQuery, FactSetKind, FieldId, FnId, Func, ModuleId, Program, Rule, RuleId, SignalId,
+    SlotId, TaskId, TemplateId, Type, Value, VarId,
 };
 
 pub use agenda::Strategy;
@@ -1495,6 +1495,10 @@ impl Session {
         let mut failed = None;
         for p in parts {
             match eval::eval(p, frame) {
+                // `(printout t (expand$ ?m))` prints the elements, one after the other.
+                Ok(Value::Multi(items)) if matches!(p, Expr::Fn(Func::Expand, _)) => {
+                    values.extend(items.iter().cloned())
+                }
                 Ok(v) => values.push(v),
                 Err(e) => {
                     failed = Some(e);
@@ -1722,8 +1726,9 @@ impl Session {
         })
     }
 
+    /// The values of a call's arguments (a procedure's, a fact query's), `expand$` ones spread.
     fn values(&self, exprs: &[Expr], frame: &Frame) -> Result<Vec<Value>, EvalError> {
-        exprs.iter().map(|e| eval::eval(e, frame)).collect()
+        eval::spread_args(exprs, frame)
     }
 
     /// The serial that keys the support of the firing's logical inserts: the activation's, or

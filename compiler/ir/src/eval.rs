@@ -174,7 +174,7 @@ pub fn eval(expr: &Expr, env: &dyn Env) -> Result<Value, EvalError> {
             // Every CLIPS test is wrapped in `Truth`: its argument's truth is worked out as a
             // `bool` (see `test`), not as the symbol `TRUE` or `FALSE` read back.
             (Func::Truth, [a]) => test(a, env).map(Value::Bool),
-            (Func::And | Func::Or | Func::If, _) => control(*f, args, env),
+            (Func::And | Func::Or | Func::If | Func::Spread, _) => control(*f, args, env),
             // One and two arguments (most calls, and a rule's tests make many) read in place
             // (`operand`) or kept on the stack: no vector to set up, grow or move.
             (_, [a]) => {
@@ -265,8 +265,25 @@ fn control(f: Func, args: &[Expr], env: &dyn Env) -> Result<Value, EvalError> {
             Ok(Value::Symbol(symbols.truth(!want)))
         }
         (Func::If, [c, then, otherwise]) => eval(if test(c, env)? { then } else { otherwise }, env),
+        (Func::Spread, [Expr::Const(Value::Int(i)), args @ ..]) => match Func::ALL.get(*i as usize) {
+            Some(&(_, f)) => funcs::call(f, &spread_args(args, env)?, env),
+            None => Err(EvalError::Type("a spread call of no function")),
+        },
         _ => funcs::call(f, &eval_args(args, env)?, env),
     }
+}
+
+/// Evaluates a call's arguments, an `expand$` one giving its elements as arguments of their
+/// own (CLIPS's `(f a (expand$ ?m) b)`).
+pub fn spread_args(args: &[Expr], env: &dyn Env) -> Result<Vec<Value>, EvalError> {
+    let mut values = Vec::with_capacity(args.len());
+    for a in args {
+        match (a, eval(a, env)?) {
+            (Expr::Fn(Func::Expand, _), Value::Multi(items)) => values.extend(items.iter().cloned()),
+            (_, v) => values.push(v),
+        }
+    }
+    Ok(values)
 }
 
 /// Evaluates arguments in order, inline for up to four. A loop, not `collect` into a

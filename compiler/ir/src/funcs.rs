@@ -85,6 +85,13 @@ pub enum Func {
     Member,
     Subsetp,
     Create,
+    /// `(expand$ m)`: as an argument of a call, the elements of multifield `m`, each an
+    /// argument of its own (see `Spread`); anywhere else, `m` itself.
+    Expand,
+    /// A call with `expand$` arguments: `args[0]` is the function's place in [`Func::ALL`] (an
+    /// int), the rest its arguments, an `Expand` one standing for its elements. Made by the
+    /// front end; not a CLIPS function.
+    Spread,
     Explode,
     Implode,
     Subseq,
@@ -195,6 +202,7 @@ impl Func {
         ("member$", Func::Member),
         ("subsetp", Func::Subsetp),
         ("create$", Func::Create),
+        ("expand$", Func::Expand),
         ("explode$", Func::Explode),
         ("implode$", Func::Implode),
         ("subseq$", Func::Subseq),
@@ -248,6 +256,7 @@ impl Func {
         match self {
             // As CLIPS 6.30 counts them (`(+ 1)` and `(- 1)` are errors there).
             Create => (0, None),
+            Spread => (1, None),
             StrCat | SymCat => (1, None),
             Add | Mul | Sub | Div | IntDiv | And | Or | Min | Max => (2, None),
             NumEq | NumNe | Lt | Le | Gt | Ge | Eq | Neq => (2, None),
@@ -785,6 +794,10 @@ fn call_unchecked(f: Func, args: &[Value], env: &dyn Env) -> Res {
             }
             Ok(Value::Multi(out.into()))
         }
+        // Outside a call's arguments, the multifield itself (`crate::eval` spreads it there).
+        Expand => Ok(arg(0).clone()),
+        // `crate::eval` calls the function; reached only with the place not an int.
+        Spread => Err(EvalError::Type("a spread call of no function")),
         Explode => Ok(Value::Multi(explode(text(arg(0))?, env.symbols()?).into())),
         Implode => {
             let s = env.symbols()?;

@@ -2273,16 +2273,19 @@ impl Lowerer {
 
     fn call_value(&mut self, call: &Call, vars: &mut Vars, pre: &mut Vec<Action>) -> Option<Expr> {
         let name = call.function.text.as_str();
+        // `(f a (expand$ ?m))`: how many arguments there are is known only when it runs.
+        let spread = call.args.iter().any(|a| matches!(a, Sexpr::Call(c) if c.function.text == "expand$"));
         if let Some(&proc) = self.procs.get(name) {
             let args = self.args(&call.args, vars, pre)?;
             if let Some(body) = self.inline.get(&proc)
                 && args.len() == self.program.procedures[proc.index()].params as usize
+                && !spread
             {
                 return Some(substitute(body, &args));
             }
             let p = &self.program.procedures[proc.index()];
             let (n, rest) = (p.params as usize, p.rest.is_some());
-            if args.len() < n || (!rest && args.len() > n) {
+            if !spread && (args.len() < n || (!rest && args.len() > n)) {
                 let expected = format!("{}{n} argument(s)", if rest { "at least " } else { "exactly " });
                 let message = format!("`{name}` takes {expected}, {} given", args.len());
                 let clips = format!("[ARGACCES4] Function {name} expected {expected}\n");
@@ -2420,6 +2423,12 @@ impl Lowerer {
         }
         if let Some(f) = Func::by_name(name) {
             let args = self.args(&call.args, vars, pre)?;
+            if spread {
+                let place = Func::ALL.iter().position(|&(_, g)| g == f).expect("by_name found it");
+                let mut spread_args = vec![Expr::Const(Value::Int(place as i64))];
+                spread_args.extend(args);
+                return Some(Expr::Fn(Func::Spread, spread_args));
+            }
             self.check_arity(call, f.arity())?;
             self.check_literal_args(f, call)?;
             return Some(Expr::Fn(f, args));
