@@ -26,8 +26,8 @@ use std::sync::Arc;
 
 use prodc_ir::eval::{self, Effect, Env, EvalError};
 use prodc_ir::{
-    Action, Expr, FactQuery, FactSetKind, FieldId, FnId, Func, ModuleId, Program, Rule, RuleId, SignalId,
-    SlotId, TaskId, TemplateId, Type, Value, VarId,
+    Action, Expr, FactQuery, FactSetKind, FieldId, FnId, ModuleId, Program, Rule, RuleId, SignalId, SlotId,
+    TaskId, TemplateId, Type, Value, VarId,
 };
 
 pub use agenda::Strategy;
@@ -1496,10 +1496,7 @@ impl Session {
         for p in parts {
             match eval::eval(p, frame) {
                 // `(printout t (expand$ ?m))` prints the elements, one after the other.
-                Ok(Value::Multi(items)) if matches!(p, Expr::Fn(Func::Expand, _)) => {
-                    values.extend(items.iter().cloned())
-                }
-                Ok(v) => values.push(v),
+                Ok(v) => eval::push_argument(&mut values, p, v),
                 Err(e) => {
                     failed = Some(e);
                     break;

@@ -278,12 +278,17 @@ fn control(f: Func, args: &[Expr], env: &dyn Env) -> Result<Value, EvalError> {
 pub fn spread_args(args: &[Expr], env: &dyn Env) -> Result<Vec<Value>, EvalError> {
     let mut values = Vec::with_capacity(args.len());
     for a in args {
-        match (a, eval(a, env)?) {
-            (Expr::Fn(Func::Expand, _), Value::Multi(items)) => values.extend(items.iter().cloned()),
-            (_, v) => values.push(v),
-        }
+        push_argument(&mut values, a, eval(a, env)?);
     }
     Ok(values)
+}
+
+/// Adds argument `arg`'s `value` to a call's arguments: an `expand$` one's elements each.
+pub fn push_argument(values: &mut Vec<Value>, arg: &Expr, value: Value) {
+    match (arg, value) {
+        (Expr::Fn(Func::Expand, _), Value::Multi(items)) => values.extend(items.iter().cloned()),
+        (_, v) => values.push(v),
+    }
 }
 
 /// Evaluates arguments in order, inline for up to four. A loop, not `collect` into a

@@ -282,28 +282,28 @@ impl Func {
 type Res = Result<Value, EvalError>;
 
 fn num(v: &Value) -> Result<f64, EvalError> {
-    v.as_f64().ok_or(EvalError::Type("expected a number"))
+    v.as_f64().ok_or(ArgKind::Number.mismatch())
 }
 
 fn int(v: &Value) -> Result<i64, EvalError> {
     match v {
         Value::Int(i) => Ok(*i),
         Value::Float(f) if f.is_finite() => Ok(*f as i64),
-        _ => Err(EvalError::Type("expected an integer")),
+        _ => Err(ArgKind::Int.mismatch()),
     }
 }
 
 fn text(v: &Value) -> Result<&str, EvalError> {
     match v {
         Value::Str(s) => Ok(s),
-        _ => Err(EvalError::Type("expected a string")),
+        _ => Err(ArgKind::Str.mismatch()),
     }
 }
 
 fn multi(v: &Value) -> Result<&[Value], EvalError> {
     match v {
         Value::Multi(items) => Ok(items),
-        _ => Err(EvalError::Type("expected a multifield")),
+        _ => Err(ArgKind::Multi.mismatch()),
     }
 }
 
@@ -312,7 +312,7 @@ fn lexeme<'a>(v: &'a Value, env: &'a dyn Env) -> Result<&'a str, EvalError> {
     match v {
         Value::Str(s) => Ok(s),
         Value::Symbol(s) => Ok(env.symbols()?.name(*s)),
-        _ => Err(EvalError::Type("expected a symbol or a string")),
+        _ => Err(ArgKind::Lexeme.mismatch()),
     }
 }
 
@@ -438,23 +438,30 @@ enum ArgKind {
 }
 
 impl ArgKind {
-    /// The kind a type error of the helpers above (`num`, `int`, ...) is about.
-    fn of_error(what: &str) -> Option<ArgKind> {
-        Some(match what {
-            "expected a number" => ArgKind::Number,
-            "expected an integer" => ArgKind::Int,
-            "expected a symbol or a string" => ArgKind::Lexeme,
-            "expected a string" => ArgKind::Str,
-            "expected a multifield" => ArgKind::Multi,
-            _ => return None,
+    /// The type error of an argument that is not of this kind (what `num`, `int`, ... give).
+    fn mismatch(self) -> EvalError {
+        EvalError::Type(match self {
+            ArgKind::Any => "expected a value",
+            ArgKind::Number => "expected a number",
+            ArgKind::Int => "expected an integer",
+            ArgKind::Lexeme => "expected a symbol or a string",
+            ArgKind::Str => "expected a string",
+            ArgKind::Multi => "expected a multifield",
         })
     }
 
+    /// The kind a type error of the helpers above is about.
+    fn of_error(error: &EvalError) -> Option<ArgKind> {
+        use ArgKind::*;
+        [Number, Int, Lexeme, Str, Multi].into_iter().find(|k| k.mismatch() == *error)
+    }
+
+    /// Whether `v` is of the kind, as the helpers above take it (`int` takes a finite float).
     fn admits(self, v: &Value) -> bool {
         match self {
             ArgKind::Any => true,
             ArgKind::Number => v.as_f64().is_some(),
-            ArgKind::Int => matches!(v, Value::Int(_)),
+            ArgKind::Int => matches!(v, Value::Int(_)) || matches!(v, Value::Float(f) if f.is_finite()),
             ArgKind::Lexeme => matches!(v, Value::Str(_) | Value::Symbol(_)),
             ArgKind::Str => matches!(v, Value::Str(_)),
             ArgKind::Multi => matches!(v, Value::Multi(_)),
@@ -505,7 +512,9 @@ impl Func {
 pub fn literal_refusal(f: Func, position: usize, v: &Value) -> Option<&'static str> {
     let kinds = f.arg_kinds();
     let kind = kinds.get(position).or(kinds.last())?;
-    match kind.admits(v) {
+    // As written, `1.0` is no integer (running, `int` would take it).
+    let admitted = kind.admits(v) && !(*kind == ArgKind::Int && matches!(v, Value::Float(_)));
+    match admitted {
         true => None,
         // Read, not run: CLIPS names the instance names it would also take.
         false if *kind == ArgKind::Lexeme => Some("symbol, string, or instance name"),
@@ -516,8 +525,7 @@ pub fn literal_refusal(f: Func, position: usize, v: &Value) -> Option<&'static s
 /// A type error of `f` on `args` told as CLIPS tells it: which argument is not of the kind
 /// the error is about (the first such argument, where the function takes that kind).
 fn argument_error(f: Func, args: &[&Value], error: EvalError) -> EvalError {
-    let EvalError::Type(what) = error else { return error };
-    let (Some(kind), kinds) = (ArgKind::of_error(what), f.arg_kinds()) else { return error };
+    let (Some(kind), kinds) = (ArgKind::of_error(&error), f.arg_kinds()) else { return error };
     let kind_at = |i: usize| kinds.get(i).or(kinds.last()).copied();
     match args.iter().enumerate().position(|(i, v)| kind_at(i) == Some(kind) && !kind.admits(v)) {
         Some(i) => EvalError::Argument { func: f, position: i as u32 + 1, expected: kind.clips_name() },
@@ -688,7 +696,7 @@ fn call_unchecked(f: Func, args: &[Value], env: &dyn Env) -> Res {
         EvenP | OddP => {
             let i = match arg(0) {
                 Value::Int(i) => *i,
-                _ => return Err(EvalError::Type("expected an integer")),
+                _ => return Err(ArgKind::Int.mismatch()),
             };
             truth((i % 2 == 0) == (f == EvenP), env)
         }
