@@ -387,7 +387,12 @@ fn run(
 fn clips_finish(shell: clips_run::Shell) -> Result<(), Failure> {
     print!("{}", shell.out);
     eprint!("{}", shell.err);
-    if shell.failed { Err(Failure::Input) } else { Ok(()) }
+    let failed = shell.failed;
+    // The process ends now, and the system takes its memory back at once: dropping the session
+    // (every fact, token and index of the run, one by one) cost 3% of waltz's run. Nothing in
+    // it holds a file or an unflushed writer.
+    std::mem::forget(shell);
+    if failed { Err(Failure::Input) } else { Ok(()) }
 }
 
 /// `prodc batch FILE.bat`: paths inside are relative to the working directory, as in CLIPS.

@@ -211,9 +211,25 @@ struct Index<T: std::hash::Hash + Eq + Clone, S> {
     /// whole memory. Such an index is never filled; readers use the memory's own item list,
     /// which holds the same items in the same order (both append and swap-remove).
     keyed: bool,
+    /// Whether `map` holds the memory's items. An alpha memory's indices always do. A beta
+    /// memory's index is filled when it is first read (by a fact entering the join below it, or
+    /// an NCC counting its results: `Network::fill_beta_index`), kept up to date from then on,
+    /// and dropped when the memory empties: the partial matches of a join that is only ever
+    /// entered from the left (a phase's rules, whose phase fact comes after the facts they
+    /// join) are put in no index at all.
+    filled: bool,
+}
+
+impl<T: std::hash::Hash + Eq + Clone, K> Index<T, Vec<K>> {
+    /// An empty index on `spec` with `refs` readers; `filled`: as alpha indices are.
+    fn new(spec: Vec<K>, refs: u32, filled: bool) -> Self {
+        Index { keyed: !spec.is_empty(), spec, map: Buckets::default(), refs, filled }
+    }
 }
 
 impl<T: std::hash::Hash + Eq + Clone, S> Index<T, S> {
+    /// Whether the index has a reader (its items' keys are hashed, for the index or for the
+    /// readers' lookups).
     fn maintained(&self) -> bool {
         self.refs > 0 && self.keyed
     }
@@ -1941,7 +1957,7 @@ impl Network {
             mem.indices[i].refs += 1;
             return i;
         }
-        mem.indices.push(Index { keyed: !spec.is_empty(), spec, map: Buckets::default(), refs: 1 });
+        mem.indices.push(Index::new(spec, 1, true));
         mem.indices.len() - 1
     }
 
@@ -1951,7 +1967,7 @@ impl Network {
             mem.indices[i].refs += 1;
             return i;
         }
-        mem.indices.push(Index { keyed: !spec.is_empty(), spec, map: Buckets::default(), refs: 1 });
+        mem.indices.push(Index::new(spec, 1, false));
         mem.indices.len() - 1
     }
 
@@ -1968,11 +1984,38 @@ impl Network {
         idx.refs = idx.refs.saturating_sub(1);
         if idx.refs == 0 {
             idx.map.clear();
+            idx.filled = false;
         }
     }
 
-    /// Fills indices that have a reader but no content yet (new, or revived after release).
-    fn fill_indices(&mut self, facts: &FactStore) {
+    /// Fills index `i` of node `n`'s memory from the memory's tokens, if it has a reader and is
+    /// not filled yet (see `Index::filled`). In the memory's order: a bucket lists its tokens as
+    /// it would have had it been kept from the start, unless tokens left in between.
+    fn fill_beta_index(&mut self, n: NodeId, i: usize, facts: &FactStore) {
+        let memory = &mut self.nodes[n.0 as usize].as_mut().expect("live node id").memory;
+        let idx = &mut memory.indices[i];
+        if idx.filled || !idx.maintained() || memory.tokens.is_empty() {
+            return;
+        }
+        for &t in &memory.tokens {
+            let hash = Probe::Tok(&idx.spec, &self.toks.get(t).facts, facts).hash();
+            let b = beta_index_insert(idx, hash, t, &self.toks, facts);
+            set_bucket(&mut self.toks.get_mut(t).buckets, i, b);
+        }
+        idx.filled = true;
+    }
+
+    /// Fills the index of `n`'s parent that `n` (a join, `not` or `exists`) looks its left
+    /// bucket up in.
+    fn fill_left_index(&mut self, n: NodeId, facts: &FactStore) {
+        let Some(j) = self.join_data(n) else { return };
+        let (parent, i) = (self.node(n).parent.expect("join has a parent"), j.left_index);
+        self.fill_beta_index(parent, i, facts);
+    }
+
+    /// Fills alpha indices that have a reader but no content yet (new, or revived after
+    /// release). Beta indices fill themselves when first read.
+    fn fill_alpha_indices(&mut self, facts: &FactStore) {
         for a in 0..self.alphas.len() {
             let Some(mem) = self.alphas[a].as_mut() else { continue };
             for idx in &mut mem.indices {
@@ -1983,18 +2026,6 @@ impl Network {
                             let probe = Probe::Fact(spec, fact);
                             map.insert(probe.hash(), |&rep| fact_has_key(&probe, spec, facts, rep), f);
                         }
-                    }
-                }
-            }
-        }
-        for n in 0..self.nodes.len() {
-            let Some(node) = self.nodes[n].as_mut() else { continue };
-            for (i, idx) in node.memory.indices.iter_mut().enumerate() {
-                if idx.maintained() && idx.map.is_empty() {
-                    for &t in &node.memory.tokens {
-                        let hash = Probe::Tok(&idx.spec, &self.toks.get(t).facts, facts).hash();
-                        let b = beta_index_insert(idx, hash, t, &self.toks, facts);
-                        set_bucket(&mut self.toks.get_mut(t).buckets, i, b);
                     }
                 }
             }
@@ -2075,7 +2106,7 @@ impl Network {
     /// Feeds new nodes the tokens of their (old) parents; new descendants get theirs by
     /// propagation. Nodes were created parents first, NCC subnetworks before their NCC node.
     fn prime(&mut self, new_nodes: &[NodeId], ctx: &Ctx) {
-        self.fill_indices(ctx.facts);
+        self.fill_alpha_indices(ctx.facts);
         let is_new: BTreeSet<NodeId> = new_nodes.iter().copied().collect();
         for &n in new_nodes {
             let parent = self.node(n).parent.expect("non-root");
@@ -2215,6 +2246,7 @@ impl Network {
             node.memory.tokens.clear();
             for idx in &mut node.memory.indices {
                 idx.map.clear();
+                idx.filled = false;
             }
             if let Kind::Neg { recs, .. } | Kind::Ncc { recs, .. } = &mut node.kind {
                 recs.clear();
@@ -2234,7 +2266,7 @@ impl Network {
         self.lost_support.clear();
         self.fact_alphas.clear();
         // Refill the root's indices, relink its children, let the root token flow.
-        self.fill_indices(ctx.facts);
+        self.fill_alpha_indices(ctx.facts);
         self.relink_right(ROOT, true);
         // Newest first, as CLIPS makes the root's matches at a reset (its watch log shows it).
         let children = Nodes::from_slice(&self.node(ROOT).children.0);
@@ -2792,6 +2824,7 @@ impl Network {
             }
             self.delete_token(t, ctx);
         }
+        self.fill_left_index(n, ctx.facts);
         let toks = self.left_bucket(n, fact, hashes, ctx);
         let is_join = matches!(self.node(n).kind, Kind::Join(_));
         let mut i = 0;
@@ -2846,6 +2879,7 @@ impl Network {
         // left bucket would meet them): the order in which they pass on, or stop, is the order
         // the activations below are made or go.
         let Kind::Neg { exists, .. } = self.node(n).kind else { return };
+        self.fill_left_index(n, ctx.facts);
         let toks = self.left_bucket(n, fact, hashes, ctx);
         let mut blocked: SmallVec<[(usize, TokenId); 8]> = SmallVec::new();
         let mut cur = self.toks.first_blocked(id);
@@ -2974,6 +3008,10 @@ impl Network {
             Ncc(bool, u32),
             Test(Result<bool, EvalError>),
             Terminal,
+        }
+        if let Kind::Ncc { partner, partner_index, .. } = &self.node(n).kind {
+            let (partner, i) = (*partner, *partner_index);
+            self.fill_beta_index(partner, i, ctx.facts);
         }
         let node = self.node(n);
         let tok = self.toks.get(t);
@@ -3135,8 +3173,10 @@ impl Network {
         for (i, idx) in node.memory.indices.iter_mut().enumerate() {
             if idx.maintained() {
                 let hash = Probe::Tok(&idx.spec, &self.toks.get(t).facts, ctx.facts).hash();
-                let b = beta_index_insert(idx, hash, t, &self.toks, ctx.facts);
-                set_bucket(&mut buckets, i, b);
+                if idx.filled {
+                    let b = beta_index_insert(idx, hash, t, &self.toks, ctx.facts);
+                    set_bucket(&mut buckets, i, b);
+                }
                 hashes.push(Some(hash));
             } else {
                 hashes.push(None);
@@ -3175,8 +3215,15 @@ impl Network {
         // While its children go, the token counts as dying: an NCC it owns must not react.
         let was_dying = std::mem::replace(&mut tok.dying, true);
         let tok = self.toks.get(t);
+        let now_empty = node.memory.tokens.is_empty();
         for (i, idx) in node.memory.indices.iter_mut().enumerate() {
-            if !idx.maintained() {
+            if !idx.maintained() || !idx.filled {
+                continue;
+            }
+            // The last token goes: the index is filled again when next read.
+            if now_empty {
+                idx.map.clear();
+                idx.filled = false;
                 continue;
             }
             match tok.buckets.get(i) {
@@ -3193,7 +3240,6 @@ impl Network {
                 }
             }
         }
-        let now_empty = node.memory.tokens.is_empty();
         let partners = if node.ncc_partners > 0 { node.children.0.len() } else { 0 };
         // By index, newest first: links change only when an alpha memory does, never while a
         // token goes.

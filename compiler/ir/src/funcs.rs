@@ -793,6 +793,11 @@ fn call_unchecked(f: Func, args: &[Value], env: &dyn Env) -> Res {
             truth(sub.iter().all(|v| all.contains(v)), env)
         }
         Create => {
+            // With no multifield to splice (an ordered fact's fields, most often), the values
+            // go into the multifield's buffer at once: one allocation, no growing vector.
+            if !args.iter().any(|v| matches!(v, Value::Multi(_))) {
+                return Ok(Value::Multi(args.iter().cloned().collect()));
+            }
             let mut out = Vec::new();
             for v in args {
                 match v {

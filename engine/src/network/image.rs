@@ -10,8 +10,8 @@ use serde::{Deserialize, Serialize};
 use prodc_ir::{Expr, Program, RuleId, SlotId, TemplateId, Value, VarId};
 
 use super::{
-    AlphaId, AlphaMem, AlphaTest, Buckets, FxMap, Index, IndexedSet, JoinData, KeyPart, Kind, Loc, Network,
-    Node, NodeId, RuleNet, SortedSet, collect_vars, new_memory, tests_have_effects,
+    AlphaId, AlphaMem, AlphaTest, FxMap, Index, IndexedSet, JoinData, KeyPart, Kind, Loc, Network, Node,
+    NodeId, RuleNet, SortedSet, collect_vars, new_memory, tests_have_effects,
 };
 
 /// Bumped whenever the image's shape or meaning changes: an image of another version is
@@ -172,29 +172,18 @@ impl Network {
         let mut net = Network::new();
         net.nodes.clear();
         for a in &image.alphas {
-            net.alphas.push(a.as_ref().map(|a| {
-                AlphaMem {
-                    template: a.template,
-                    tests: a.tests.clone(),
-                    effects: tests_have_effects(&a.tests),
-                    facts: IndexedSet::default(),
-                    indices: a
-                        .indices
-                        .iter()
-                        .map(|i| Index {
-                            keyed: !i.spec.is_empty(),
-                            spec: i.spec.clone(),
-                            map: Buckets::default(),
-                            refs: i.refs,
-                        })
-                        .collect(),
-                    successors: Vec::new(),
-                    linked: SortedSet::default(),
-                    dispatch: a.dispatch.clone(),
-                    share_key: a.share_key.clone(),
-                    refs: a.refs,
-                    rule: a.rule,
-                }
+            net.alphas.push(a.as_ref().map(|a| AlphaMem {
+                template: a.template,
+                tests: a.tests.clone(),
+                effects: tests_have_effects(&a.tests),
+                facts: IndexedSet::default(),
+                indices: a.indices.iter().map(|i| Index::new(i.spec.clone(), i.refs, true)).collect(),
+                successors: Vec::new(),
+                linked: SortedSet::default(),
+                dispatch: a.dispatch.clone(),
+                share_key: a.share_key.clone(),
+                refs: a.refs,
+                rule: a.rule,
             }));
         }
         // Dispatch lists in memory order, as `alpha_for` appends them (the order facts visit
@@ -226,16 +215,7 @@ impl Network {
                 }
             };
             let mut memory = new_memory();
-            memory.indices = n
-                .indices
-                .into_iter()
-                .map(|i| Index {
-                    keyed: !i.spec.is_empty(),
-                    spec: i.spec,
-                    map: Buckets::default(),
-                    refs: i.refs,
-                })
-                .collect();
+            memory.indices = n.indices.into_iter().map(|i| Index::new(i.spec, i.refs, false)).collect();
             let kind = match n.kind {
                 KindImage::Root => Kind::Root,
                 KindImage::Join(j) => Kind::Join(j),
