@@ -357,6 +357,10 @@ struct AlphaMem {
     share_key: String,
     refs: u32,
     rule: RuleId,
+    /// Its tests as CLIPS's pattern nodes, and the template whose pattern tree they are in
+    /// (`pattern_tree`).
+    path: Vec<String>,
+    tree: TemplateId,
 }
 
 /// Whether one of the tests evaluates an expression that may have an effect.
@@ -1069,6 +1073,10 @@ pub(crate) struct Network {
     tie_buf: Vec<u64>,
     /// Terminal node id -> its `TiePlan`, made on first use.
     tie_plans: Vec<Option<Rc<TiePlan>>>,
+    /// By CLIPS alpha node (an alpha memory and one of its indices): its rank in the order a
+    /// fact visits them (`pattern_tree`), worked out when first needed after rules changed.
+    alpha_ranks: FxMap<(AlphaId, usize), u32>,
+    alpha_ranks_ready: bool,
     /// The node the change being propagated entered at (a fact's right activation or removal).
     entry: Option<NodeId>,
 }
@@ -1076,6 +1084,7 @@ pub(crate) struct Network {
 const ROOT: NodeId = NodeId(0);
 
 pub(crate) mod image;
+mod pattern_tree;
 
 struct MatchEnv<'a> {
     ctx: &'a Ctx<'a>,
@@ -1574,6 +1583,8 @@ impl Network {
             next_serial: 0,
             tie_buf: Vec::new(),
             tie_plans: Vec::new(),
+            alpha_ranks: FxMap::default(),
+            alpha_ranks_ready: false,
             entry: None,
             supports: FxMap::default(),
             lost_support: Vec::new(),
@@ -1627,6 +1638,7 @@ impl Network {
     ) -> Result<RuleNet, String> {
         self.discard_parked(ctx);
         self.tie_plans.clear();
+        self.alpha_ranks_ready = false;
         self.note_module(id, rule);
         let built = self.build_rule(id, rule, program, ctx);
         // Whatever was built, even on an error part of the way.
@@ -1865,9 +1877,7 @@ impl Network {
                 tests.push(BetaTest { slot: SlotId(0), op: CmpOp::Eq, rhs, exact: false, infallible: false });
             }
         }
-        let slot_types: Vec<Type> =
-            (0..template.addressable()).filter_map(|i| template.slot_type(SlotId(i as u32))).collect();
-        let alpha = self.alpha_for(b, id, p.template, &slot_types, alpha_tests, ctx);
+        let alpha = self.alpha_for(b, id, p.template, template, alpha_tests, ctx);
         b.patterns.push((alpha, p.template, nested));
         let left_index = self.beta_index(parent, left_spec.clone());
         let right_index = self.alpha_index(alpha, right_spec.clone());
@@ -1898,7 +1908,7 @@ impl Network {
         b: &mut Build,
         rule: RuleId,
         template: TemplateId,
-        slot_types: &[Type],
+        def: &prodc_ir::Template,
         tests: Vec<AlphaTest>,
         ctx: &Ctx,
     ) -> AlphaId {
@@ -1910,6 +1920,8 @@ impl Network {
         }
         // Hashing finds only values equal by `Value`'s own equality: a constant of another type
         // than the slot's (an int against a float slot) is left to `compare`, unhashed.
+        let slot_types: Vec<Type> =
+            (0..def.addressable()).filter_map(|i| def.slot_type(SlotId(i as u32))).collect();
         let dispatch = tests.iter().find_map(|t| match (&t.rhs, t.op) {
             // An untyped (CLIPS) slot's constant is matched by identity, as CLIPS's `eq`: hashed.
             (AlphaRhs::Const(v), CmpOp::Eq)
@@ -1920,6 +1932,7 @@ impl Network {
             _ => None,
         });
         let id = AlphaId(self.alphas.len() as u32);
+        let path = pattern_tree::pattern_path(def, &tests);
         let mut mem = AlphaMem {
             template,
             effects: tests_have_effects(&tests),
@@ -1932,6 +1945,8 @@ impl Network {
             share_key: key.clone(),
             refs: 1,
             rule,
+            path,
+            tree: pattern_tree::tree_of(template, def),
         };
         // Prime from the working memory (rules added to a running session).
         let existing: Vec<FactId> = ctx.facts.of_template(template).collect();
@@ -2124,6 +2139,7 @@ impl Network {
     /// and the nodes and alpha memories no other rule uses are deleted.
     pub fn remove_rule(&mut self, rn: &RuleNet, facts: &FactStore) {
         self.tie_plans.clear();
+        self.alpha_ranks_ready = false;
         for &n in rn.nodes.iter().rev() {
             let node = self.node_mut(n);
             node.refs -= 1;
@@ -3314,8 +3330,10 @@ impl Network {
     /// among the activations of one change, as a key (ascending: created earlier), into `out`
     /// (cleared first); returns the entry node used (`entry` if it is on the rule's path).
     ///
-    /// CLIPS propagates a change depth first: a fact's alpha nodes newest first (an alpha node
-    /// is an alpha memory with one join hashing: `alpha_rank`), each one's joins newest first;
+    /// CLIPS propagates a change depth first: a fact's alpha nodes in the order of its pattern
+    /// tree (an alpha node is an alpha memory with one join hashing; the newest first but for
+    /// one pattern's tests being the start of another's: `alpha_rank`, `pattern_tree`), each
+    /// one's joins newest first;
     /// a join entered from the right walks its left memory newest token first, and each match
     /// goes on to the join's children newest first, a child join walking its alpha memory
     /// oldest fact first. A left token was made by the change of its newest fact, in that
@@ -3345,6 +3363,9 @@ impl Network {
         if let Some(Some(plan)) = self.tie_plans.get(i) {
             return plan.clone();
         }
+        if !self.alpha_ranks_ready {
+            self.rank_alpha_nodes();
+        }
         let plan = Rc::new(self.make_tie_plan(node));
         if self.tie_plans.len() <= i {
             self.tie_plans.resize(i + 1, None);
@@ -3365,18 +3386,6 @@ impl Network {
         steps.reverse();
         let joins = steps.iter().enumerate().filter(|(_, s)| s.join).map(|(i, _)| i).collect();
         TiePlan { steps: steps.into(), joins }
-    }
-
-    /// The creation order of the CLIPS alpha node that join (or `not` / `exists`) `n` reads:
-    /// the first node with its alpha memory and right-hand join hashing.
-    fn alpha_rank(&self, n: NodeId) -> u32 {
-        let key = |k: &Kind| match k {
-            Kind::Join(j) | Kind::Neg { join: j, .. } => Some((j.alpha, j.right_index)),
-            _ => None,
-        };
-        let Some((a, r)) = key(&self.node(n).kind) else { return n.0 };
-        let same = |s: &NodeId| key(&self.node(*s).kind) == Some((a, r));
-        self.alpha(a).successors.iter().filter(|s| same(s)).map(|s| s.0).min().unwrap_or(n.0)
     }
 
     /// Puts terminal token `t` on its module's agenda as a new activation (a new serial, this
@@ -3453,16 +3462,20 @@ impl Network {
     /// Logs an activation made (just `queue`d: its creation key is in `tie_buf`) or withdrawn,
     /// for `watch activations`.
     fn log_activation(&mut self, added: bool, rule: RuleId, t: TokenId, tags: Vec<u64>) {
+        if !self.alpha_ranks_ready {
+            self.rank_alpha_nodes();
+        }
         let order = match (self.log_in_creation_order, added, self.entry) {
             (true, true, _) => self.tie_buf.clone(),
             // A `not` the new fact blocks: the start of the creation key of what the change
             // makes at that node.
             (true, false, Some(e)) => vec![u64::MAX - self.alpha_rank(e) as u64, 0, u64::MAX - e.0 as u64],
-            // A retract visits the fact's alpha nodes newest first, at each the partial matches
-            // with the fact first, then the `not`s it blocked (CLIPS's `NetworkRetract`).
+            // A retract visits the fact's alpha nodes in the reverse of the order its assert did
+            // (CLIPS's fact lists its alpha matches last made first), at each the partial
+            // matches with the fact first, then the `not`s it blocked (`NetworkRetract`).
             (false, _, Some(e)) => {
                 let negated = !matches!(self.node(e).kind, Kind::Join(_));
-                vec![u64::MAX - self.alpha_rank(e) as u64, u64::from(negated)]
+                vec![self.alpha_rank(e) as u64, u64::from(negated)]
             }
             (_, _, None) => Vec::new(),
         };

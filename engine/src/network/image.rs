@@ -11,7 +11,7 @@ use prodc_ir::{Expr, Program, RuleId, SlotId, TemplateId, Value, VarId};
 
 use super::{
     AlphaId, AlphaMem, AlphaTest, FxMap, Index, IndexedSet, JoinData, KeyPart, Kind, Loc, Network, Node,
-    NodeId, RuleNet, SortedSet, collect_vars, new_memory, tests_have_effects,
+    NodeId, RuleNet, SortedSet, collect_vars, new_memory, pattern_tree, tests_have_effects,
 };
 
 /// Bumped whenever the image's shape or meaning changes: an image of another version is
@@ -184,6 +184,8 @@ impl Network {
                 share_key: a.share_key.clone(),
                 refs: a.refs,
                 rule: a.rule,
+                path: pattern_tree::pattern_path(program.template(a.template), &a.tests),
+                tree: pattern_tree::tree_of(a.template, program.template(a.template)),
             }));
         }
         // Dispatch lists in memory order, as `alpha_for` appends them (the order facts visit
