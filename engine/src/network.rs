@@ -1877,7 +1877,7 @@ impl Network {
                 tests.push(BetaTest { slot: SlotId(0), op: CmpOp::Eq, rhs, exact: false, infallible: false });
             }
         }
-        let alpha = self.alpha_for(b, id, p.template, template, alpha_tests, ctx);
+        let alpha = self.alpha_for(b, id, p, template, alpha_tests, ctx);
         b.patterns.push((alpha, p.template, nested));
         let left_index = self.beta_index(parent, left_spec.clone());
         let right_index = self.alpha_index(alpha, right_spec.clone());
@@ -1907,12 +1907,16 @@ impl Network {
         &mut self,
         b: &mut Build,
         rule: RuleId,
-        template: TemplateId,
+        pattern: &Pattern,
         def: &prodc_ir::Template,
         tests: Vec<AlphaTest>,
         ctx: &Ctx,
     ) -> AlphaId {
-        let key = format!("{}|{:?}", template.0, tests);
+        let template = pattern.template;
+        let key = match pattern.own_alpha {
+            true => format!("{}|{:?}|own {}", template.0, tests, self.alphas.len()),
+            false => format!("{}|{:?}", template.0, tests),
+        };
         if let Some(&a) = self.alpha_share.get(&key) {
             self.alpha_mut(a).refs += 1;
             b.alphas.push(a);

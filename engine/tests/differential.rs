@@ -110,7 +110,7 @@ impl RuleGen<'_> {
                 }
             }
         }
-        Pattern { template, fact_var: None, constraints, span: Span::default() }
+        Pattern { template, fact_var: None, constraints, span: Span::default(), own_alpha: false }
     }
 
     fn conditions(&mut self, bound: &mut Vec<VarId>, depth: u32, max: u64) -> Vec<Condition> {

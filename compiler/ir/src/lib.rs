@@ -24,7 +24,7 @@ pub use funcs::Func;
 pub use value::{Symbol, Symbols, Type, Value};
 
 /// Version of the IR's serialized form; bumped on every incompatible change.
-pub const IR_VERSION: u32 = 8;
+pub const IR_VERSION: u32 = 9;
 
 macro_rules! handle {
     ($($(#[$doc:meta])* $name:ident),* $(,)?) => {$(
@@ -576,6 +576,11 @@ pub struct Pattern {
     pub fact_var: Option<VarId>,
     pub constraints: Vec<Constraint>,
     pub span: Span,
+    /// The pattern matches through an alpha memory of its own, shared with no other pattern:
+    /// CLIPS never shares the pattern node of an ordered pattern without tests (`(list $?all)`),
+    /// so neither its joins, nor the order in which a fact reaches them and theirs.
+    #[serde(default)]
+    pub own_alpha: bool,
 }
 
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]

@@ -927,6 +927,10 @@ impl Lowerer {
                 IrConstraint::Test { expr, .. } => tests.push(format!(":{}", self.located(expr))),
             }
         }
+        // A pattern node of its own (unlike a deftemplate's `(p)`): its joins are new.
+        if p.own_alpha {
+            return format!("{}[]#{}", p.template.0, self.joins.len());
+        }
         format!("{}[{}]", p.template.0, tests.join(","))
     }
 
@@ -1079,7 +1083,18 @@ impl Lowerer {
                 }
             }
         }
-        out.push(Condition::Pattern(IrPattern { template, fact_var, constraints: p.constraints, span }));
+        // CLIPS never shares the pattern node of an ordered pattern without tests (but a split
+        // template's patterns cut the multifield: they are shared), nor what hangs below it.
+        let split = self.program.templates[template.index()].segments.is_some();
+        let untested = p.constraints.iter().all(|c| matches!(c, IrConstraint::Bind { .. }));
+        let own_alpha = self.info.ordered[template.index()] && !split && untested;
+        out.push(Condition::Pattern(IrPattern {
+            template,
+            fact_var,
+            constraints: p.constraints,
+            span,
+            own_alpha,
+        }));
         out.extend(p.tests);
         ok
     }

@@ -143,7 +143,7 @@ impl Lowerer<'_> {
             Some(v) => Some(self.bind_fact(&v, template, scope, depth)?),
             None => None,
         };
-        ok.then_some(Pattern { template, fact_var, constraints, span })
+        ok.then_some(Pattern { template, fact_var, constraints, span, own_alpha: false })
     }
 
     fn bind_fact(

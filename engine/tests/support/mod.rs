@@ -268,7 +268,7 @@ impl RuleBuilder<'_> {
                 }
             });
         }
-        Pattern { template: t, fact_var, constraints, span: Span::default() }
+        Pattern { template: t, fact_var, constraints, span: Span::default(), own_alpha: false }
     }
 
     pub fn pattern(&mut self, template: &str, spec: &[(&str, Sp)]) -> &mut Self {

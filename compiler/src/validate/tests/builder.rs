@@ -222,7 +222,7 @@ impl B {
                 Constraint::Compare { slot: s, op, rhs: Expr::Const(v), span }
             })
             .collect();
-        Condition::Pattern(Pattern { template, fact_var: None, constraints, span })
+        Condition::Pattern(Pattern { template, fact_var: None, constraints, span, own_alpha: false })
     }
 
     /// `template { slot: value, ... }` with `==` everywhere.

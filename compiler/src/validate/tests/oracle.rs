@@ -48,6 +48,7 @@ fn random_table(rng: &mut Rng) -> Program {
                 fact_var: None,
                 constraints,
                 span: Default::default(),
+                own_alpha: false,
             }));
         }
         rules.push(b.rule(&format!("r{i}"), None, 0, conditions, vec![]));

@@ -184,7 +184,13 @@ fn program(g: &mut Gen) -> Program {
             Some(Constraint::Compare { slot: SlotId(s), op, rhs: Expr::Const(value), span: g.span() })
         });
         let constraints = constraints.into_iter().flatten().collect();
-        Condition::Pattern(Pattern { template: TemplateId(t), fact_var: None, constraints, span: g.span() })
+        Condition::Pattern(Pattern {
+            template: TemplateId(t),
+            fact_var: None,
+            constraints,
+            span: g.span(),
+            own_alpha: false,
+        })
     };
     let rules: Vec<Rule> = (0..n_rules)
         .map(|i| {

@@ -1,0 +1,5 @@
+(load "sharing_ordered.clp")
+(reset)
+(assert (list) (list a) (list a b) (count 1) (p (x 1)) (q (m 1 2)))
+(run)
+(exit)
