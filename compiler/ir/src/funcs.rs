@@ -631,8 +631,9 @@ fn call_unchecked(f: Func, args: &[Value], env: &dyn Env) -> Res {
         Log => Ok(Value::Float(num(arg(0))?.ln())),
         Log10 => Ok(Value::Float(num(arg(0))?.log10())),
         Sin => Ok(Value::Float(num(arg(0))?.sin())),
-        DegRad => Ok(Value::Float(num(arg(0))?.to_radians())),
-        RadDeg => Ok(Value::Float(num(arg(0))?.to_degrees())),
+        // As CLIPS computes them (`to_degrees` rounds differently in the last digit).
+        DegRad => Ok(Value::Float(num(arg(0))? * std::f64::consts::PI / 180.0)),
+        RadDeg => Ok(Value::Float(num(arg(0))? * 180.0 / std::f64::consts::PI)),
         Cos => Ok(Value::Float(num(arg(0))?.cos())),
         Tan => Ok(Value::Float(num(arg(0))?.tan())),
         Pi => Ok(Value::Float(std::f64::consts::PI)),

@@ -9,6 +9,7 @@
 (items 3)
 (printout t (delete-member$ (create$ a b a c) a) (delete-member$ (create$ a b c b) b c) (replace-member$ (create$ a b a) z a) crlf)
 (printout t (deg-rad 180) " " (rad-deg (pi)) crlf)
+(printout t (rad-deg 3.14) " " (rad-deg 0.1) " " (deg-rad 7.77) " " (deg-rad 2.5) crlf)
 (defrule r (n ?x) => (format t "rule %d%n" ?x))
 (reset)
 (assert (n 7))
