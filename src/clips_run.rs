@@ -415,6 +415,17 @@ impl Shell {
                 Some(file) => self.load_facts(&self.path(&file)),
                 None => self.error("`(load-facts)` needs a file name"),
             },
+            "save-facts" => match arg_text(0) {
+                Some(file) => {
+                    let templates: Vec<String> = (2..call.args.len()).filter_map(arg_text).collect();
+                    self.save_facts(&self.path(&file), &templates)
+                }
+                None => self.error("`(save-facts)` needs a file name"),
+            },
+            "undefrule" => match arg_text(0) {
+                Some(rule) => self.undefrule(&rule),
+                None => self.error("`(undefrule)` needs a rule name"),
+            },
             "reset" => self.reset(),
             "run" => {
                 let limit = match call.args.first() {
@@ -578,6 +589,44 @@ impl Shell {
                 self.assert_constant(call);
             }
         }
+    }
+
+    /// `(save-facts FILE [local | visible [TEMPLATE...]])`: the facts, one per line as `(facts)`
+    /// shows them (without their indices), of the templates named if any are. The facts are
+    /// the working memory's, whichever the scope: modules see every template here.
+    fn save_facts(&mut self, path: &Path, templates: &[String]) {
+        if !self.ensure_built() {
+            return;
+        }
+        let b = self.built.as_ref().expect("built");
+        let mut text = String::new();
+        for (_, f) in b.session.facts() {
+            let name = short_name(&b.program.template(f.template).name);
+            if templates.is_empty() || templates.iter().any(|t| short_name(t) == name) {
+                text.push_str(&show_fact(&b.program, &b.info, f.template, &f.slots));
+                text.push('\n');
+            }
+        }
+        if let Err(e) = std::fs::write(path, text) {
+            self.error(format!("`(save-facts)` cannot write {}: {e}", path.display()));
+        }
+    }
+
+    /// `(undefrule NAME)`, `(undefrule *)`: the rule's definition goes, with its activations
+    /// (the environment is built again without it: facts and refraction carry over).
+    fn undefrule(&mut self, rule: &str) {
+        let named = |f: &Form| match &f.kind {
+            FormKind::Defrule(r) => rule == "*" || short_name(&r.name.text) == short_name(rule),
+            _ => false,
+        };
+        if !self.forms.iter().any(named) {
+            if rule != "*" {
+                let _ = writeln!(self.out, "[PRNTUTIL1] Unable to find defrule {rule}.");
+            }
+            return;
+        }
+        self.forms.retain(|f| !named(f));
+        self.dirty = true;
     }
 
     /// Any other call at the top level (`printout`, `bind`, a deffunction, a loop): lowered as
