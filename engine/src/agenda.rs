@@ -154,14 +154,18 @@ pub(crate) fn agenda_key_into(
             order.push(u64::MAX - u64::from(specificity));
             breadth(order);
         }
+        // Lex and MEA: equal tags go by the rules' complexity, the more complex first, then
+        // the activation made first (CLIPS's `ComparePartialMatches` and `PlaceLEXActivation`).
         Strategy::Lex => {
             recency(&sorted_desc(), order);
-            order.push(u64::MAX - stamp);
+            order.push(u64::MAX - u64::from(specificity));
+            breadth(order);
         }
         Strategy::Mea => {
             order.push(tags.first().map_or(u64::MAX, |t| u64::MAX - 1 - t));
             recency(&sorted_desc(), order);
-            order.push(u64::MAX - stamp);
+            order.push(u64::MAX - u64::from(specificity));
+            breadth(order);
         }
     }
     order.push(rule.0 as u64);
