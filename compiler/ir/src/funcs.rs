@@ -732,7 +732,8 @@ fn call_unchecked(f: Func, args: &[Value], env: &dyn Env) -> Res {
         }
         Upcase | Lowcase => {
             let t = lexeme(arg(0), env)?;
-            let out = if f == Upcase { t.to_uppercase() } else { t.to_lowercase() };
+            // ASCII letters only, as CLIPS's `toupper` / `tolower` of each byte: `é` stays.
+            let out = if f == Upcase { t.to_ascii_uppercase() } else { t.to_ascii_lowercase() };
             match arg(0) {
                 Value::Symbol(_) => Ok(Value::Symbol(env.symbols()?.intern(&out))),
                 _ => Ok(Value::Str(Arc::from(out))),

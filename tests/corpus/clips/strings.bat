@@ -6,6 +6,7 @@
 (printout t (str-length "hello") " " (str-length abc) " " (str-length "with space") crlf)
 (printout t (str-index "lo" "hello world") " " (str-index "zz" "hello") crlf)
 (printout t (upcase "MixEd case") " " (lowcase "MixEd CASE") " " (upcase sym) crlf)
+(printout t (upcase "héllo") " " (lowcase "ÉTÉ Ab") " " (str-length "héllo") " " (sub-string 2 3 "héllo") crlf)
 (printout t (str-compare "a" "b") " " (str-compare "b" "a") " " (str-compare "a" "a") crlf)
 (printout t (stringp "x") (stringp x) (symbolp x) (lexemep "x") crlf)
 (printout t (create$ (str-cat a b) (sym-cat a b) (upcase "q") (upcase q)) crlf)
