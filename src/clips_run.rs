@@ -710,6 +710,12 @@ impl Shell {
             EngineError::Eval { rule, error: EvalError::DivisionByZero(f) } => {
                 (Some(rule), format!("[PRNTUTIL7] Attempt to divide by zero in {f} function."))
             }
+            EngineError::Eval { rule, error: EvalError::Domain(f) } => {
+                (Some(rule), format!("[EMATHFUN1] Domain error for {f} function."))
+            }
+            EngineError::Eval { rule, error: EvalError::ArgumentOverflow(f) } => {
+                (Some(rule), format!("[EMATHFUN2] Argument overflow for {f} function."))
+            }
             EngineError::Eval { rule, error: EvalError::FormatFlag(c) } => {
                 (Some(rule), format!("[IOFUN3] Invalid format flag \"%{c}\" specified in format function."))
             }

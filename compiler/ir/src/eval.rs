@@ -92,6 +92,11 @@ pub enum EvalError {
     /// By the function named (`/`, `div`, `mod`, `%`).
     DivisionByZero(&'static str),
     Overflow,
+    /// An argument outside a CLIPS math function's domain (`sqrt` of a negative number): the
+    /// function's name.
+    Domain(&'static str),
+    /// A CLIPS math function's argument that overflows it (`log` of 0).
+    ArgumentOverflow(&'static str),
     /// A value of the wrong type reached an operator (only in an unchecked program).
     Type(&'static str),
     /// The environment cannot supply this kind of leaf (a task variable in a rule, say).
@@ -115,6 +120,8 @@ impl fmt::Display for EvalError {
         match self {
             EvalError::DivisionByZero(_) => f.write_str("division by zero"),
             EvalError::Overflow => f.write_str("integer overflow"),
+            EvalError::Domain(func) => write!(f, "argument outside the domain of `{func}`"),
+            EvalError::ArgumentOverflow(func) => write!(f, "argument overflow for `{func}`"),
             EvalError::Type(what) => write!(f, "type error: {what}"),
             EvalError::Unavailable(what) => write!(f, "{what} are not available here"),
             EvalError::Host(msg) => write!(f, "host function failed: {msg}"),

@@ -321,16 +321,32 @@ fn truth(b: bool, env: &dyn Env) -> Res {
 }
 
 /// Sums, differences and products: an int while every operand is one, a float after.
-fn fold_arith(args: &[Value], op: fn(i64, i64) -> Option<i64>, fop: fn(f64, f64) -> f64) -> Res {
+/// CLIPS's `+`, `-`, `*` over all their arguments: ints while both sides are (wrapping around,
+/// as C's `long long` does), floats from the first float on.
+fn fold_arith(args: &[Value], op: fn(i64, i64) -> i64, fop: fn(f64, f64) -> f64) -> Res {
     let mut acc = args.first().cloned().ok_or(EvalError::Type("no operands"))?;
     for v in &args[1..] {
         acc = match (&acc, v) {
-            (Value::Int(a), Value::Int(b)) => Value::Int(op(*a, *b).ok_or(EvalError::Overflow)?),
+            (Value::Int(a), Value::Int(b)) => Value::Int(op(*a, *b)),
             _ => Value::Float(fop(num(&acc)?, num(v)?)),
         };
     }
     num(&acc)?;
     Ok(acc)
+}
+
+/// `x` if `inside` holds for it, else CLIPS's domain error of function `f`.
+fn in_domain(f: &'static str, x: f64, inside: impl Fn(f64) -> bool) -> Result<f64, EvalError> {
+    if inside(x) { Ok(x) } else { Err(EvalError::Domain(f)) }
+}
+
+/// A logarithm's argument: CLIPS refuses 0 (an overflow) and negative numbers (the domain).
+fn logarithm(f: &'static str, x: f64) -> Result<f64, EvalError> {
+    match x {
+        0.0 => Err(EvalError::ArgumentOverflow(f)),
+        x if x < 0.0 => Err(EvalError::Domain(f)),
+        x => Ok(x),
+    }
 }
 
 fn numeric_order(a: &Value, b: &Value) -> Result<std::cmp::Ordering, EvalError> {
@@ -415,9 +431,10 @@ fn arith_ints(f: Func, a: i64, b: i64) -> Option<Res> {
     use Func::*;
     let int = |r: Option<i64>| Some(r.map(Value::Int).ok_or(EvalError::Overflow));
     match f {
-        Add => int(a.checked_add(b)),
-        Sub => int(a.checked_sub(b)),
-        Mul => int(a.checked_mul(b)),
+        // CLIPS's integers wrap around (C's `long long` arithmetic).
+        Add => Some(Ok(Value::Int(a.wrapping_add(b)))),
+        Sub => Some(Ok(Value::Int(a.wrapping_sub(b)))),
+        Mul => Some(Ok(Value::Int(a.wrapping_mul(b)))),
         IntDiv if b == 0 => Some(Err(EvalError::DivisionByZero("div"))),
         Mod if b == 0 => Some(Err(EvalError::DivisionByZero("mod"))),
         IntDiv => int(a.checked_div(b)),
@@ -551,15 +568,15 @@ fn call_unchecked(f: Func, args: &[Value], env: &dyn Env) -> Res {
             if args.is_empty() {
                 return Ok(Value::Int(0));
             }
-            fold_arith(args, i64::checked_add, |a, b| a + b)
+            fold_arith(args, i64::wrapping_add, |a, b| a + b)
         }
         Mul => {
             if args.is_empty() {
                 return Ok(Value::Int(1));
             }
-            fold_arith(args, i64::checked_mul, |a, b| a * b)
+            fold_arith(args, i64::wrapping_mul, |a, b| a * b)
         }
-        Sub => fold_arith(args, i64::checked_sub, |a, b| a - b),
+        Sub => fold_arith(args, i64::wrapping_sub, |a, b| a - b),
         Div => {
             let mut acc = num(arg(0))?;
             for v in &args[1..] {
@@ -620,16 +637,23 @@ fn call_unchecked(f: Func, args: &[Value], env: &dyn Env) -> Res {
             }
         },
         Float => Ok(Value::Float(num(arg(0))?)),
-        Sqrt => Ok(Value::Float(num(arg(0))?.sqrt())),
+        Sqrt => Ok(Value::Float(in_domain("sqrt", num(arg(0))?, |x| x >= 0.0)?.sqrt())),
         // CLIPS 6.30 rounds a half down: (round 2.5) is 2, (round -2.5) is -3.
         Round => match arg(0) {
             Value::Int(i) => Ok(Value::Int(*i)),
             v => Ok(Value::Int((num(v)? - 0.5).ceil() as i64)),
         },
-        Pow => Ok(Value::Float(num(arg(0))?.powf(num(arg(1))?))),
+        Pow => {
+            let (x, y) = (num(arg(0))?, num(arg(1))?);
+            // CLIPS's domain: no zero to a power not positive, no negative base to a fraction.
+            if (x == 0.0 && y <= 0.0) || (x < 0.0 && y.trunc() != y) {
+                return Err(EvalError::Domain("**"));
+            }
+            Ok(Value::Float(x.powf(y)))
+        }
         Exp => Ok(Value::Float(num(arg(0))?.exp())),
-        Log => Ok(Value::Float(num(arg(0))?.ln())),
-        Log10 => Ok(Value::Float(num(arg(0))?.log10())),
+        Log => Ok(Value::Float(logarithm("log", num(arg(0))?)?.ln())),
+        Log10 => Ok(Value::Float(logarithm("log10", num(arg(0))?)?.log10())),
         Sin => Ok(Value::Float(num(arg(0))?.sin())),
         // As CLIPS computes them (`to_degrees` rounds differently in the last digit).
         DegRad => Ok(Value::Float(num(arg(0))? * std::f64::consts::PI / 180.0)),
@@ -638,8 +662,8 @@ fn call_unchecked(f: Func, args: &[Value], env: &dyn Env) -> Res {
         Tan => Ok(Value::Float(num(arg(0))?.tan())),
         Pi => Ok(Value::Float(std::f64::consts::PI)),
         Atan => Ok(Value::Float(num(arg(0))?.atan())),
-        Asin => Ok(Value::Float(num(arg(0))?.asin())),
-        Acos => Ok(Value::Float(num(arg(0))?.acos())),
+        Asin => Ok(Value::Float(in_domain("asin", num(arg(0))?, |x| (-1.0..=1.0).contains(&x))?.asin())),
+        Acos => Ok(Value::Float(in_domain("acos", num(arg(0))?, |x| (-1.0..=1.0).contains(&x))?.acos())),
         StringToField => {
             let s = env.symbols()?;
             Ok(explode(text(arg(0))?, s).into_iter().next().unwrap_or_else(|| Value::Symbol(s.intern("EOF"))))
@@ -1175,13 +1199,12 @@ pub fn write_value(out: &mut String, v: &Value, symbols: &crate::Symbols, quote:
 /// A float as CLIPS 6.30 prints it: C's `%.15g`, with `.0` added when that looks like an
 /// integer.
 pub fn format_float(x: f64) -> String {
-    if x.is_nan() {
-        return "nan".into();
-    }
-    if x.is_infinite() {
-        return if x > 0.0 { "inf".into() } else { "-inf".into() };
-    }
-    let mut s = g15(x);
+    // C prints `inf`, `-inf` and `nan`, to which CLIPS adds its `.0` as to any other.
+    let mut s = match x {
+        x if x.is_nan() => "nan".to_string(),
+        x if x.is_infinite() => if x > 0.0 { "inf" } else { "-inf" }.to_string(),
+        x => g15(x),
+    };
     if !s.contains(['.', 'e']) {
         s.push_str(".0");
     }
