@@ -221,7 +221,8 @@ struct Index<T: std::hash::Hash + Eq + Clone, S> {
 }
 
 impl<T: std::hash::Hash + Eq + Clone, K> Index<T, Vec<K>> {
-    /// An empty index on `spec` with `refs` readers; `filled`: as alpha indices are.
+    /// An empty index on `spec` with `refs` readers; `filled` for an alpha memory's (always
+    /// filled), not for a beta memory's (filled when first read).
     fn new(spec: Vec<K>, refs: u32, filled: bool) -> Self {
         Index { keyed: !spec.is_empty(), spec, map: Buckets::default(), refs, filled }
     }
