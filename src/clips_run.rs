@@ -29,6 +29,7 @@ struct Watching {
     activations: bool,
     statistics: bool,
     compilations: bool,
+    focus: bool,
 }
 
 /// The lowered environment and its session.
@@ -122,6 +123,7 @@ impl Shell {
                 activations: false,
                 statistics: false,
                 compilations: true,
+                focus: false,
             },
             strategy: Strategy::Depth,
             out: String::new(),
@@ -387,7 +389,12 @@ impl Shell {
                 self.implied.clear();
                 self.cleared = self.built.take().map(|b| b.session).or(self.cleared.take());
                 self.dirty = true;
-                // The new environment's `initial-fact` (the old facts go unwatched).
+                // The new environment's reset, as CLIPS's clear does one: its focus stack (MAIN
+                // taken off and focused again) and its `initial-fact` (the old facts go
+                // unwatched).
+                if self.watch.focus {
+                    self.out.push_str("<== Focus MAIN\n==> Focus MAIN\n");
+                }
                 if self.watch.facts {
                     let _ = writeln!(self.out, "==> {:<7} ({})", index(1), clips::INITIAL_FACT);
                 }
@@ -488,6 +495,7 @@ impl Shell {
                         "activations" => w.activations = on,
                         "statistics" => w.statistics = on,
                         "compilations" => w.compilations = on,
+                        "focus" => w.focus = on,
                         "all" => {
                             *w = Watching {
                                 facts: on,
@@ -495,6 +503,7 @@ impl Shell {
                                 activations: on,
                                 statistics: on,
                                 compilations: on,
+                                focus: on,
                             }
                         }
                         _ => {}
@@ -910,6 +919,15 @@ impl Shell {
         let mut i = 0;
         while i < events.len() {
             match &events[i] {
+                TraceEvent::Focus { module, pushed, other } if w.focus => {
+                    let module = short_name(module);
+                    let _ = match (pushed, other) {
+                        (true, Some(o)) => writeln!(out, "==> Focus {module} from {}", short_name(o)),
+                        (false, Some(o)) => writeln!(out, "<== Focus {module} to {}", short_name(o)),
+                        (true, None) => writeln!(out, "==> Focus {module}"),
+                        (false, None) => writeln!(out, "<== Focus {module}"),
+                    };
+                }
                 TraceEvent::Fire { rule, rule_id, facts, .. } if w.rules => {
                     cycle += 1;
                     let tags: Vec<u64> = facts.iter().map(|f| f.tag).collect();
@@ -1146,14 +1164,14 @@ fn is_star(a: &Sexpr) -> bool {
 }
 
 fn any_watch(w: Watching) -> bool {
-    w.facts || w.rules || w.activations
+    w.facts || w.rules || w.activations || w.focus
 }
 
 /// The engine traces everything the shell may print once any watch is on (effects included,
 /// so that output keeps its order).
 fn watch_of(w: Watching) -> Watch {
     let on = any_watch(w);
-    Watch { facts: w.facts, rules: on, activations: w.activations }
+    Watch { facts: w.facts, rules: on, activations: w.activations, focus: w.focus }
 }
 
 /// `f-N`: CLIPS's fact index is the engine's time tag minus one (`initial-fact` is f-0).

@@ -55,6 +55,7 @@ pub fn run(job: RulesRun<'_>) -> Result<String, String> {
         facts: job.watch.contains(&WatchItem::Facts),
         rules: !job.quiet,
         activations: job.watch.contains(&WatchItem::Activations),
+        focus: false,
     });
     session.reset().map_err(|e| e.to_string())?;
     for (template, slots) in job.facts {

@@ -464,17 +464,31 @@ impl Session {
     /// focus stack (and `push_main`), `MAIN` is focused first; modules with empty agendas are
     /// popped off the top. `None` when the stack runs empty.
     fn focus_top(&mut self, push_main: bool) -> Option<ModuleId> {
-        let mut focus = self.fns.focus.borrow_mut();
-        if push_main && focus.is_empty() {
-            focus.push(ModuleId::MAIN);
+        if push_main && self.fns.focus.borrow().is_empty() {
+            self.fns.push_focus(ModuleId::MAIN);
         }
-        while let Some(&top) = focus.last() {
-            if self.net.module_agenda_len(top) > 0 {
-                return Some(top);
+        let found = loop {
+            // Read first: the stack is not borrowed while the top is popped.
+            let top = self.fns.focus.borrow().last().copied();
+            match top {
+                Some(top) if self.net.module_agenda_len(top) > 0 => break Some(top),
+                Some(_) => {
+                    self.fns.pop_focus_top();
+                }
+                None => break None,
             }
-            focus.pop();
+        };
+        self.flush_focus();
+        found
+    }
+
+    /// The focus stack's changes, into the trace (see `Functions::focus_changes`).
+    fn flush_focus(&mut self) {
+        let Some(changes) = self.fns.focus_changes.borrow_mut().as_mut().map(std::mem::take) else { return };
+        let name = |m: ModuleId| self.program.module_name(m).to_string();
+        for (pushed, module, other) in changes {
+            self.trace.push(TraceEvent::Focus { module: name(module), pushed, other: other.map(name) });
         }
-        None
     }
 
     /// A global's current value.
@@ -505,6 +519,11 @@ impl Session {
     /// as CLIPS 6.30 does it, so that the trace is CLIPS's: the root's own matches go, then
     /// each fact, oldest first, each with its activations.
     pub fn reset(&mut self) -> Result<(), EngineError> {
+        // CLIPS: the focus stack holds MAIN alone (auto-focus activations push above it),
+        // first of all.
+        while self.fns.pop_focus_top().is_some() {}
+        self.fns.push_focus(ModuleId::MAIN);
+        self.flush_focus();
         if self.watch.facts || self.watch.activations {
             self.net.begin_log_phase(false);
             self.net.unroot(&Ctx { facts: &self.facts, fns: &self.fns });
@@ -516,8 +535,6 @@ impl Session {
         }
         self.facts.clear();
         self.net.stamp += 1;
-        // CLIPS: the focus stack holds MAIN alone (auto-focus activations push above it).
-        *self.fns.focus.borrow_mut() = vec![ModuleId::MAIN];
         let ctx = Ctx { facts: &self.facts, fns: &self.fns };
         self.net.clear(&ctx);
         self.flush_activations();
@@ -847,6 +864,7 @@ impl Session {
     }
 
     fn flush_activations(&mut self) {
+        self.flush_focus();
         if self.net.activation_log.is_empty() {
             return;
         }
@@ -866,6 +884,7 @@ impl Session {
 
     /// Truth maintenance, then the errors matching met: after every top-level change.
     fn after_change(&mut self) -> Result<(), EngineError> {
+        self.flush_focus();
         // Depth first, as CLIPS: what a fact's retraction takes the support of goes before the
         // next fact of the same loss. Each loss in the order the supports were made (stable:
         // the facts of one support in the order it gave them).
@@ -936,6 +955,11 @@ impl Session {
     pub fn set_watch(&mut self, watch: Watch) {
         self.watch = watch;
         self.net.watch_activations = watch.activations;
+        let mut changes = self.fns.focus_changes.borrow_mut();
+        match watch.focus {
+            true => *changes = Some(changes.take().unwrap_or_default()),
+            false => *changes = None,
+        }
     }
 
     pub fn take_trace(&mut self) -> Vec<TraceEvent> {

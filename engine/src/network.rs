@@ -68,12 +68,19 @@ pub(crate) struct Functions {
     pub rng: RefCell<GlibcRandom>,
     /// The focus stack (CLIPS modules), top last.
     pub focus: RefCell<Vec<ModuleId>>,
+    /// While the focus is watched: its changes since the session last took them, in order
+    /// (`Session::flush_focus`).
+    pub focus_changes: RefCell<Option<Vec<FocusChange>>>,
     /// Whether a fact equal to a live one is asserted again (CLIPS `set-fact-duplication`;
     /// off by default, as in CLIPS).
     pub duplication: Cell<bool>,
     /// The agenda's strategy, for `get-strategy` (the network's, copied by `set_strategy`).
     pub strategy: Cell<Strategy>,
 }
+
+/// A change of the focus stack: pushed (or popped), the module, and the module below it (now
+/// on top).
+pub(crate) type FocusChange = (bool, ModuleId, Option<ModuleId>);
 
 impl Env for Functions {
     fn var(&self, _: VarId) -> Result<Value, EvalError> {
@@ -111,7 +118,7 @@ impl Env for Functions {
         Ok(())
     }
     fn pop_focus(&self) -> Result<Option<String>, EvalError> {
-        Ok(self.focus.borrow_mut().pop().map(|m| self.program.module_name(m).to_string()))
+        Ok(self.pop_focus_top().map(|m| self.program.module_name(m).to_string()))
     }
     fn fact_duplication(&self, set: Option<bool>) -> Result<bool, EvalError> {
         Ok(match set {
@@ -138,6 +145,7 @@ impl Functions {
             rng: RefCell::new(GlibcRandom::new(1)),
             // CLIPS: MAIN is focused from the start, as after a reset.
             focus: RefCell::new(vec![ModuleId::MAIN]),
+            focus_changes: RefCell::new(None),
             duplication: Cell::new(false),
             strategy: Cell::new(Strategy::Depth),
         }
@@ -147,7 +155,25 @@ impl Functions {
     pub fn push_focus(&self, module: ModuleId) {
         let mut focus = self.focus.borrow_mut();
         if focus.last() != Some(&module) {
+            let below = focus.last().copied();
             focus.push(module);
+            self.note_focus(true, module, below);
+        }
+    }
+
+    /// Takes the top module off the focus stack.
+    pub fn pop_focus_top(&self) -> Option<ModuleId> {
+        let mut focus = self.focus.borrow_mut();
+        let top = focus.pop()?;
+        let now = focus.last().copied();
+        drop(focus);
+        self.note_focus(false, top, now);
+        Some(top)
+    }
+
+    fn note_focus(&self, pushed: bool, module: ModuleId, other: Option<ModuleId>) {
+        if let Some(changes) = self.focus_changes.borrow_mut().as_mut() {
+            changes.push((pushed, module, other));
         }
     }
 

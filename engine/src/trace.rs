@@ -15,11 +15,16 @@ pub struct Watch {
     pub rules: bool,
     /// Activations entering and leaving the agenda.
     pub activations: bool,
+    /// Modules pushed onto and popped off the focus stack (CLIPS's `watch focus`).
+    pub focus: bool,
 }
 
 impl Watch {
+    /// Facts, rules and activations: what a `.rules` program's trace shows. Not the focus
+    /// stack, which such a program (one module, `MAIN`) changes only at a reset and at the end
+    /// of a run; the CLIPS shell watches it when asked to.
     pub fn all() -> Watch {
-        Watch { facts: true, rules: true, activations: true }
+        Watch { facts: true, rules: true, activations: true, focus: false }
     }
 }
 
@@ -70,6 +75,13 @@ pub enum TraceEvent {
         rule_id: RuleId,
         tags: Vec<u64>,
         in_firing: bool,
+    },
+    /// A module pushed onto the focus stack (`other`: the module below it) or popped off it
+    /// (`other`: the module now on top).
+    Focus {
+        module: String,
+        pushed: bool,
+        other: Option<String>,
     },
     /// An effect handed to the host.
     Effect {
@@ -173,6 +185,11 @@ pub fn render_trace(events: &[TraceEvent], program: &Program) -> String {
             }
             TraceEvent::Effect { effect } => {
                 let _ = writeln!(out, "    {}", render_effect(effect, program));
+            }
+            TraceEvent::Focus { module, pushed, other } => {
+                let (arrow, word) = if *pushed { ("==>", "from") } else { ("<==", "to") };
+                let other = other.as_ref().map_or(String::new(), |o| format!(" {word} {o}"));
+                let _ = writeln!(out, "{arrow} focus {module}{other}");
             }
             TraceEvent::Halt => out.push_str("    halt\n"),
         }
