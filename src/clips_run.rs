@@ -920,13 +920,9 @@ impl Shell {
         while i < events.len() {
             match &events[i] {
                 TraceEvent::Focus { module, pushed, other } if w.focus => {
-                    let module = short_name(module);
-                    let _ = match (pushed, other) {
-                        (true, Some(o)) => writeln!(out, "==> Focus {module} from {}", short_name(o)),
-                        (false, Some(o)) => writeln!(out, "<== Focus {module} to {}", short_name(o)),
-                        (true, None) => writeln!(out, "==> Focus {module}"),
-                        (false, None) => writeln!(out, "<== Focus {module}"),
-                    };
+                    let (arrow, word) = if *pushed { ("==>", "from") } else { ("<==", "to") };
+                    let other = other.as_ref().map_or(String::new(), |o| format!(" {word} {o}"));
+                    let _ = writeln!(out, "{arrow} Focus {module}{other}");
                 }
                 TraceEvent::Fire { rule, rule_id, facts, .. } if w.rules => {
                     cycle += 1;

@@ -95,10 +95,10 @@ impl Network {
         self.alpha_ranks.clear();
         // Each tree on its own: the ranks it gives depend on its alpha nodes alone.
         for alphas in trees.values() {
-            let mut nodes = vec![TreeNode { made: u32::MAX, ..TreeNode::default() }];
+            // Node 0 is the root: never compared, so its `made` is not kept.
+            let mut nodes = vec![TreeNode::default()];
             for (made, alpha, path) in alphas {
                 let mut at = 0;
-                nodes[at].made = nodes[at].made.min(*made);
                 for name in path {
                     let child = nodes[at].children.iter().copied().find(|&c| nodes[c].name == *name);
                     at = match child {
@@ -140,7 +140,7 @@ impl Network {
     /// the earlier a fact reaches it (see the module comment). Other nodes rank by their id.
     pub(super) fn alpha_rank(&self, n: NodeId) -> u32 {
         let Some(j) = self.join_data(n) else { return n.0 };
-        debug_assert!(self.alpha_ranks_ready, "rank_alpha_nodes runs when the rules change");
+        debug_assert!(self.alpha_ranks_ready, "rank_alpha_nodes runs before ranks are read");
         self.alpha_ranks.get(&(j.alpha, j.right_index)).copied().unwrap_or(n.0)
     }
 }
