@@ -388,6 +388,10 @@ struct AlphaMem {
     /// (`pattern_tree`).
     path: Vec<String>,
     tree: TemplateId,
+    /// A split template's memory: how many of `tests` come before the pattern's first
+    /// constraint on a cut slot, where CLIPS's pattern nodes of the cut begin
+    /// (`pattern_tree::shape_position`).
+    shape_at: Option<usize>,
 }
 
 /// Whether one of the tests evaluates an expression that may have an effect.
@@ -978,7 +982,7 @@ struct TiePlan {
 struct TieStep {
     node: NodeId,
     /// `Network::alpha_rank`.
-    rank: u32,
+    rank: pattern_tree::AlphaRank,
     join: bool,
     /// A `not` / `exists` (of a pattern or a group).
     negated: bool,
@@ -1029,11 +1033,12 @@ impl TiePlan {
         };
         let step = &self.steps[e];
         let left = self.joins.partition_point(|&j| j < e);
-        out.push(w(u64::MAX - step.rank as u64));
-        // The splits of one fact (`Template::segments`) go through the alpha node's joins in
-        // turn; any other fact (and a `not` / `exists` entered) is split 0.
+        out.push(w(u64::MAX - step.rank.block as u64));
+        // The splits of one fact (`Template::segments`) go through the alpha nodes of their
+        // block in turn; any other fact (and a `not` / `exists` entered) is split 0.
         let ordinal = tags.get(left).filter(|_| step.join).map_or(0, |&tag| split_ordinal(tag));
         out.push(w(ordinal));
+        out.push(w(u64::MAX - step.rank.own as u64));
         out.push(w(u64::MAX - step.node.0 as u64));
         if left > 0 {
             self.creation_key_on(e, &tags[..left], None, !flip, out);
@@ -1102,7 +1107,7 @@ pub(crate) struct Network {
     tie_plans: Vec<Option<Rc<TiePlan>>>,
     /// By CLIPS alpha node (an alpha memory and one of its indices): its rank in the order a
     /// fact visits them (`pattern_tree`), worked out when first needed after rules changed.
-    alpha_ranks: FxMap<(AlphaId, usize), u32>,
+    alpha_ranks: FxMap<(AlphaId, usize), pattern_tree::AlphaRank>,
     alpha_ranks_ready: bool,
     /// The node the change being propagated entered at (a fact's right activation or removal).
     entry: Option<NodeId>,
@@ -1822,7 +1827,11 @@ impl Network {
         let mut right_spec = Vec::new();
         let mut tests = Vec::new();
         let mut locs = Vec::new();
+        let mut shape_at = None;
         for c in &p.constraints {
+            if shape_at.is_none() && pattern_tree::reads_cut_slot(template, c) {
+                shape_at = Some(alpha_tests.len());
+            }
             let (slot, op, rhs) = match c {
                 Constraint::Bind { slot, var, .. } => {
                     declared(scope, *var)?;
@@ -1904,7 +1913,9 @@ impl Network {
                 tests.push(BetaTest { slot: SlotId(0), op: CmpOp::Eq, rhs, exact: false, infallible: false });
             }
         }
-        let alpha = self.alpha_for(b, id, p, template, alpha_tests, ctx);
+        // A cut no constraint names is taken to come first.
+        let shape_at = template.segments.as_ref().map(|_| shape_at.unwrap_or(0));
+        let alpha = self.alpha_for(b, id, p, template, (alpha_tests, shape_at), ctx);
         b.patterns.push((alpha, p.template, nested));
         let left_index = self.beta_index(parent, left_spec.clone());
         let right_index = self.alpha_index(alpha, right_spec.clone());
@@ -1936,13 +1947,14 @@ impl Network {
         rule: RuleId,
         pattern: &Pattern,
         def: &prodc_ir::Template,
-        tests: Vec<AlphaTest>,
+        (tests, shape_at): (Vec<AlphaTest>, Option<usize>),
         ctx: &Ctx,
     ) -> AlphaId {
         let template = pattern.template;
+        // A split template's cut is a pattern node of its own, at its place among the tests.
         let key = match pattern.own_alpha {
             true => format!("{}|{:?}|own {}", template.0, tests, self.alphas.len()),
-            false => format!("{}|{:?}", template.0, tests),
+            false => format!("{}|{:?}|{shape_at:?}", template.0, tests),
         };
         if let Some(&a) = self.alpha_share.get(&key) {
             self.alpha_mut(a).refs += 1;
@@ -1963,7 +1975,7 @@ impl Network {
             _ => None,
         });
         let id = AlphaId(self.alphas.len() as u32);
-        let path = pattern_tree::pattern_path(def, &tests);
+        let path = pattern_tree::pattern_path(def, &tests, shape_at);
         let mut mem = AlphaMem {
             template,
             effects: tests_have_effects(&tests),
@@ -1978,6 +1990,7 @@ impl Network {
             rule,
             path,
             tree: pattern_tree::tree_of(template, def),
+            shape_at,
         };
         // Prime from the working memory (rules added to a running session).
         let existing: Vec<FactId> = ctx.facts.of_template(template).collect();
@@ -3500,13 +3513,16 @@ impl Network {
             (true, true, _) => self.tie_buf.clone(),
             // A `not` the new fact blocks: the start of the creation key of what the change
             // makes at that node.
-            (true, false, Some(e)) => vec![u64::MAX - self.alpha_rank(e) as u64, 0, u64::MAX - e.0 as u64],
+            (true, false, Some(e)) => {
+                let rank = self.alpha_rank(e);
+                vec![u64::MAX - rank.block as u64, 0, u64::MAX - rank.own as u64, u64::MAX - e.0 as u64]
+            }
             // A retract visits the fact's alpha nodes in the reverse of the order its assert did
             // (CLIPS's fact lists its alpha matches last made first), at each the partial
             // matches with the fact first, then the `not`s it blocked (`NetworkRetract`).
             (false, _, Some(e)) => {
                 let negated = !matches!(self.node(e).kind, Kind::Join(_));
-                vec![self.alpha_rank(e) as u64, u64::from(negated)]
+                vec![self.alpha_rank(e).own as u64, u64::from(negated)]
             }
             (_, _, None) => Vec::new(),
         };

@@ -5,8 +5,9 @@
 #   tests/corpus/clips/manners128.bat), or a path to any .bat. Default: every rules/bench/clips/*.bat
 #   plus tests/corpus/clips/manners128.bat.
 # Each .bat runs in its own folder: `clips -f2 NAME.bat < /dev/null` and `$PRODC batch NAME.bat`.
-# PRODC defaults to ${CARGO_TARGET_DIR:-ROOT/target}/release/prodc, built first with
-# `cargo build --release -q -p prodc` only when PRODC is unset.
+# PRODC defaults to ${CARGO_TARGET_DIR:-ROOT/target}/dist/prodc, built first with
+# `cargo build --profile dist -q -p prodc` (release with link-time optimisation) only when PRODC
+# is unset.
 # Prints one row per benchmark: wall seconds of both (user CPU seconds in brackets; the machine may
 # be shared, so wall time is noisy), the ratio CLIPS/prodc of wall times, and whether the two
 # outputs are identical (else the first differing lines). A prodc failure is reported in its row.
@@ -18,8 +19,8 @@ timeout_s="${BENCH_TIMEOUT:-600}"
 command -v "$clips" > /dev/null || { echo "clips-vs-prodc.sh: '$clips' not found (apt-get install clips)" >&2; exit 2; }
 
 if [ -z "${PRODC:-}" ]; then
-    PRODC="${CARGO_TARGET_DIR:-$root/target}/release/prodc"
-    if ! (cd "$root" && cargo build --release -q -p prodc); then
+    PRODC="${CARGO_TARGET_DIR:-$root/target}/dist/prodc"
+    if ! (cd "$root" && cargo build --profile dist -q -p prodc); then
         echo "clips-vs-prodc.sh: cargo build failed; prodc rows will fail" >&2
     fi
 fi

@@ -1,5 +1,5 @@
 #!/usr/bin/env bash
-# Miss Manners side by side: prodc (release build of the root package) against CLIPS 6.30.
+# Miss Manners side by side: prodc (the root package built with `--profile dist`) against CLIPS 6.30.
 # Usage: rules/bench/vs-clips.sh [N]   (N guests: 16, 32, 64 or 128; default 128)
 # Prints both wall-clock times, the ratio CLIPS / prodc, and checks that both print the same
 # seating and that prodc fires the rule count CLIPS fires.
@@ -11,8 +11,8 @@ target="${CARGO_TARGET_DIR:-$root/target-perf}"
 work="$(mktemp -d)"
 trap 'rm -rf "$work"' EXIT
 
-(cd "$root" && CARGO_TARGET_DIR="$target" cargo build --release -q -p prodc)
-prodc="$target/release/prodc"
+(cd "$root" && CARGO_TARGET_DIR="$target" cargo build --profile dist -q -p prodc)
+prodc="$target/dist/prodc"
 
 cat > "$work/run.bat" <<BAT
 (load "$root/rules/bench/manners.clp")

@@ -44,6 +44,8 @@ struct AlphaImage {
     share_key: String,
     refs: u32,
     rule: RuleId,
+    #[serde(default)]
+    shape_at: Option<usize>,
 }
 
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
@@ -117,6 +119,7 @@ impl Network {
                     share_key: m.share_key.clone(),
                     refs: m.refs,
                     rule: m.rule,
+                    shape_at: m.shape_at,
                 })
             })
             .collect();
@@ -184,8 +187,9 @@ impl Network {
                 share_key: a.share_key.clone(),
                 refs: a.refs,
                 rule: a.rule,
-                path: pattern_tree::pattern_path(program.template(a.template), &a.tests),
+                path: pattern_tree::pattern_path(program.template(a.template), &a.tests, a.shape_at),
                 tree: pattern_tree::tree_of(a.template, program.template(a.template)),
+                shape_at: a.shape_at,
             }));
         }
         // Dispatch lists in memory order, as `alpha_for` appends them (the order facts visit

@@ -14,25 +14,55 @@
 //! Here a pattern's nodes are its alpha memory's tests grouped by the slot they read (a view of a
 //! multislot reads its slot), and a CLIPS alpha node is an alpha memory with one right-hand index
 //! (`(AlphaId, index)`), made when the first join reading it was.
+//!
+//! A pattern that matches a multislot in several ways (`$?b ?x $?a`: a split template,
+//! `Template::segments`) has CLIPS's nodes of the multislot's fields where the pattern names the
+//! slot; here they are one *shape* node, named by the split template. CLIPS's fact walks the
+//! subtree below such a node once per way the fact splits: the alpha nodes below it take the
+//! splits in turn, each split all of them. So the subtree is a *block*: its alpha nodes rank by
+//! the split first, then by their place in the walk (`AlphaRank`).
 
-use prodc_ir::{Template, TemplateId};
+use prodc_ir::{Constraint, Template, TemplateId};
 
 use super::{AlphaId, AlphaTest, FxMap, Network, NodeId};
 
 /// A CLIPS alpha node: an alpha memory read through one of its indices.
 type AlphaNode = (AlphaId, usize);
 
+/// Where a fact reaches a CLIPS alpha node (the higher, the earlier): `block`, the rank of the
+/// first alpha node of its shape's subtree (its own rank outside one), then the split, then
+/// `own`, its own rank.
+#[derive(Clone, Copy, Debug)]
+pub(super) struct AlphaRank {
+    pub block: u32,
+    pub own: u32,
+}
+
+/// The base slot a slot or view reads (a view's multislot).
+fn base_slot(template: &Template, slot: usize) -> usize {
+    template.views.get(slot.wrapping_sub(template.slots.len())).map_or(slot, |v| v.slot.index())
+}
+
+/// Whether constraint `c` names a slot that `template` (a split template) cuts.
+pub(super) fn reads_cut_slot(template: &Template, c: &Constraint) -> bool {
+    let (Constraint::Bind { slot, .. } | Constraint::Compare { slot, .. }) = c else { return false };
+    let Some(segments) = &template.segments else { return false };
+    let base = base_slot(template, slot.index());
+    segments.slots.iter().any(|(s, _)| s.index() == base)
+}
+
 /// The names of an alpha memory's pattern nodes: its tests grouped by the slot they read (a
-/// slot's view counts as its slot), in the tests' order.
-pub(super) fn pattern_path(template: &Template, tests: &[AlphaTest]) -> Vec<String> {
-    let base = |t: &AlphaTest| {
-        let i = t.slot.index();
-        template.views.get(i.wrapping_sub(template.slots.len())).map_or(i, |v| v.slot.index())
-    };
+/// slot's view counts as its slot), in the tests' order, with a split template's shape node
+/// before test `shape_at`.
+pub(super) fn pattern_path(template: &Template, tests: &[AlphaTest], shape_at: Option<usize>) -> Vec<String> {
     let mut path: Vec<String> = Vec::new();
     let mut last = None;
-    for t in tests {
-        let slot = base(t);
+    for (i, t) in tests.iter().enumerate() {
+        if shape_at == Some(i) {
+            path.push(shape_name(template));
+            last = None;
+        }
+        let slot = base_slot(template, t.slot.index());
         let text = format!("{:?} {:?} {:?} {}", t.slot, t.op, t.rhs, t.exact);
         match path.last_mut() {
             Some(group) if last == Some(slot) => {
@@ -43,7 +73,15 @@ pub(super) fn pattern_path(template: &Template, tests: &[AlphaTest]) -> Vec<Stri
         }
         last = Some(slot);
     }
+    if shape_at.is_some_and(|at| at >= tests.len()) {
+        path.push(shape_name(template));
+    }
     path
+}
+
+/// A shape node's name: its cut, which only patterns of the same split template share.
+fn shape_name(template: &Template) -> String {
+    format!("shape {:?}", template.segments)
 }
 
 /// The template whose pattern tree an alpha memory of `template` is in: a split template's
@@ -97,6 +135,8 @@ impl Network {
         for alphas in trees.values() {
             // Node 0 is the root: never compared, so its `made` is not kept.
             let mut nodes = vec![TreeNode::default()];
+            // By alpha node: the shape node it is below, if any.
+            let mut shapes: FxMap<AlphaNode, usize> = FxMap::default();
             for (made, alpha, path) in alphas {
                 let mut at = 0;
                 for name in path {
@@ -111,6 +151,9 @@ impl Network {
                         }
                     };
                     nodes[at].made = nodes[at].made.min(*made);
+                    if name.starts_with("shape ") {
+                        shapes.entry(*alpha).or_insert(at);
+                    }
                 }
                 nodes[at].stops.push((*made, *alpha));
             }
@@ -131,16 +174,28 @@ impl Network {
             }
             let mut times: Vec<u32> = alphas.iter().map(|&(made, ..)| made).collect();
             times.sort_by_key(|&made| std::cmp::Reverse(made));
-            self.alpha_ranks.extend(visits.into_iter().zip(times));
+            // A block's rank is its first alpha node's: the highest, as the walk meets the
+            // block's alpha nodes one after another.
+            let mut blocks: FxMap<usize, u32> = FxMap::default();
+            for (alpha, &own) in visits.iter().zip(&times) {
+                if let Some(&shape) = shapes.get(alpha) {
+                    blocks.entry(shape).or_insert(own);
+                }
+            }
+            for (alpha, own) in visits.into_iter().zip(times) {
+                let block = shapes.get(&alpha).map_or(own, |shape| blocks[shape]);
+                self.alpha_ranks.insert(alpha, AlphaRank { block, own });
+            }
         }
         self.alpha_ranks_ready = true;
     }
 
     /// The rank of the CLIPS alpha node that join (or `not` / `exists`) `n` reads: the higher,
     /// the earlier a fact reaches it (see the module comment). Other nodes rank by their id.
-    pub(super) fn alpha_rank(&self, n: NodeId) -> u32 {
-        let Some(j) = self.join_data(n) else { return n.0 };
+    pub(super) fn alpha_rank(&self, n: NodeId) -> AlphaRank {
+        let unranked = AlphaRank { block: n.0, own: n.0 };
+        let Some(j) = self.join_data(n) else { return unranked };
         debug_assert!(self.alpha_ranks_ready, "rank_alpha_nodes runs before ranks are read");
-        self.alpha_ranks.get(&(j.alpha, j.right_index)).copied().unwrap_or(n.0)
+        self.alpha_ranks.get(&(j.alpha, j.right_index)).copied().unwrap_or(unranked)
     }
 }
