@@ -725,6 +725,9 @@ impl Shell {
             EngineError::Eval { rule, error: EvalError::ArgumentOverflow(f) } => {
                 (Some(rule), format!("[EMATHFUN2] Argument overflow for {f} function."))
             }
+            EngineError::Eval { rule, error: EvalError::Singularity(f) } => {
+                (Some(rule), format!("[EMATHFUN3] Singularity at asymptote in {f} function."))
+            }
             EngineError::Eval { rule, error: EvalError::FormatFlag(c) } => {
                 (Some(rule), format!("[IOFUN3] Invalid format flag \"%{c}\" specified in format function."))
             }

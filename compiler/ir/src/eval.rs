@@ -97,6 +97,8 @@ pub enum EvalError {
     Domain(&'static str),
     /// A CLIPS math function's argument that overflows it (`log` of 0).
     ArgumentOverflow(&'static str),
+    /// A CLIPS trigonometric function's argument at an asymptote (`cot` of 0).
+    Singularity(&'static str),
     /// A value of the wrong type reached an operator (only in an unchecked program).
     Type(&'static str),
     /// The environment cannot supply this kind of leaf (a task variable in a rule, say).
@@ -122,6 +124,7 @@ impl fmt::Display for EvalError {
             EvalError::Overflow => f.write_str("integer overflow"),
             EvalError::Domain(func) => write!(f, "argument outside the domain of `{func}`"),
             EvalError::ArgumentOverflow(func) => write!(f, "argument overflow for `{func}`"),
+            EvalError::Singularity(func) => write!(f, "`{func}` at an asymptote"),
             EvalError::Type(what) => write!(f, "type error: {what}"),
             EvalError::Unavailable(what) => write!(f, "{what} are not available here"),
             EvalError::Host(msg) => write!(f, "host function failed: {msg}"),

@@ -135,6 +135,29 @@ pub enum Func {
     SetFactDuplication,
     /// `(get-strategy)`: the conflict-resolution strategy's name (`depth`, ...).
     GetStrategy,
+    /// `(type v)`: the value's CLIPS type, as a symbol (`INTEGER`, `MULTIFIELD`, ...).
+    Type,
+    // CLIPS's extended math (emathfun.c), computed as it computes them
+    Cosh,
+    Sinh,
+    Tanh,
+    Acosh,
+    Asinh,
+    Atanh,
+    Sec,
+    Csc,
+    Cot,
+    Sech,
+    Csch,
+    Coth,
+    Asec,
+    Acsc,
+    Acot,
+    Asech,
+    Acsch,
+    Acoth,
+    DegGrad,
+    GradDeg,
 }
 
 impl Func {
@@ -226,6 +249,27 @@ impl Func {
         ("get-fact-duplication", Func::GetFactDuplication),
         ("set-fact-duplication", Func::SetFactDuplication),
         ("get-strategy", Func::GetStrategy),
+        ("type", Func::Type),
+        ("cosh", Func::Cosh),
+        ("sinh", Func::Sinh),
+        ("tanh", Func::Tanh),
+        ("acosh", Func::Acosh),
+        ("asinh", Func::Asinh),
+        ("atanh", Func::Atanh),
+        ("sec", Func::Sec),
+        ("csc", Func::Csc),
+        ("cot", Func::Cot),
+        ("sech", Func::Sech),
+        ("csch", Func::Csch),
+        ("coth", Func::Coth),
+        ("asec", Func::Asec),
+        ("acsc", Func::Acsc),
+        ("acot", Func::Acot),
+        ("asech", Func::Asech),
+        ("acsch", Func::Acsch),
+        ("acoth", Func::Acoth),
+        ("deg-grad", Func::DegGrad),
+        ("grad-deg", Func::GradDeg),
     ];
 
     pub fn by_name(name: &str) -> Option<Func> {
@@ -338,6 +382,75 @@ fn fold_arith(args: &[Value], op: fn(i64, i64) -> i64, fop: fn(f64, f64) -> f64)
 /// `x` if `inside` holds for it, else CLIPS's domain error of function `f`.
 fn in_domain(f: &'static str, x: f64, inside: impl Fn(f64) -> bool) -> Result<f64, EvalError> {
     if inside(x) { Ok(x) } else { Err(EvalError::Domain(f)) }
+}
+
+/// A divisor of a trigonometric function: CLIPS refuses one within 1e-15 of 0, the function's
+/// asymptote.
+fn away_from_zero(f: &'static str, x: f64) -> Result<f64, EvalError> {
+    if x.abs() < 1e-15 { Err(EvalError::Singularity(f)) } else { Ok(x) }
+}
+
+/// CLIPS's extended math functions of one number, with its domains and formulas (emathfun.c):
+/// the same results to the last digit.
+fn extended_math(f: Func, x: f64) -> Result<f64, EvalError> {
+    use Func::*;
+    let name = f.name();
+    let domain = |inside: bool| if inside { Ok(()) } else { Err(EvalError::Domain(name)) };
+    let singular = |at: bool| if at { Err(EvalError::Singularity(name)) } else { Ok(()) };
+    Ok(match f {
+        Cosh => x.cosh(),
+        Sinh => x.sinh(),
+        Tanh => x.tanh(),
+        Sec => 1.0 / away_from_zero("sec", x.cos())?,
+        Csc => 1.0 / away_from_zero("csc", x.sin())?,
+        Cot => x.cos() / away_from_zero("cot", x.sin())?,
+        Sech => 1.0 / x.cosh(),
+        Csch => {
+            singular(x == 0.0)?;
+            1.0 / x.sinh()
+        }
+        Coth => {
+            singular(x == 0.0)?;
+            1.0 / x.tanh()
+        }
+        Acosh => {
+            domain(x >= 1.0)?;
+            (x + (x * x - 1.0).sqrt()).ln()
+        }
+        Asinh => (x + (x * x + 1.0).sqrt()).ln(),
+        Atanh => {
+            domain(x < 1.0 && x > -1.0)?;
+            ((1.0 + x) / (1.0 - x)).ln() / 2.0
+        }
+        Asec => {
+            domain(x >= 1.0 || x <= -1.0)?;
+            (1.0 / x).acos()
+        }
+        Acsc => {
+            domain(x >= 1.0 || x <= -1.0)?;
+            (1.0 / x).asin()
+        }
+        Acot if x.abs() < 1e-15 => std::f64::consts::FRAC_PI_2,
+        Acot => (1.0 / x).atan(),
+        Asech => {
+            domain(x <= 1.0 && x > 0.0)?;
+            let y = 1.0 / x;
+            (y + (y * y - 1.0).sqrt()).ln()
+        }
+        Acsch => {
+            domain(x != 0.0)?;
+            let y = 1.0 / x;
+            (y + (y * y + 1.0).sqrt()).ln()
+        }
+        Acoth => {
+            domain(!(-1.0..=1.0).contains(&x))?;
+            let y = 1.0 / x;
+            ((1.0 + y) / (1.0 - y)).ln() / 2.0
+        }
+        DegGrad => x / 0.9,
+        GradDeg => x * 0.9,
+        _ => return Err(EvalError::Type("not an extended math function")),
+    })
 }
 
 /// A logarithm's argument: CLIPS refuses 0 (an overflow) and negative numbers (the domain).
@@ -507,7 +620,8 @@ impl Func {
         match self {
             Add | Sub | Mul | Div | IntDiv | Mod | Abs | Min | Max | Integer | Float | Sqrt | Round | Pow
             | Exp | Log | Log10 | Sin | Cos | Tan | Atan | Asin | Acos | DegRad | RadDeg | NumEq | NumNe
-            | Lt | Le | Gt | Ge => &[Number],
+            | Lt | Le | Gt | Ge | Cosh | Sinh | Tanh | Acosh | Asinh | Atanh | Sec | Csc | Cot | Sech
+            | Csch | Coth | Asec | Acsc | Acot | Asech | Acsch | Acoth | DegGrad | GradDeg => &[Number],
             EvenP | OddP | SetGen | Seed | Random => &[Int],
             SubString => &[Int, Int, Lexeme],
             StrLength | Upcase | Lowcase | StrIndex | StrCompare | StringToField => &[Lexeme],
@@ -659,11 +773,26 @@ fn call_unchecked(f: Func, args: &[Value], env: &dyn Env) -> Res {
         DegRad => Ok(Value::Float(num(arg(0))? * std::f64::consts::PI / 180.0)),
         RadDeg => Ok(Value::Float(num(arg(0))? * 180.0 / std::f64::consts::PI)),
         Cos => Ok(Value::Float(num(arg(0))?.cos())),
-        Tan => Ok(Value::Float(num(arg(0))?.tan())),
+        Tan => Ok(Value::Float(num(arg(0))?.sin() / away_from_zero("tan", num(arg(0))?.cos())?)),
         Pi => Ok(Value::Float(std::f64::consts::PI)),
         Atan => Ok(Value::Float(num(arg(0))?.atan())),
         Asin => Ok(Value::Float(in_domain("asin", num(arg(0))?, |x| (-1.0..=1.0).contains(&x))?.asin())),
         Acos => Ok(Value::Float(in_domain("acos", num(arg(0))?, |x| (-1.0..=1.0).contains(&x))?.acos())),
+        Type => {
+            let name = match arg(0) {
+                Value::Int(_) => "INTEGER",
+                Value::Float(_) => "FLOAT",
+                Value::Str(_) => "STRING",
+                Value::Multi(_) => "MULTIFIELD",
+                Value::Fact(..) => "FACT-ADDRESS",
+                Value::Symbol(_) | Value::Bool(_) | Value::Enum(..) | Value::Vec3(_) => "SYMBOL",
+            };
+            Ok(Value::Symbol(env.symbols()?.intern(name)))
+        }
+        Cosh | Sinh | Tanh | Acosh | Asinh | Atanh | Sec | Csc | Cot | Sech | Csch | Coth | Asec | Acsc
+        | Acot | Asech | Acsch | Acoth | DegGrad | GradDeg => {
+            extended_math(f, num(arg(0))?).map(Value::Float)
+        }
         StringToField => {
             let s = env.symbols()?;
             Ok(explode(text(arg(0))?, s).into_iter().next().unwrap_or_else(|| Value::Symbol(s.intern("EOF"))))
@@ -949,41 +1078,54 @@ fn call_unchecked(f: Func, args: &[Value], env: &dyn Env) -> Res {
     }
 }
 
-/// Splits text into values the way CLIPS's `explode$` reads it: numbers, strings, symbols.
+/// Splits text into values the way CLIPS's `explode$` reads it (its scanner's tokens): numbers,
+/// strings and symbols as themselves; any other token (a variable, a wildcard, a global, a
+/// parenthesis, `&`, `|`, `~`) as a string of its text. A `;` starts a comment to the line's end.
 fn explode(text: &str, symbols: &crate::Symbols) -> Vec<Value> {
     let mut out = Vec::new();
     let mut chars = text.char_indices().peekable();
     while let Some(&(start, c)) = chars.peek() {
-        if c.is_whitespace() {
-            chars.next();
-            continue;
-        }
-        if c == '"' {
-            chars.next();
-            let mut s = String::new();
-            while let Some((_, c)) = chars.next() {
-                match c {
-                    '"' => break,
-                    '\\' => {
-                        if let Some((_, e)) = chars.next() {
-                            s.push(e);
+        match c {
+            c if c.is_whitespace() => {
+                chars.next();
+            }
+            ';' => while chars.next_if(|&(_, c)| c != '\n').is_some() {},
+            '"' => {
+                chars.next();
+                let mut s = String::new();
+                while let Some((_, c)) = chars.next() {
+                    match c {
+                        '"' => break,
+                        '\\' => {
+                            if let Some((_, e)) = chars.next() {
+                                s.push(e);
+                            }
                         }
+                        c => s.push(c),
                     }
-                    c => s.push(c),
                 }
+                out.push(Value::Str(Arc::from(s)));
             }
-            out.push(Value::Str(Arc::from(s)));
-            continue;
-        }
-        let mut end = text.len();
-        while let Some(&(i, c)) = chars.peek() {
-            if c.is_whitespace() || c == '"' {
-                end = i;
-                break;
+            '(' | ')' | '&' | '|' | '~' => {
+                chars.next();
+                out.push(Value::Str(Arc::from(c.to_string())));
             }
-            chars.next();
+            _ => {
+                let mut end = text.len();
+                while let Some(&(i, c)) = chars.peek() {
+                    if c.is_whitespace() || "\"()&|~;".contains(c) {
+                        end = i;
+                        break;
+                    }
+                    chars.next();
+                }
+                let word = &text[start..end];
+                out.push(match word.starts_with('?') || word.starts_with("$?") {
+                    true => Value::Str(Arc::from(word)),
+                    false => atom(word, symbols),
+                });
+            }
         }
-        out.push(atom(&text[start..end], symbols));
     }
     out
 }

@@ -1,0 +1,16 @@
+; CLIPS's extended math functions (emathfun.c): values to the last digit, domain errors and
+; asymptotes; and (type), the type of each kind of value.
+(printout t (cosh 1) " " (sinh 1) " " (tanh 1) " " (acosh 2) " " (asinh 1) " " (atanh 0.5) crlf)
+(printout t (sec 1) " " (csc 1) " " (cot 1) " " (sech 1) " " (csch 1) " " (coth 1) crlf)
+(printout t (asec 2) " " (acsc 2) " " (acot 2) " " (asech 0.5) " " (acsch 2) " " (acoth 2) crlf)
+(printout t (deg-grad 90) " " (grad-deg 100) " " (type 1) (type 1.0) (type a) (type "s") (type (create$)) crlf)
+(printout t (atanh 1) crlf)
+(printout t (acosh 0) crlf)
+(printout t (cot 0) crlf)
+(printout t (asec 0.5) crlf)
+(printout t (acoth 0.5) crlf)
+(printout t (tan (/ (pi) 2)) crlf)
+(printout t (atan 1) " " (asin 1) crlf)
+(assert (foo))
+(printout t (type (assert (bar))) crlf)
+(exit)
