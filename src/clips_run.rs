@@ -357,11 +357,15 @@ impl Shell {
                 // agenda has fired.
                 let pending: std::collections::HashSet<(String, Vec<u64>)> =
                     b.session.agenda().into_iter().map(|a| (a.name, a.tags)).collect();
+                let unchanged =
+                    |rule: RuleId| b.program.rules.iter().any(|old| *old == program.rules[rule.index()]);
                 session.refract_where(|rule, tags| {
-                    let new = &program.rules[rule.index()];
-                    let unchanged = b.program.rules.iter().any(|old| old == new);
-                    unchanged && !pending.contains(&(new.name.clone(), tags.to_vec()))
+                    unchanged(rule)
+                        && !pending.contains(&(program.rules[rule.index()].name.clone(), tags.to_vec()))
                 });
+                // CLIPS makes only the new rules' activations (each drawing a random number).
+                let made = session.agenda().iter().filter(|a| !unchanged(a.rule)).count();
+                session.continue_random_from(&b.session, made);
             }
             None => {
                 if let Some(t) = program.template_by_name(clips::INITIAL_FACT) {

@@ -401,6 +401,18 @@ impl Session {
         self.fns.duplication.set(other.fns.duplication.get());
     }
 
+    /// Sets the random generator to `other`'s, advanced by `draws` numbers: one for each
+    /// activation made since, as CLIPS draws one for every activation it makes
+    /// (`Network::queue`). For a session built again from an earlier one's facts, which makes
+    /// again activations that CLIPS would have kept.
+    pub fn continue_random_from(&mut self, other: &Session, draws: usize) {
+        let mut rng = other.fns.rng.borrow().clone();
+        for _ in 0..draws {
+            rng.next_number();
+        }
+        *self.fns.rng.borrow_mut() = rng;
+    }
+
     /// Asserts the facts of `other` (a session of an earlier version of the program) with
     /// their time tags, in order, and continues `other`'s tags: what CLIPS keeps when a
     /// construct is added to a running environment. `template` maps each fact's template to
@@ -524,14 +536,14 @@ impl Session {
         while self.fns.pop_focus_top().is_some() {}
         self.fns.push_focus(ModuleId::MAIN);
         self.flush_focus();
-        if self.watch.facts || self.watch.activations {
-            self.net.begin_log_phase(false);
-            self.net.unroot(&Ctx { facts: &self.facts, fns: &self.fns });
-            self.flush_activations();
-            let ids: Vec<FactId> = self.facts().map(|(id, _)| id).collect();
-            for id in ids {
-                self.retract_fact(id);
-            }
+        // The facts go one by one, oldest first, as in CLIPS: what they stop blocking activates
+        // on the way (and draws a random number, as every activation does).
+        self.net.begin_log_phase(false);
+        self.net.unroot(&Ctx { facts: &self.facts, fns: &self.fns });
+        self.flush_activations();
+        let ids: Vec<FactId> = self.facts().map(|(id, _)| id).collect();
+        for id in ids {
+            self.retract_fact(id);
         }
         self.facts.clear();
         self.net.stamp += 1;
@@ -833,7 +845,9 @@ impl Session {
                 // without any.
                 let found = found.filter(|_| views.is_empty());
                 self.slot_buf = self.facts.update(id, slots, views, content);
-                // CLIPS's modify is a retract, then an assert.
+                // CLIPS's modify is a retract, then an assert: what the assert makes is newer
+                // than what the retract made (`not`s it unblocked).
+                self.net.stamp += 1;
                 self.net.begin_log_phase(true);
                 let ctx = Ctx { facts: &self.facts, fns: &self.fns };
                 match found {

@@ -3463,6 +3463,9 @@ impl Network {
             &self.tie_buf,
             &mut self.key_buf,
         );
+        // CLIPS draws a number from the generator of `random` for every activation it makes
+        // (for its random strategy): a program's random numbers depend on it.
+        ctx.fns.rng.borrow_mut().next_number();
         self.next_serial += 1;
         let tok = self.toks.get_mut(t);
         tok.serial = self.next_serial;

@@ -2292,11 +2292,25 @@ impl Lowerer {
         let spread = call.args.iter().any(|a| matches!(a, Sexpr::Call(c) if c.function.text == "expand$"));
         if let Some(&proc) = self.procs.get(name) {
             let args = self.args(&call.args, vars, pre)?;
-            if let Some(body) = self.inline.get(&proc)
+            if let Some(body) = self.inline.get(&proc).cloned()
                 && args.len() == self.program.procedures[proc.index()].params as usize
                 && !spread
             {
-                return Some(substitute(body, &args));
+                // An argument with an effect (`(random)`) is evaluated once, before the body
+                // and in argument order, as a call evaluates it: into a variable of its own.
+                let args = args
+                    .into_iter()
+                    .map(|a| match a.has_effects() {
+                        true => {
+                            let t = vars.hidden(Some(Type::Any), call.span);
+                            vars.bound[t.index()] = true;
+                            pre.push(Action::Bind { var: t, value: a });
+                            Expr::Var(t)
+                        }
+                        false => a,
+                    })
+                    .collect::<Vec<_>>();
+                return Some(substitute(&body, &args));
             }
             let p = &self.program.procedures[proc.index()];
             let (n, rest) = (p.params as usize, p.rest.is_some());
