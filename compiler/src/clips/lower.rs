@@ -339,6 +339,23 @@ struct Vars {
 }
 
 impl Vars {
+    /// A new variable of `name` that hides any earlier one (a loop's variable, local to the
+    /// loop), bound; returns it with the hidden one, for `unhide`.
+    fn hide(&mut self, name: &str, span: Span) -> (VarId, Option<VarId>) {
+        let earlier = self.by_name.remove(name);
+        let v = self.id(name, Some(Type::Any), span);
+        self.bound[v.index()] = true;
+        (v, earlier)
+    }
+
+    /// Gives `name` back to the variable `hide` hid (none: the name is free again).
+    fn unhide(&mut self, name: &str, earlier: Option<VarId>) {
+        match earlier {
+            Some(v) => self.by_name.insert(name.to_string(), v),
+            None => self.by_name.remove(name),
+        };
+    }
+
     fn id(&mut self, name: &str, ty: Option<Type>, span: Span) -> VarId {
         if let Some(&v) = self.by_name.get(name) {
             return v;
@@ -1793,11 +1810,12 @@ impl Lowerer {
             return self.error("P0710", call.span, "`loop-for-count` needs a count", "here");
         };
         let mut pre = Vec::new();
+        // The loop's variable is its own: it hides any of the same name in the body.
+        let mut named = None;
         let (var, from, to) = match spec {
             Sexpr::Call(c) if c.args.is_empty() || c.function.text.starts_with('?') => {
                 // `(?i 1 10)` parses as a call whose "function" is the variable.
                 let name = c.function.text.trim_start_matches('?').to_string();
-                let v = vars.id(&name, Some(Type::Any), c.function.span);
                 let (from, to) = match c.args.as_slice() {
                     [to] => (Expr::Const(Value::Int(1)), self.value(to, vars, &mut pre)),
                     [from, to] => (
@@ -1814,6 +1832,8 @@ impl Lowerer {
                         "here",
                     );
                 };
+                let (v, earlier) = vars.hide(&name, c.function.span);
+                named = Some((name, earlier));
                 (v, from, to)
             }
             other => {
@@ -1829,6 +1849,9 @@ impl Lowerer {
         out.push(Action::Bind { var: end, value: to });
         let mut body = Vec::new();
         self.body(strip_keyword(&args[1..], "do"), vars, &mut body, None);
+        if let Some((name, earlier)) = named {
+            vars.unhide(&name, earlier);
+        }
         body.push(Action::Bind {
             var,
             value: Expr::Fn(Func::Add, vec![Expr::Var(var), Expr::Const(Value::Int(1))]),
@@ -1860,13 +1883,15 @@ impl Lowerer {
             }
         };
         let Some(list) = self.value(list, vars, &mut pre) else { return };
-        let var = vars.id(&name, Some(Type::Any), call.span);
-        let index = vars.id(&format!("{name}-index"), Some(Type::Any), call.span);
-        vars.bound[var.index()] = true;
-        vars.bound[index.index()] = true;
+        // The loop's variables are its own: they hide any of the same names in the body.
+        let index_name = format!("{name}-index");
+        let (var, earlier) = vars.hide(&name, call.span);
+        let (index, earlier_index) = vars.hide(&index_name, call.span);
         let last = tail.map(|_| vars.hidden(Some(Type::Any), call.span));
         let mut actions = Vec::new();
         self.body(strip_keyword(body, "do"), vars, &mut actions, last.map(Tail::Assign));
+        vars.unhide(&index_name, earlier_index);
+        vars.unhide(&name, earlier);
         out.extend(pre);
         if let Some(last) = last {
             vars.bound[last.index()] = true;
