@@ -225,6 +225,7 @@ impl Func {
         ("member$", Func::Member),
         ("subsetp", Func::Subsetp),
         ("create$", Func::Create),
+        ("mv-append", Func::Create),
         ("expand$", Func::Expand),
         ("explode$", Func::Explode),
         ("implode$", Func::Implode),
@@ -304,7 +305,8 @@ impl Func {
             StrCat | SymCat => (1, None),
             Add | Mul | Sub | Div | IntDiv | And | Or | Min | Max => (2, None),
             NumEq | NumNe | Lt | Le | Gt | Ge | Eq | Neq => (2, None),
-            Mod | StrIndex | StrCompare | Nth | Member | Subsetp => (2, Some(2)),
+            Mod | StrIndex | Nth | Member | Subsetp => (2, Some(2)),
+            StrCompare => (2, Some(3)),
             SubString | Subseq | DeleteRange => (3, Some(3)),
             InsertAt => (3, None),
             ReplaceRange => (4, None),
@@ -462,10 +464,12 @@ fn logarithm(f: &'static str, x: f64) -> Result<f64, EvalError> {
     }
 }
 
-fn numeric_order(a: &Value, b: &Value) -> Result<std::cmp::Ordering, EvalError> {
+/// How two numbers compare, as C compares them: `-0.0` equals `0`, and a NaN is unordered
+/// (`None`: every comparison but `<>` is false).
+fn numeric_order(a: &Value, b: &Value) -> Result<Option<std::cmp::Ordering>, EvalError> {
     Ok(match (a, b) {
-        (Value::Int(x), Value::Int(y)) => x.cmp(y),
-        _ => num(a)?.total_cmp(&num(b)?),
+        (Value::Int(x), Value::Int(y)) => Some(x.cmp(y)),
+        _ => num(a)?.partial_cmp(&num(b)?),
     })
 }
 
@@ -624,7 +628,8 @@ impl Func {
             | Csch | Coth | Asec | Acsc | Acot | Asech | Acsch | Acoth | DegGrad | GradDeg => &[Number],
             EvenP | OddP | SetGen | Seed | Random => &[Int],
             SubString => &[Int, Int, Lexeme],
-            StrLength | Upcase | Lowcase | StrIndex | StrCompare | StringToField => &[Lexeme],
+            StrLength | Upcase | Lowcase | StrIndex | StringToField => &[Lexeme],
+            StrCompare => &[Lexeme, Lexeme, Int],
             Nth => &[Int, Multi],
             Subsetp | Implode | Rest | First => &[Multi],
             Member => &[Any, Multi],
@@ -726,14 +731,19 @@ fn call_unchecked(f: Func, args: &[Value], env: &dyn Env) -> Res {
         },
         Abs => match arg(0) {
             Value::Int(i) => i.checked_abs().map(Value::Int).ok_or(EvalError::Overflow),
-            v => Ok(Value::Float(num(v)?.abs())),
+            // Negated only below zero, as CLIPS does: `(abs -0.0)` is `-0.0`.
+            v => Ok(Value::Float(match num(v)? {
+                x if x < 0.0 => -x,
+                x => x,
+            })),
         },
         Min | Max => {
             let mut best = arg(0);
             num(best)?;
             for v in &args[1..] {
+                // Ties keep the first: `(max -0.0 0)` is `-0.0`.
                 let o = numeric_order(v, best)?;
-                if (f == Min && o.is_lt()) || (f == Max && o.is_gt()) {
+                if (f == Min && o.is_some_and(|o| o.is_lt())) || (f == Max && o.is_some_and(|o| o.is_gt())) {
                     best = v;
                 }
             }
@@ -806,7 +816,7 @@ fn call_unchecked(f: Func, args: &[Value], env: &dyn Env) -> Res {
             let first = arg(0);
             let mut all = true;
             for v in &args[1..] {
-                let eq = numeric_order(first, v)?.is_eq();
+                let eq = numeric_order(first, v)? == Some(std::cmp::Ordering::Equal);
                 all &= if f == NumEq { eq } else { !eq };
             }
             truth(all, env)
@@ -815,12 +825,12 @@ fn call_unchecked(f: Func, args: &[Value], env: &dyn Env) -> Res {
             let mut ok = true;
             for w in args.windows(2) {
                 let o = numeric_order(&w[0], &w[1])?;
-                ok &= match f {
+                ok &= o.is_some_and(|o| match f {
                     Lt => o.is_lt(),
                     Le => o.is_le(),
                     Gt => o.is_gt(),
                     _ => o.is_ge(),
-                };
+                });
             }
             truth(ok, env)
         }
@@ -874,6 +884,10 @@ fn call_unchecked(f: Func, args: &[Value], env: &dyn Env) -> Res {
         StrLength => Ok(Value::Int(lexeme(arg(0), env)?.chars().count() as i64)),
         StrIndex => {
             let (needle, hay) = (lexeme(arg(0), env)?, lexeme(arg(1), env)?);
+            // CLIPS finds the empty string just past the end.
+            if needle.is_empty() {
+                return Ok(Value::Int(hay.chars().count() as i64 + 1));
+            }
             match hay.find(needle) {
                 Some(i) => Ok(Value::Int(hay[..i].chars().count() as i64 + 1)),
                 None => truth(false, env),
@@ -881,6 +895,14 @@ fn call_unchecked(f: Func, args: &[Value], env: &dyn Env) -> Res {
         }
         StrCompare => {
             let (a, b) = (lexeme(arg(0), env)?, lexeme(arg(1), env)?);
+            // `(str-compare a b n)`: the first n bytes alone, as C's `strncmp`.
+            let (a, b) = match args.get(2) {
+                Some(n) => {
+                    let n = int(n)?.max(0) as usize;
+                    (&a.as_bytes()[..n.min(a.len())], &b.as_bytes()[..n.min(b.len())])
+                }
+                None => (a.as_bytes(), b.as_bytes()),
+            };
             Ok(Value::Int(a.cmp(b) as i64))
         }
         Upcase | Lowcase => {
@@ -930,8 +952,13 @@ fn call_unchecked(f: Func, args: &[Value], env: &dyn Env) -> Res {
                     v => (items[i] == *v).then_some(1),
                 });
                 match run {
+                    // A multifield replacement is spliced in: `(replace-member$ (a b) (x y) b)`
+                    // is `(a x y)`.
                     Some(n) => {
-                        out.extend(new.cloned());
+                        match new {
+                            Some(Value::Multi(items)) => out.extend(items.iter().cloned()),
+                            new => out.extend(new.cloned()),
+                        }
                         i += n;
                     }
                     None => {
@@ -974,7 +1001,20 @@ fn call_unchecked(f: Func, args: &[Value], env: &dyn Env) -> Res {
                 if i > 0 {
                     out.push(' ');
                 }
-                write_value(&mut out, v, s, true);
+                match v {
+                    // Strings are written as CLIPS would read them back: escaped.
+                    Value::Str(text) => {
+                        out.push('"');
+                        for c in text.chars() {
+                            if c == '"' || c == '\\' {
+                                out.push('\\');
+                            }
+                            out.push(c);
+                        }
+                        out.push('"');
+                    }
+                    v => write_value(&mut out, v, s, true),
+                }
             }
             Ok(Value::Str(Arc::from(out)))
         }
@@ -992,10 +1032,12 @@ fn call_unchecked(f: Func, args: &[Value], env: &dyn Env) -> Res {
             let n = items.len() as i64;
             let (from, to, rest) = match f {
                 InsertAt => {
+                    // Past the end appends, as in CLIPS.
                     let at = int(arg(1))?;
-                    if at < 1 || at > n + 1 {
+                    if at < 1 {
                         return Err(EvalError::Type("insert$ position out of range"));
                     }
+                    let at = at.min(n + 1);
                     (at, at - 1, &args[2..])
                 }
                 _ => {

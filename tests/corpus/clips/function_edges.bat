@@ -1,0 +1,23 @@
+; Function results at their edges, as CLIPS 6.30 gives them: an empty str-index needle, str-compare
+; of a prefix, insert$ past the end, a multifield replace-member$ spliced in, mv-append, -0.0
+; kept by max and abs and equal to 0, implode$ escaping strings, loop variables hiding others.
+(printout t (str-index "" "abc") crlf)
+(printout t (str-compare "abc" "abd" 2) crlf)
+(printout t (insert$ (create$ a b c) 5 x) crlf)
+(printout t (replace-member$ (create$ a b c) (create$ x y) b) crlf)
+(printout t (mv-append a b) crlf)
+(printout t (max -0.0 0) crlf)
+(printout t (abs -0.0) crlf)
+(deffunction f () (bind ?i 10) (loop-for-count (?i 1 2) do (printout t ?i)) (printout t " " ?i crlf))
+(f)
+(printout t (implode$ (create$ "a\"b")) crlf)
+(printout t (min 0 -0.0) " " (= -0.0 0) " " (<> -0.0 0) " " (< -0.0 0) " " (>= 0 -0.0) crlf)
+(printout t (str-compare "abc" "abd") " " (str-compare "b" "a") " " (str-compare "abc" "abd" 3) " " (str-compare "ab" "abc" 5) crlf)
+(printout t (insert$ (create$) 3 x y) " " (replace-member$ (create$ a b a) (create$) a) " " (replace-member$ (create$ a b) z (create$ a b)) crlf)
+(printout t (implode$ (create$ a "b c" "d\\e" 1.5)) " " (str-length (implode$ (create$ "q\"q"))) crlf)
+(deffunction g () (bind ?x 10) (bind ?x-index 20) (progn$ (?x (create$ a b)) (printout t ?x ?x-index)) (printout t " " ?x " " ?x-index crlf))
+(g)
+(defrule r (v ?i) => (loop-for-count (?i 1 3) do (printout t ?i)) (foreach ?i (create$ x) (printout t ?i)) (printout t " " ?i crlf))
+(assert (v 7))
+(run)
+(exit)
