@@ -172,6 +172,13 @@ impl Shell {
         Some(parsed.forms)
     }
 
+    /// A file a command cannot open (`file` as the command names it): CLIPS's message on
+    /// standard output, the reason on standard error.
+    fn unopenable(&mut self, function: &str, file: &str, reason: &str) {
+        let _ = writeln!(self.out, "[ARGACCES2] Function {function} was unable to open file {file}.");
+        self.error(format!("`({function})` cannot open {file}: {reason}"));
+    }
+
     fn error(&mut self, message: impl std::fmt::Display) {
         self.report(&format!("error: {message}\n"));
         self.failed = true;
@@ -357,8 +364,12 @@ impl Shell {
                 // agenda has fired.
                 let pending: std::collections::HashSet<(String, Vec<u64>)> =
                     b.session.agenda().into_iter().map(|a| (a.name, a.tags)).collect();
-                let unchanged =
-                    |rule: RuleId| b.program.rules.iter().any(|old| *old == program.rules[rule.index()]);
+                // A rule is the one defined before if its definition is the same form: lowered
+                // again, its IR may differ (template ids move as relations are added).
+                let unchanged = |rule: RuleId| {
+                    let new = &program.rules[rule.index()];
+                    b.program.rules.iter().any(|old| old.name == new.name && old.span == new.span)
+                };
                 session.refract_where(|rule, tags| {
                     unchanged(rule)
                         && !pending.contains(&(program.rules[rule.index()].name.clone(), tags.to_vec()))
@@ -403,7 +414,9 @@ impl Shell {
                     let _ = writeln!(self.out, "==> {:<7} ({})", index(1), clips::INITIAL_FACT);
                 }
             }
-            "load" | "load*" | "batch" | "batch*" => match arg_text(0) {
+            "load" | "load*" | "batch" | "batch*" | "load-facts" => match arg_text(0) {
+                Some(file) if !self.path(&file).is_file() => self.unopenable(name, &file, "no such file"),
+                Some(file) if name == "load-facts" => self.load_facts(&self.path(&file)),
                 Some(file) => {
                     let path = self.path(&file);
                     if name.starts_with("batch") {
@@ -422,14 +435,11 @@ impl Shell {
                 }
                 None => self.error(format!("`({name})` needs a file name")),
             },
-            "load-facts" => match arg_text(0) {
-                Some(file) => self.load_facts(&self.path(&file)),
-                None => self.error("`(load-facts)` needs a file name"),
-            },
+
             "save-facts" => match arg_text(0) {
                 Some(file) => {
                     let templates: Vec<String> = (2..call.args.len()).filter_map(arg_text).collect();
-                    self.save_facts(&self.path(&file), &templates)
+                    self.save_facts(&file, &templates)
                 }
                 None => self.error("`(save-facts)` needs a file name"),
             },
@@ -607,7 +617,7 @@ impl Shell {
     /// `(save-facts FILE [local | visible [TEMPLATE...]])`: the facts, one per line as `(facts)`
     /// shows them (without their indices), of the templates named if any are. The facts are
     /// the working memory's, whichever the scope: modules see every template here.
-    fn save_facts(&mut self, path: &Path, templates: &[String]) {
+    fn save_facts(&mut self, file: &str, templates: &[String]) {
         if !self.ensure_built() {
             return;
         }
@@ -620,8 +630,8 @@ impl Shell {
                 text.push('\n');
             }
         }
-        if let Err(e) = std::fs::write(path, text) {
-            self.error(format!("`(save-facts)` cannot write {}: {e}", path.display()));
+        if let Err(e) = std::fs::write(self.path(file), text) {
+            self.unopenable("save-facts", file, &e.to_string());
         }
     }
 

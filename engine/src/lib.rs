@@ -168,6 +168,10 @@ pub struct Session {
     /// found: `(address bits, time tag, template, slots)`. CLIPS reads a member's slots as they
     /// were when its set was found, even once the body has retracted or modified the fact.
     query_facts: Vec<(u64, u64, TemplateId, Vec<Value>)>,
+    /// CLIPS's fact addresses: the facts the firing under way retracted or modified away, as
+    /// they were (`(address bits, time tag, template, slots)`). CLIPS keeps a retracted fact's
+    /// data while the firing runs: a `modify` or `duplicate` of its address copies it.
+    retired: Vec<(u64, u64, TemplateId, Vec<Value>)>,
 }
 
 /// Inline for rules of up to 8 variables: firing allocates nothing for them.
@@ -364,6 +368,7 @@ impl Session {
             slot_buf: Vec::new(),
             modify_makes_new_fact: false,
             query_facts: Vec::new(),
+            retired: Vec::new(),
         };
         s.reset_globals()?;
         Ok(s)
@@ -700,7 +705,18 @@ impl Session {
         let mut slots = std::mem::take(&mut self.slot_buf);
         slots.clone_from(&f.slots);
         let template = f.template;
-        self.apply_changes(template, &mut slots, changes)?;
+        self.check_changes(template, &mut slots, changes)?;
+        Ok(slots)
+    }
+
+    /// Applies `changes` to `slots` (a fact of `template`), type-checked.
+    fn check_changes(
+        &self,
+        template: TemplateId,
+        slots: &mut [Value],
+        changes: &[(SlotId, Value)],
+    ) -> Result<(), EngineError> {
+        self.apply_changes(template, slots, changes)?;
         // Usually all right: each changed slot checked on its own; only if one is wrong does
         // `validate_only` find the first wrong one in slot order, to report it.
         let t = self.template(template)?;
@@ -708,9 +724,9 @@ impl Session {
             && changes.iter().all(|(s, _)| type_ok(t.slots[s.index()].ty, &slots[s.index()], &self.program));
         if !all_ok {
             let changed = changes.iter().fold(0u64, |m, (s, _)| m | 1u64.checked_shl(s.0).unwrap_or(0));
-            self.validate_only(template, &slots, changed)?;
+            self.validate_only(template, slots, changed)?;
         }
-        Ok(slots)
+        Ok(())
     }
 
     fn view(&self, id: FactId) -> Option<FactView> {
@@ -810,7 +826,13 @@ impl Session {
         self.drop_splits(id);
         let ctx = Ctx { facts: &self.facts, fns: &self.fns };
         self.net.remove_fact(id, &ctx);
-        self.facts.remove(id);
+        if let Some(entry) = self.facts.remove(id)
+            && self.in_firing
+            && self.modify_makes_new_fact
+        {
+            let fact = entry.fact;
+            self.retired.push((id.to_bits(), fact.time_tag, fact.template, fact.slots));
+        }
         self.flush_activations();
     }
 
@@ -836,7 +858,8 @@ impl Session {
         let views = self.views(template, &slots);
         match self.net.modify_in_place(id, &slots, &ctx) {
             ModifyPath::InPlace => {
-                self.slot_buf = self.facts.update(id, slots, views, content);
+                let old = self.facts.update(id, slots, views, content);
+                self.retire(id, old_tag, template, old);
                 self.net.reissue_activations(id, &Ctx { facts: &self.facts, fns: &self.fns });
             }
             ModifyPath::Rematch(found) => {
@@ -844,7 +867,8 @@ impl Session {
                 // The memberships were found without the views: reused only for a template
                 // without any.
                 let found = found.filter(|_| views.is_empty());
-                self.slot_buf = self.facts.update(id, slots, views, content);
+                let old = self.facts.update(id, slots, views, content);
+                self.retire(id, old_tag, template, old);
                 // CLIPS's modify is a retract, then an assert: what the assert makes is newer
                 // than what the retract made (`not`s it unblocked).
                 self.net.stamp += 1;
@@ -868,6 +892,15 @@ impl Session {
         }
         self.flush_activations();
         id
+    }
+
+    /// The slots a modify replaced: kept in `retired` while a firing runs with CLIPS's fact
+    /// addresses, else the next modify's buffer.
+    fn retire(&mut self, id: FactId, tag: u64, template: TemplateId, slots: Vec<Value>) {
+        match self.in_firing && self.modify_makes_new_fact {
+            true => self.retired.push((id.to_bits(), tag, template, slots)),
+            false => self.slot_buf = slots,
+        }
     }
 
     fn rule_name(&self, id: RuleId) -> String {
@@ -1222,7 +1255,16 @@ impl Session {
             k => entry.net.top_nodes.get(k - 1).copied(),
         };
         let mut firing = Firing { rule: rule.clone(), token, serial, support_node, halted: false, depth: 0 };
+        self.retired.clear();
         self.exec(&rule.actions, &mut frame, &mut firing, host)?;
+        // The last retired fact's slots are the next modify's buffer (a modify per firing
+        // then allocates nothing).
+        if let Some(last) = self.retired.pop()
+            && self.slot_buf.capacity() == 0
+        {
+            self.slot_buf = last.3;
+        }
+        self.retired.clear();
         Ok(firing.halted)
     }
 
@@ -1626,10 +1668,22 @@ impl Session {
         frame: &mut Frame,
         firing: &Firing,
     ) -> Result<(), EngineError> {
-        let id = self.fact_var(frame, fact, &firing.rule)?;
-        let changes = self.changes(slots, frame).map_err(|e| firing.eval_err(e))?;
-        let new = self.changed_slots(id, &changes).map_err(|e| firing.action_err(e.to_string()))?;
-        let template = self.facts.fact(id).map(|f| f.template).expect("checked live");
+        // A fact this firing retracted or modified away is copied as it was.
+        let (template, new) = match self.retired_fact(frame, fact) {
+            Some((template, old)) => {
+                let mut new = old.to_vec();
+                let changes = self.changes(slots, frame).map_err(|e| firing.eval_err(e))?;
+                self.check_changes(template, &mut new, &changes)
+                    .map_err(|e| firing.action_err(e.to_string()))?;
+                (template, new)
+            }
+            None => {
+                let id = self.fact_var(frame, fact, &firing.rule)?;
+                let changes = self.changes(slots, frame).map_err(|e| firing.eval_err(e))?;
+                let new = self.changed_slots(id, &changes).map_err(|e| firing.action_err(e.to_string()))?;
+                (self.facts.fact(id).map(|f| f.template).expect("checked live"), new)
+            }
+        };
         let stamp = self.net.stamp;
         let copy = self.assert_fact(template, new, None);
         if let Some(var) = result {
@@ -1637,6 +1691,19 @@ impl Session {
             set_var(frame, var, value);
         }
         Ok(())
+    }
+
+    /// The template and slots, as they were, of the fact variable `var` names if this firing
+    /// retracted or modified it away (`retired`).
+    fn retired_fact(&self, frame: &Frame, var: VarId) -> Option<(TemplateId, &[Value])> {
+        let bound = frame.fact_vars.get(var.index()).copied().flatten().map(|(id, tag)| (id.to_bits(), tag));
+        let held = match frame.values.get(var.index()) {
+            Some(Some(Value::Fact(bits, tag))) => Some((*bits, *tag)),
+            _ => None,
+        };
+        let (bits, tag) = bound.or(held)?;
+        let k = self.retired.iter().rev().find(|k| k.0 == bits && k.1 == tag)?;
+        Some((k.2, &k.3))
     }
 
     /// The live fact a value names: its address, or its CLIPS index (`f-N`, an int).
@@ -1811,7 +1878,9 @@ impl Session {
             Some(Some(Value::Fact(bits, tag))) => Some((FactId::from_bits(*bits), *tag)),
             _ => None,
         };
-        bound.or(held).is_none_or(|(id, tag)| self.facts.fact(id).is_none_or(|f| f.time_tag == tag))
+        // A fact retracted since (by this firing, or modified away) is not current either: CLIPS
+        // ignores its retraction and makes its modify a duplicate.
+        bound.or(held).is_none_or(|(id, tag)| self.facts.fact(id).is_some_and(|f| f.time_tag == tag))
     }
 
     /// The fact a variable names: bound by a pattern (`?f <- ...`), or holding a fact address.
