@@ -318,34 +318,41 @@ impl Shell {
             Some(b) => b.program.symbols.clone(),
             None => self.gensym_and_symbols.clone(),
         };
-        let lowered = loop {
-            let forms: Vec<&Form> = self.forms.iter().collect();
-            let lowered = clips::lower(&forms, &self.implied, symbols.clone());
-            for d in &lowered.diagnostics {
-                self.failed |= d.is_error();
-                let text = diagnostics::human(&self.sources, d);
-                if self.reported.insert(text.clone()) {
-                    self.report(&text);
+        // A rule the engine cannot build is not defined either: built again without it.
+        let (lowered, program, mut session) = loop {
+            let mut lowered = loop {
+                let forms: Vec<&Form> = self.forms.iter().collect();
+                let lowered = clips::lower(&forms, &self.implied, symbols.clone());
+                for d in &lowered.diagnostics {
+                    self.failed |= d.is_error();
+                    let text = diagnostics::human(&self.sources, d);
+                    if self.reported.insert(text.clone()) {
+                        self.report(&text);
+                    }
                 }
-            }
-            // As in CLIPS, a construct with an error is not defined: lower again without it
-            // (what used it may now be in error in turn).
-            let errors: Vec<Span> =
-                lowered.diagnostics.iter().filter(|d| d.is_error()).map(|d| d.span()).collect();
-            let inside =
-                |f: &Form, e: &Span| f.span.file == e.file && f.span.start <= e.start && e.end <= f.span.end;
-            let before = self.forms.len();
-            self.forms.retain(|f| !errors.iter().any(|e| inside(f, e)));
-            if self.forms.len() == before {
-                break lowered;
-            }
-        };
-        let program = Arc::new(lowered.program);
-        let mut session = match Session::new(program.clone()) {
-            Ok(s) => s,
-            Err(e) => {
-                self.error(e);
-                return false;
+                // As in CLIPS, a construct with an error is not defined: lower again without it
+                // (what used it may now be in error in turn).
+                let errors: Vec<Span> =
+                    lowered.diagnostics.iter().filter(|d| d.is_error()).map(|d| d.span()).collect();
+                let inside = |f: &Form, e: &Span| {
+                    f.span.file == e.file && f.span.start <= e.start && e.end <= f.span.end
+                };
+                let before = self.forms.len();
+                self.forms.retain(|f| !errors.iter().any(|e| inside(f, e)));
+                if self.forms.len() == before {
+                    break lowered;
+                }
+            };
+            let program = Arc::new(std::mem::take(&mut lowered.program));
+            match Session::new(program.clone()) {
+                Ok(s) => break (lowered, program, s),
+                Err(EngineError::Build { rule, message }) if self.drop_defrule(&rule) => {
+                    self.error(format!("rule `{rule}` is not defined: {message}"));
+                }
+                Err(e) => {
+                    self.error(e);
+                    return false;
+                }
             }
         };
         session.set_strategy(self.strategy);
@@ -389,6 +396,15 @@ impl Shell {
         self.built = Some(Built { session, program, info: lowered.info, rules });
         self.dirty = false;
         true
+    }
+
+    /// Takes the defrule named `rule` out of the constructs; whether there was one.
+    fn drop_defrule(&mut self, rule: &str) -> bool {
+        let before = self.forms.len();
+        self.forms.retain(
+            |f| !matches!(&f.kind, FormKind::Defrule(r) if short_name(&r.name.text) == short_name(rule)),
+        );
+        self.forms.len() < before
     }
 
     fn command(&mut self, call: &Call) {

@@ -1141,6 +1141,13 @@ impl<'a> MatchEnv<'a> {
 
 impl Env for MatchEnv<'_> {
     fn var(&self, var: VarId) -> Result<Value, EvalError> {
+        // A fact variable (`?f <- (a)` read by `(test (neq ?f ?g))`): the fact's address.
+        if let Some(Loc { pos, slot: None }) = self.locs.get(var.index()) {
+            let fact = self.tok.get(*pos as usize).copied().or(self.extra);
+            let fact = fact.ok_or(EvalError::Unavailable("unbound variables"))?;
+            let facts = self.ctx.facts;
+            return Ok(Value::Fact(facts.owner(fact).to_bits(), facts.tag(fact)));
+        }
         self.slot_of(var).cloned()
     }
     fn var_ref(&self, var: VarId) -> Option<&Value> {
@@ -1544,9 +1551,6 @@ type Filter = (Vec<Expr>, usize);
 fn localize(e: &Expr, scope: &[Option<Loc>], locs: &mut Vec<Loc>, rule: &Rule) -> Result<Expr, String> {
     rename_vars(e, &mut |v| {
         let loc = scope.get(v.index()).copied().flatten().ok_or_else(|| unbound(rule, v))?;
-        if loc.slot.is_none() {
-            return Err(format!("fact variable ?{} used in an expression", var_name(rule, v)));
-        }
         let i = match locs.iter().position(|l| *l == loc) {
             Some(i) => i,
             None => {
