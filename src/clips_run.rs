@@ -318,6 +318,16 @@ impl Shell {
             Some(b) => b.program.symbols.clone(),
             None => self.gensym_and_symbols.clone(),
         };
+        // The ordered relations of the facts keep their templates, though no construct may name
+        // them any more (an undefined rule's): their facts stay, as in CLIPS.
+        if let Some(b) = &self.built {
+            for (_, f) in b.session.facts() {
+                let name = &b.program.template(f.template).name;
+                if b.info.ordered.get(f.template.index()) == Some(&true) && !self.implied.contains(name) {
+                    self.implied.push(name.clone());
+                }
+            }
+        }
         // A rule the engine cannot build is not defined either: built again without it.
         let (lowered, program, mut session) = loop {
             let mut lowered = loop {
@@ -886,6 +896,10 @@ impl Shell {
                 }
             };
             if outcome.fired == 0 {
+                // What the last step did to the focus stack (MAIN focused and left empty).
+                if any_watch(watch) {
+                    self.flush_trace_from(cycle);
+                }
                 break;
             }
             fired += 1;

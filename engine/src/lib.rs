@@ -1256,7 +1256,11 @@ impl Session {
         };
         let mut firing = Firing { rule: rule.clone(), token, serial, support_node, halted: false, depth: 0 };
         self.retired.clear();
-        self.exec(&rule.actions, &mut frame, &mut firing, host)?;
+        // CLIPS's `return` in a rule's actions also pops the current focus.
+        if let Flow::Return(_) = self.exec(&rule.actions, &mut frame, &mut firing, host)? {
+            self.fns.pop_focus_top();
+            self.flush_focus();
+        }
         // The last retired fact's slots are the next modify's buffer (a modify per firing
         // then allocates nothing).
         if let Some(last) = self.retired.pop()
