@@ -20,11 +20,17 @@
 //! slot; here they are one *shape* node, named by the split template. CLIPS's fact walks the
 //! subtree below such a node once per way the fact splits: the alpha nodes below it take the
 //! splits in turn, each split all of them. So the subtree is a *block*: its alpha nodes rank by
-//! the split first, then by their place in the walk (`AlphaRank`).
+//! the split first, then by their place in the walk (`AlphaRank`). The cut's last field is a node
+//! of its own (`shape end`), so that join keys there leave the cut's first nodes shared.
+//!
+//! CLIPS hashes the comparisons of a field with constants (`selector` nodes): `(x 3)` and
+//! `(x 30)` are children of one selector node, at the place of the first of them; here each such
+//! node has a `select` node above it. An ordered fact's fields (a multislot of exact length) are
+//! nodes of their own, as CLIPS's are, the last one marked.
 
-use prodc_ir::{Constraint, Template, TemplateId};
+use prodc_ir::{CmpOp, Constraint, Part, Template, TemplateId, Value};
 
-use super::{AlphaId, AlphaTest, FxMap, Network, NodeId};
+use super::{AlphaId, AlphaRhs, AlphaTest, FxMap, Network, NodeId};
 
 /// A CLIPS alpha node: an alpha memory read through one of its indices.
 type AlphaNode = (AlphaId, usize);
@@ -54,29 +60,90 @@ pub(super) fn reads_cut_slot(template: &Template, c: &Constraint) -> bool {
 /// The names of an alpha memory's pattern nodes: its tests grouped by the slot they read (a
 /// slot's view counts as its slot), in the tests' order, with a split template's shape node
 /// before test `shape_at`.
+///
+/// A multislot of exact length (`(emp 30)`, `(items a ?)`) has a node per field, as CLIPS has,
+/// the last one marked so (the length is checked there): `(emp ?)` and `(emp ?x ?)` do not
+/// share their first field's node. A node that compares a field with one constant hangs from
+/// the field's *selector* node, which the nodes of other constants for that field share (CLIPS
+/// hashes them): the selector sits where the first of them was made.
 pub(super) fn pattern_path(template: &Template, tests: &[AlphaTest], shape_at: Option<usize>) -> Vec<String> {
-    let mut path: Vec<String> = Vec::new();
-    let mut last = None;
+    // The tests by slot, in order, each group with where it starts among `tests`.
+    let mut groups: Vec<(usize, usize, Vec<&AlphaTest>)> = Vec::new();
     for (i, t) in tests.iter().enumerate() {
-        if shape_at == Some(i) {
-            path.push(shape_name(template));
-            last = None;
-        }
         let slot = base_slot(template, t.slot.index());
-        let text = format!("{:?} {:?} {:?} {}", t.slot, t.op, t.rhs, t.exact);
-        match path.last_mut() {
-            Some(group) if last == Some(slot) => {
-                group.push_str("; ");
-                group.push_str(&text);
-            }
-            _ => path.push(format!("slot {slot}: {text}")),
+        match groups.last_mut() {
+            Some((s, _, group)) if *s == slot && shape_at != Some(i) => group.push(t),
+            _ => groups.push((slot, i, vec![t])),
         }
-        last = Some(slot);
+    }
+    let mut path = Vec::new();
+    for (slot, at, group) in groups {
+        if shape_at == Some(at) {
+            path.push(shape_name(template));
+        }
+        match fields(template, &group) {
+            Some(fields) => {
+                let n = fields.len();
+                for (i, field) in fields.into_iter().enumerate() {
+                    let last = if i + 1 == n { " last" } else { "" };
+                    if let [t] = field.as_slice()
+                        && is_constant_test(t)
+                    {
+                        path.push(format!("select {slot} field {i}{last}"));
+                    }
+                    path.push(format!("slot {slot} field {i}{last}: {}", test_names(&field)));
+                }
+            }
+            None => {
+                if let [t] = group.as_slice()
+                    && is_constant_test(t)
+                {
+                    path.push(format!("select {slot} {:?}", t.slot));
+                }
+                path.push(format!("slot {slot}: {}", test_names(&group)));
+            }
+        }
     }
     if shape_at.is_some_and(|at| at >= tests.len()) {
         path.push(shape_name(template));
     }
+    // The cut's last field is the pattern's last node, which a join's keys make its own: the
+    // cut's first fields are shared with any pattern of the same cut.
+    if path.last().is_some_and(|n| n.starts_with("shape ")) {
+        path.push("shape end".to_string());
+    }
     path
+}
+
+/// A multislot's tests as the tests of each of its fields, when they are an exact length and
+/// tests of fields from the start; `None` for any other group.
+fn fields<'t>(template: &Template, group: &[&'t AlphaTest]) -> Option<Vec<Vec<&'t AlphaTest>>> {
+    let part =
+        |t: &AlphaTest| template.views.get(t.slot.index().wrapping_sub(template.slots.len())).map(|v| v.part);
+    let length = group.iter().find_map(|t| match (part(t), t.op, &t.rhs) {
+        (Some(Part::Length), CmpOp::Eq, AlphaRhs::Const(Value::Int(n))) if *n > 0 => Some(*n as usize),
+        _ => None,
+    })?;
+    let mut fields = vec![Vec::new(); length];
+    for t in group {
+        match part(t) {
+            Some(Part::Length) if matches!(t.op, CmpOp::Eq) => {}
+            Some(Part::Nth(i)) if (i as usize) < length => fields[i as usize].push(*t),
+            _ => return None,
+        }
+    }
+    Some(fields)
+}
+
+/// A comparison of a field with a constant, which CLIPS hashes.
+fn is_constant_test(t: &AlphaTest) -> bool {
+    t.op == CmpOp::Eq && matches!(t.rhs, AlphaRhs::Const(_))
+}
+
+fn test_names(tests: &[&AlphaTest]) -> String {
+    let names: Vec<String> =
+        tests.iter().map(|t| format!("{:?} {:?} {:?} {}", t.slot, t.op, t.rhs, t.exact)).collect();
+    names.join("; ")
 }
 
 /// A shape node's name: its cut, which only patterns of the same split template share.
