@@ -7,7 +7,7 @@
 //! Fact indices are CLIPS's: `f-0` is `initial-fact`, asserted first, so an index is the
 //! engine's time tag minus one (a modify makes a new index, as in CLIPS 6.30).
 
-use std::collections::HashSet;
+use std::collections::{HashMap, HashSet};
 use std::fmt::Write as _;
 use std::path::{Path, PathBuf};
 use std::sync::Arc;
@@ -318,6 +318,7 @@ impl Shell {
             Some(b) => b.program.symbols.clone(),
             None => self.gensym_and_symbols.clone(),
         };
+        let globals = self.current_globals();
         // The ordered relations of the facts keep their templates, though no construct may name
         // them any more (an undefined rule's): their facts stay, as in CLIPS.
         if let Some(b) = &self.built {
@@ -332,7 +333,7 @@ impl Shell {
         let (lowered, program, mut session) = loop {
             let mut lowered = loop {
                 let forms: Vec<&Form> = self.forms.iter().collect();
-                let lowered = clips::lower(&forms, &self.implied, symbols.clone());
+                let lowered = clips::lower(&forms, &self.implied, symbols.clone(), &globals);
                 for d in &lowered.diagnostics {
                     self.failed |= d.is_error();
                     let text = diagnostics::human(&self.sources, d);
@@ -353,6 +354,16 @@ impl Shell {
                     break lowered;
                 }
             };
+            // A rule defined before keeps the salience it was given then.
+            if let Some(b) = &self.built {
+                for rule in &mut lowered.program.rules {
+                    let old =
+                        b.program.rules.iter().find(|old| old.name == rule.name && old.span == rule.span);
+                    if let Some(old) = old {
+                        rule.salience = old.salience;
+                    }
+                }
+            }
             let program = Arc::new(std::mem::take(&mut lowered.program));
             match Session::new(program.clone()) {
                 Ok(s) => break (lowered, program, s),
@@ -406,6 +417,15 @@ impl Shell {
         self.built = Some(Built { session, program, info: lowered.info, rules });
         self.dirty = false;
         true
+    }
+
+    /// The running environment's globals by name, with their values.
+    fn current_globals(&self) -> HashMap<String, Value> {
+        let Some(b) = &self.built else { return HashMap::new() };
+        let globals = b.program.globals.iter().enumerate();
+        globals
+            .filter_map(|(i, g)| Some((g.name.clone(), b.session.global(prodc_ir::GlobalId(i as u32))?)))
+            .collect()
     }
 
     /// Takes the defrule named `rule` out of the constructs; whether there was one.
@@ -694,7 +714,7 @@ impl Shell {
         let symbols = self.built.as_ref().expect("built").program.symbols.clone();
         let mut forms: Vec<&Form> = self.forms.iter().collect();
         forms.push(&wrapper);
-        let lowered = clips::lower(&forms, &self.implied, symbols);
+        let lowered = clips::lower(&forms, &self.implied, symbols, &self.current_globals());
         let errors: Vec<_> = lowered.diagnostics.iter().filter(|d| d.is_error()).collect();
         if !errors.is_empty() {
             // CLIPS stops reading the command at its first error, and prints that one.

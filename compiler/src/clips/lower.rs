@@ -131,8 +131,15 @@ pub struct Lowered {
 /// Lowers every construct of `forms` (commands are skipped), in order. `implied` names ordered
 /// relations known only from facts asserted at run time, so that they get a template.
 /// `symbols` is the table to extend: a running session's, so that its symbols keep their ids.
-pub fn lower(forms: &[&Form], implied: &[String], symbols: Symbols) -> Lowered {
-    let mut l = Lowerer::default();
+/// `current_globals`: the running environment's values of globals, by name (see
+/// `Lowerer::current_globals`).
+pub fn lower(
+    forms: &[&Form],
+    implied: &[String],
+    symbols: Symbols,
+    current_globals: &HashMap<String, Value>,
+) -> Lowered {
+    let mut l = Lowerer { current_globals: current_globals.clone(), ..Lowerer::default() };
     l.program.symbols = symbols;
     l.program.symbols.intern("nil");
     l.program.modules.push(Module { name: "MAIN".into(), span: Span::default() });
@@ -242,6 +249,9 @@ pub fn lower(forms: &[&Form], implied: &[String], symbols: Symbols) -> Lowered {
 
 #[derive(Default)]
 struct Lowerer {
+    /// The globals' values in the running environment, by name: what CLIPS reads where it
+    /// evaluates at definition (salience, slot defaults).
+    current_globals: HashMap<String, Value>,
     program: Program,
     info: ClipsInfo,
     diagnostics: Vec<Diagnostic>,
@@ -389,7 +399,9 @@ impl Vars {
 
 /// Constant folding for the parts of constructs CLIPS evaluates at definition (defaults,
 /// salience, deffacts, global initial values).
-struct ConstEnv<'a>(&'a Program);
+/// With values of globals (`Lowerer::current_globals`), a global has its value there if it has
+/// one; else its initial value.
+struct ConstEnv<'a>(&'a Program, Option<&'a HashMap<String, Value>>);
 
 impl Env for ConstEnv<'_> {
     fn var(&self, _: VarId) -> Result<Value, EvalError> {
@@ -398,10 +410,13 @@ impl Env for ConstEnv<'_> {
     fn symbols(&self) -> Result<&Symbols, EvalError> {
         Ok(&self.0.symbols)
     }
-    /// A global defined earlier, at its initial value.
+    /// A global defined earlier, at its current value or its initial one.
     fn global(&self, global: GlobalId) -> Result<Value, EvalError> {
         let g = self.0.globals.get(global.index()).ok_or(EvalError::Unavailable("undefined globals"))?;
-        eval::eval(&g.init, self)
+        match self.1.and_then(|current| current.get(&g.name)) {
+            Some(v) => Ok(v.clone()),
+            None => eval::eval(&g.init, self),
+        }
     }
 }
 
@@ -667,7 +682,7 @@ impl Lowerer {
             );
             return None;
         }
-        match eval::eval(&expr, &ConstEnv(&self.program)) {
+        match eval::eval(&expr, &ConstEnv(&self.program, Some(&self.current_globals))) {
             Ok(v) => Some(v),
             Err(err) => {
                 self.error(
@@ -689,7 +704,8 @@ impl Lowerer {
             self.program.template(template).slots.iter().map(|s| s.default.clone()).collect();
         let mut dynamic = Vec::new();
         for (slot, e) in slots {
-            match eval::eval(&e, &ConstEnv(&self.program)) {
+            // At a reset, which gives the globals their initial values first.
+            match eval::eval(&e, &ConstEnv(&self.program, None)) {
                 Ok(v) => values[slot.index()] = v,
                 // What needs the session (`gensym*`, `random`) is worked out at each `reset`,
                 // as CLIPS evaluates a deffacts' expressions.

@@ -66,7 +66,7 @@ pub fn check(file: FileId, source: &str, kind: FileKind) -> Vec<Diagnostic> {
     let mut diagnostics = parsed.diagnostics;
     if !diagnostics.iter().any(Diagnostic::is_error) {
         let forms: Vec<&Form> = parsed.forms.iter().collect();
-        diagnostics.extend(lower(&forms, &[], prodc_ir::Symbols::default()).diagnostics);
+        diagnostics.extend(lower(&forms, &[], prodc_ir::Symbols::default(), &Default::default()).diagnostics);
     }
     diagnostics.sort_by_key(|d| (d.span().file, d.span().start, d.code));
     diagnostics

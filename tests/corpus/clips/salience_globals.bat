@@ -1,0 +1,15 @@
+; A salience that reads a global is worked out when the rule is defined, with the global's value
+; then (not its initial value), and kept: later binds and resets change nothing.
+(defglobal ?*s* = 1)
+(bind ?*s* 100)
+(defrule a (declare (salience ?*s*)) (x) => (printout t "a" crlf))
+(bind ?*s* 5)
+(defrule b (declare (salience (* ?*s* 2))) (x) => (printout t "b" crlf))
+(bind ?*s* -3)
+(defrule c (declare (salience ?*s*)) (x) => (printout t "c" crlf))
+(assert (x))
+(agenda)
+(reset)
+(agenda)
+(run)
+(exit)
