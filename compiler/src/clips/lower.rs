@@ -194,6 +194,7 @@ pub fn lower(
                 for f in facts {
                     if let Some(fact) = l.constant_fact(f) {
                         l.program.facts.push(fact);
+                        l.fact_modules.push(module);
                     }
                 }
                 l.current = outer;
@@ -238,7 +239,13 @@ pub fn lower(
             FormKind::Unsupported { .. } | FormKind::Command(_) => {}
         }
     }
-    let Lowerer { program, mut info, mut diagnostics, .. } = l;
+    let Lowerer { mut program, mut info, mut diagnostics, fact_modules, .. } = l;
+    // A reset asserts the deffacts module by module, in the order the modules were defined
+    // (each module's in their order), after `initial-fact`.
+    let mut deffacts: Vec<(ModuleId, Fact)> =
+        fact_modules.into_iter().zip(program.facts.drain(1..)).collect();
+    deffacts.sort_by_key(|(module, _)| *module);
+    program.facts.extend(deffacts.into_iter().map(|(_, f)| f));
     // A rule split at `or` is lowered once per alternative: report each problem once.
     let mut seen = std::collections::HashSet::new();
     diagnostics.retain(|d| seen.insert((d.code, d.span().start, d.span().end, d.message.clone())));
@@ -249,6 +256,8 @@ pub fn lower(
 
 #[derive(Default)]
 struct Lowerer {
+    /// The module of each deffacts fact (`program.facts` after `initial-fact`).
+    fact_modules: Vec<ModuleId>,
     /// The globals' values in the running environment, by name: what CLIPS reads where it
     /// evaluates at definition (salience, slot defaults).
     current_globals: HashMap<String, Value>,

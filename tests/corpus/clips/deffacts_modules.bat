@@ -1,0 +1,13 @@
+; A reset asserts the deffacts module by module, in the order the modules were defined.
+(defmodule A (export ?ALL))
+(defmodule B (export ?ALL))
+(deffacts B::f (b 1) (b 2))
+(deffacts A::g (a 1))
+(deffacts MAIN::m (m 1))
+(deffacts B::h (b 3))
+(defmodule C)
+(deffacts C::c (c 1))
+(deffacts A::g2 (a 2))
+(watch facts)
+(reset)
+(exit)
