@@ -3269,6 +3269,13 @@ impl Network {
         if pos == NIL {
             return;
         }
+        // A partial match of `logical` CEs that stops holding (a `not` now blocked, an
+        // `exists` that lost its last fact) takes its support away, as if it had gone.
+        let (serial, terminal) = (self.toks.get(t).serial, self.toks.get(t).terminal);
+        if serial != 0 && !terminal {
+            self.drop_support(t, serial, ctx.facts);
+            self.toks.get_mut(t).serial = 0;
+        }
         let node = self.nodes[n.0 as usize].as_mut().expect("live node id");
         node.memory.tokens.swap_remove(pos as usize);
         if let Some(&moved) = node.memory.tokens.get(pos as usize) {

@@ -1,0 +1,16 @@
+; A fact supported through a logical not or exists loses the support when the not is blocked or
+; the exists loses its last fact, and goes.
+(defrule d (logical (not (b))) => (assert (c)))
+(reset)
+(run)
+(watch facts)
+(assert (b))
+(facts)
+(clear)
+(defrule d (logical (a) (exists (b))) => (assert (c)))
+(assert (a) (b))
+(run)
+(watch facts)
+(retract 2)
+(facts)
+(exit)
