@@ -881,6 +881,10 @@ struct Node {
     share_key: Option<String>,
     refs: u32,
     rule: RuleId,
+    /// The node CLIPS's network has in this one's place, for the order of ties
+    /// (`creation_key`): itself, but for a join given filters (`BetaRhs::Filter`, which CLIPS
+    /// does not move), the first join that is the same without them.
+    tie: NodeId,
 }
 
 /// A small ordered set as a sorted vector: a node's linked children (creation order) and an
@@ -981,6 +985,8 @@ struct TiePlan {
 
 struct TieStep {
     node: NodeId,
+    /// `Node::tie`: the node whose place it has in CLIPS's order.
+    tie: NodeId,
     /// `Network::alpha_rank`.
     rank: pattern_tree::AlphaRank,
     join: bool,
@@ -1039,7 +1045,7 @@ impl TiePlan {
         let ordinal = tags.get(left).filter(|_| step.join).map_or(0, |&tag| split_ordinal(tag));
         out.push(w(ordinal));
         out.push(w(u64::MAX - step.rank.own as u64));
-        out.push(w(u64::MAX - step.node.0 as u64));
+        out.push(w(u64::MAX - step.tie.0 as u64));
         if left > 0 {
             self.creation_key_on(e, &tags[..left], None, !flip, out);
         }
@@ -1048,7 +1054,7 @@ impl TiePlan {
         out.reserve(2 * below.len());
         let mut t = left + usize::from(step.join);
         for s in below {
-            out.push(w(u64::MAX - s.node.0 as u64));
+            out.push(w(u64::MAX - s.tie.0 as u64));
             if s.join {
                 out.push(w(tags[t]));
                 t += 1;
@@ -1063,6 +1069,8 @@ pub(crate) struct Network {
     /// By template index.
     dispatch: Vec<TemplateDispatch>,
     share: FxMap<String, NodeId>,
+    /// Joins by their share key without filters: the first made (see `Node::tie`).
+    tie_twins: FxMap<String, NodeId>,
     alpha_share: FxMap<String, AlphaId>,
     fact_alphas: FactAlphas,
     toks: Arena,
@@ -1585,6 +1593,10 @@ struct Build {
     patterns: Vec<(AlphaId, TemplateId, bool)>,
     /// The filters (`test_filters`) of the top-level pattern being compiled.
     filters: Vec<Filter>,
+    /// The `test`s right after the top-level pattern being compiled, for its join's share key:
+    /// CLIPS makes them tests of that join, which a pattern without them does not share (so a
+    /// fact reaches that join as a join of its own, not the shared one's child).
+    next_tests: String,
 }
 
 impl Network {
@@ -1602,12 +1614,14 @@ impl Network {
             share_key: None,
             refs: 1,
             rule: RuleId(0),
+            tie: ROOT,
         };
         let mut net = Network {
             nodes: vec![Some(root)],
             alphas: Vec::new(),
             dispatch: Vec::new(),
             share: FxMap::default(),
+            tie_twins: FxMap::default(),
             alpha_share: FxMap::default(),
             fact_alphas: FactAlphas::default(),
             toks: Arena::new(),
@@ -1715,6 +1729,16 @@ impl Network {
         let mut filters = test_filters(rule);
         for (i, cond) in rule.conditions.iter().enumerate() {
             b.filters = std::mem::take(&mut filters[i]);
+            b.next_tests.clear();
+            if let Condition::Pattern(_) = cond {
+                let tests = rule.conditions[i + 1..].iter().map_while(|c| match c {
+                    Condition::Test(e, _) => Some(e),
+                    _ => None,
+                });
+                for e in tests {
+                    b.next_tests.push_str(&format!("|then {e:?}"));
+                }
+            }
             parent =
                 self.compile_condition(&mut b, id, rule, program, ctx, parent, cond, &mut scope, false)?;
             top_nodes.push(parent);
@@ -1907,6 +1931,8 @@ impl Network {
             let rhs = BetaRhs::Value(localize(&rhs, scope, &mut locs, rule)?);
             tests.push(BetaTest { slot, op, rhs, exact, infallible });
         }
+        // The join's variables before filters add theirs (`Node::tie`).
+        let unfiltered_locs = locs.clone();
         if !nested {
             for (conjuncts, head) in std::mem::take(&mut b.filters) {
                 let conjuncts = conjuncts
@@ -1928,8 +1954,18 @@ impl Network {
             Mode::Negative => "not",
             Mode::Exists => "exists",
         };
-        let key =
-            format!("{}|{tag}|{}|{:?}|{:?}|{:?}|{:?}", parent.0, alpha.0, left_spec, right_spec, tests, locs);
+        let then = if nested { "" } else { &b.next_tests };
+        let key_of = |tests: &[&BetaTest], locs: &[Loc]| {
+            format!(
+                "{}|{tag}|{}|{:?}|{:?}|{:?}|{:?}{then}",
+                parent.0, alpha.0, left_spec, right_spec, tests, locs
+            )
+        };
+        let key = key_of(&tests.iter().collect::<Vec<_>>(), &locs);
+        let unfiltered = key_of(
+            &tests.iter().filter(|t| !matches!(t.rhs, BetaRhs::Filter { .. })).collect::<Vec<_>>(),
+            &unfiltered_locs,
+        );
         let join = JoinData { alpha, left_index, right_index, tests, locs };
         let kind = match mode {
             Mode::Positive => Kind::Join(join),
@@ -1937,6 +1973,10 @@ impl Network {
             Mode::Exists => Kind::Neg { join, recs: FxMap::default(), exists: true },
         };
         let n = self.new_node(b, parent, kind, Some(key), id);
+        if self.node(n).refs == 1 {
+            let twin = *self.tie_twins.entry(unfiltered).or_insert(n);
+            self.node_mut(n).tie = twin;
+        }
         // An index registered for a node that turned out to be shared is released again.
         if self.node(n).refs > 1 {
             self.release_beta_index(parent, left_index);
@@ -2134,6 +2174,7 @@ impl Network {
             share_key: share_key.clone(),
             refs: 1,
             rule,
+            tie: id,
         }));
         let parent_nonempty = !self.node(parent).memory.tokens.is_empty();
         let left_linked = match &self.node(id).kind {
@@ -2218,6 +2259,7 @@ impl Network {
             }
             if let Some(key) = &node.share_key {
                 self.share.remove(key);
+                self.tie_twins.retain(|_, t| *t != n);
             }
             if let Some(p) = node.parent {
                 let pn = self.node_mut(p);
@@ -3435,7 +3477,7 @@ impl Network {
         while let Some(n) = cur.filter(|&n| n != ROOT) {
             let join = matches!(self.node(n).kind, Kind::Join(_));
             let negated = matches!(self.node(n).kind, Kind::Neg { .. } | Kind::Ncc { .. });
-            steps.push(TieStep { node: n, rank: self.alpha_rank(n), join, negated });
+            steps.push(TieStep { node: n, tie: self.node(n).tie, rank: self.alpha_rank(n), join, negated });
             cur = self.node(n).parent;
         }
         steps.reverse();

@@ -16,7 +16,7 @@ use super::{
 
 /// Bumped whenever the image's shape or meaning changes: an image of another version is
 /// refused, not misread.
-pub const IMAGE_VERSION: u32 = 3;
+pub const IMAGE_VERSION: u32 = 4;
 
 /// A built network's static structure (see the module comment).
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
@@ -67,6 +67,8 @@ struct NodeImage {
     share_key: Option<String>,
     refs: u32,
     rule: RuleId,
+    /// `Node::tie`: this node or an earlier one.
+    tie: NodeId,
 }
 
 impl NetworkImage {
@@ -157,6 +159,7 @@ impl Network {
                     share_key: n.share_key.clone(),
                     refs: n.refs,
                     rule: n.rule,
+                    tie: n.tie,
                 })
             })
             .collect();
@@ -250,6 +253,7 @@ impl Network {
                 share_key: n.share_key,
                 refs: n.refs,
                 rule: n.rule,
+                tie: n.tie,
             }));
             // Linked as by `new_node`; `clear` (by the caller) unlinks the joins (every alpha memory is
             // empty) and lets the root token flow.
@@ -304,6 +308,9 @@ fn check(image: &NetworkImage, program: &Program) -> Result<(), String> {
             continue;
         };
         let node_err = |what: &str| Err(bad(format!("node {i}: {what}")));
+        if n.tie.0 as usize > i {
+            return node_err("its tie is a later node");
+        }
         let earlier = |m: NodeId| -> Option<u32> {
             if (m.0 as usize) < i { lens.get(m.0 as usize).copied().flatten() } else { None }
         };

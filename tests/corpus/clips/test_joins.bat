@@ -1,0 +1,18 @@
+; A test right after a pattern is a test of the pattern's join in CLIPS: that join is not the one
+; a rule without the test shares, so a fact reaches it as a join of its own (first, being newer).
+(defrule r1 (a ?x) =>)
+(defrule r3 (a ?x) (test (> ?x 1)) =>)
+(defrule r5 (a ?x) (b) =>)
+(watch activations)
+(assert (b))
+(assert (a 2))
+(agenda)
+(clear)
+(defrule r1 (a ?x) (b ?x) => (printout t "r1" crlf))
+(defrule r2 (a ?x) (test (> ?x 0)) (test (< ?x 9)) (b ?x) => (printout t "r2" crlf))
+(defrule r3 (a ?x) (test (> ?x 0)) (b ?x) => (printout t "r3" crlf))
+(defrule r4 (a ?x) (b ?x) (test (> ?x 0)) => (printout t "r4" crlf))
+(assert (b 1))
+(assert (a 1))
+(run)
+(exit)
