@@ -1593,10 +1593,6 @@ struct Build {
     patterns: Vec<(AlphaId, TemplateId, bool)>,
     /// The filters (`test_filters`) of the top-level pattern being compiled.
     filters: Vec<Filter>,
-    /// The `test`s right after the top-level pattern being compiled, for its join's share key:
-    /// CLIPS makes them tests of that join, which a pattern without them does not share (so a
-    /// fact reaches that join as a join of its own, not the shared one's child).
-    next_tests: String,
 }
 
 impl Network {
@@ -1729,16 +1725,6 @@ impl Network {
         let mut filters = test_filters(rule);
         for (i, cond) in rule.conditions.iter().enumerate() {
             b.filters = std::mem::take(&mut filters[i]);
-            b.next_tests.clear();
-            if let Condition::Pattern(_) = cond {
-                let tests = rule.conditions[i + 1..].iter().map_while(|c| match c {
-                    Condition::Test(e, _) => Some(e),
-                    _ => None,
-                });
-                for e in tests {
-                    b.next_tests.push_str(&format!("|then {e:?}"));
-                }
-            }
             parent =
                 self.compile_condition(&mut b, id, rule, program, ctx, parent, cond, &mut scope, false)?;
             top_nodes.push(parent);
@@ -1954,12 +1940,8 @@ impl Network {
             Mode::Negative => "not",
             Mode::Exists => "exists",
         };
-        let then = if nested { "" } else { &b.next_tests };
         let key_of = |tests: &[&BetaTest], locs: &[Loc]| {
-            format!(
-                "{}|{tag}|{}|{:?}|{:?}|{:?}|{:?}{then}",
-                parent.0, alpha.0, left_spec, right_spec, tests, locs
-            )
+            format!("{}|{tag}|{}|{:?}|{:?}|{:?}|{:?}", parent.0, alpha.0, left_spec, right_spec, tests, locs)
         };
         let key = key_of(&tests.iter().collect::<Vec<_>>(), &locs);
         let unfiltered = key_of(
@@ -3481,6 +3463,18 @@ impl Network {
             cur = self.node(n).parent;
         }
         steps.reverse();
+        // CLIPS makes the tests right after a pattern tests of its join: a join of its own, made
+        // with them, which rules without all of them do not share. Here the join is shared and
+        // the tests follow it: the join takes the place of the newest node from its tests to
+        // the node after them (the first a rule without the same tests cannot share).
+        let is_test = |s: &TieStep| matches!(self.node(s.node).kind, Kind::Test { .. });
+        for j in 0..steps.len() {
+            let chain = steps[j + 1..].iter().take_while(|s| is_test(s)).count();
+            if steps[j].join && chain > 0 {
+                let newest = steps[j + 1..].iter().take(chain + 1).map(|s| s.tie).max();
+                steps[j].tie = newest.map_or(steps[j].tie, |t| t.max(steps[j].tie));
+            }
+        }
         let joins = steps.iter().enumerate().filter(|(_, s)| s.join).map(|(i, _)| i).collect();
         TiePlan { steps: steps.into(), joins }
     }
