@@ -1048,26 +1048,28 @@ impl Shell {
         if !self.ensure_built() {
             return;
         }
-        let b = self.built.as_mut().expect("built");
-        b.session.set_watch(watch_of(self.watch));
-        let all = args.iter().any(is_star);
-        let wanted: Vec<u64> = args
-            .iter()
-            .filter_map(|a| match a {
-                Sexpr::Atom(Atom::Int(n), _) if *n >= 0 => Some(*n as u64 + 1),
-                _ => None,
-            })
-            .collect();
-        let ids: Vec<_> = b
-            .session
-            .facts()
-            .filter(|(_, f)| all || wanted.contains(&f.time_tag))
-            .map(|(id, _)| id)
-            .collect();
-        for id in ids {
-            let _ = b.session.retract(id);
+        self.built.as_mut().expect("built").session.set_watch(watch_of(self.watch));
+        // In the order given: each fact goes, or CLIPS says it finds none.
+        for a in args {
+            let b = self.built.as_mut().expect("built");
+            let ids: Vec<_> = match a {
+                a if is_star(a) => b.session.facts().map(|(id, _)| id).collect(),
+                Sexpr::Atom(Atom::Int(n), _) => {
+                    let tag = u64::try_from(*n).ok().map(|n| n + 1);
+                    let id = b.session.facts().find(|(_, f)| Some(f.time_tag) == tag).map(|(id, _)| id);
+                    if id.is_none() {
+                        let _ = writeln!(self.out, "[PRNTUTIL1] Unable to find fact f-{n}.");
+                    }
+                    id.into_iter().collect()
+                }
+                _ => Vec::new(),
+            };
+            let b = self.built.as_mut().expect("built");
+            for id in ids {
+                let _ = b.session.retract(id);
+            }
+            self.flush_trace();
         }
-        self.flush_trace();
     }
 
     /// `(facts)`, `(facts START)`, `(facts START END)`, `(facts START END MAX)`.

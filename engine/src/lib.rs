@@ -1452,6 +1452,19 @@ impl Session {
             }
             Action::FactQuery { query, args, result } => {
                 let args = self.values(args, frame).map_err(|e| firing.eval_err(e))?;
+                // A fact index that names no fact: `fact-slot-value` and `fact-slot-names` say
+                // so, as CLIPS's do, and the answer is `FALSE`.
+                if matches!(query, FactQuery::SlotValue | FactQuery::SlotNames)
+                    && let Some(index @ Value::Int(i)) = args.first()
+                    && self.fact_named(index).is_none()
+                {
+                    let text = format!("[PRNTUTIL1] Unable to find fact f-{i}.\n");
+                    self.effect(
+                        Effect::Write { router: "werror".into(), parts: vec![Value::Str(text.into())] },
+                        host,
+                        &firing.rule,
+                    )?;
+                }
                 let value = self.fact_query(*query, &args).map_err(|m| firing.action_err(m))?;
                 set_var(frame, *result, value);
             }
