@@ -402,7 +402,7 @@ impl Session {
     /// keeps).
     pub fn take_settings_from(&mut self, other: &Session) {
         self.fns.gensym.set(other.fns.gensym.get());
-        *self.fns.rng.borrow_mut() = other.fns.rng.borrow().clone();
+        self.fns.set_rng(other.fns.settled_rng().clone());
         self.fns.duplication.set(other.fns.duplication.get());
     }
 
@@ -411,11 +411,11 @@ impl Session {
     /// (`Network::queue`). For a session built again from an earlier one's facts, which makes
     /// again activations that CLIPS would have kept.
     pub fn continue_random_from(&mut self, other: &Session, draws: usize) {
-        let mut rng = other.fns.rng.borrow().clone();
+        let mut rng = other.fns.settled_rng().clone();
         for _ in 0..draws {
             rng.next_number();
         }
-        *self.fns.rng.borrow_mut() = rng;
+        self.fns.set_rng(rng);
     }
 
     /// Asserts the facts of `other` (a session of an earlier version of the program) with
@@ -1290,6 +1290,8 @@ impl Session {
         Ok(Flow::Next)
     }
 
+    /// Inlined into `exec`, its one caller: the call is most of a one-action firing's overhead.
+    #[inline]
     fn exec_one(
         &mut self,
         action: &Action,

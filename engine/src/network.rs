@@ -65,7 +65,10 @@ pub(crate) struct Functions {
     pub program: Arc<Program>,
     pub globals: RefCell<Vec<Value>>,
     pub gensym: Cell<u64>,
-    pub rng: RefCell<GlibcRandom>,
+    rng: RefCell<GlibcRandom>,
+    /// Numbers drawn from `rng` and thrown away (one per activation, as CLIPS draws them),
+    /// not drawn yet: they are, before the generator is next read.
+    skipped: Cell<u64>,
     /// The focus stack (CLIPS modules), top last.
     pub focus: RefCell<Vec<ModuleId>>,
     /// While the focus is watched: its changes since the session last took them, in order
@@ -100,9 +103,10 @@ impl Env for Functions {
         Ok(self.gensym.get())
     }
     fn random(&self) -> Result<i64, EvalError> {
-        Ok(self.rng.borrow_mut().next_number())
+        Ok(self.settled_rng().next_number())
     }
     fn seed(&self, seed: i64) -> Result<(), EvalError> {
+        self.skipped.set(0);
         *self.rng.borrow_mut() = GlibcRandom::new(seed as u32);
         Ok(())
     }
@@ -143,6 +147,7 @@ impl Functions {
             globals: RefCell::new(Vec::new()),
             gensym: Cell::new(0),
             rng: RefCell::new(GlibcRandom::new(1)),
+            skipped: Cell::new(0),
             // CLIPS: MAIN is focused from the start, as after a reset.
             focus: RefCell::new(vec![ModuleId::MAIN]),
             focus_changes: RefCell::new(None),
@@ -152,6 +157,26 @@ impl Functions {
     }
 
     /// Pushes `module` onto the focus stack unless it is on top already (CLIPS's `focus`).
+    /// Throws away the generator's next number (drawn when it is next read).
+    pub fn skip_random(&self) {
+        self.skipped.set(self.skipped.get() + 1);
+    }
+
+    /// The generator, with the numbers thrown away drawn.
+    pub fn settled_rng(&self) -> std::cell::RefMut<'_, GlibcRandom> {
+        let mut rng = self.rng.borrow_mut();
+        for _ in 0..self.skipped.replace(0) {
+            rng.next_number();
+        }
+        rng
+    }
+
+    /// Gives the generator `other`'s state.
+    pub fn set_rng(&self, rng: GlibcRandom) {
+        self.skipped.set(0);
+        *self.rng.borrow_mut() = rng;
+    }
+
     pub fn push_focus(&self, module: ModuleId) {
         let mut focus = self.focus.borrow_mut();
         if focus.last() != Some(&module) {
@@ -3512,7 +3537,7 @@ impl Network {
         );
         // CLIPS draws a number from the generator of `random` for every activation it makes
         // (for its random strategy): a program's random numbers depend on it.
-        ctx.fns.rng.borrow_mut().next_number();
+        ctx.fns.skip_random();
         self.next_serial += 1;
         let tok = self.toks.get_mut(t);
         tok.serial = self.next_serial;

@@ -158,6 +158,7 @@ pub fn lower(
     // Modules and templates first (a rule may name a template defined after it); each
     // construct belongs to the module of the last defmodule before it, unless qualified.
     for form in forms {
+        l.enter_module_of(form);
         match &form.kind {
             FormKind::Defmodule { name, specs } => l.defmodule(name, specs),
             FormKind::Deftemplate(t) => l.deftemplate(t),
@@ -183,6 +184,7 @@ pub fn lower(
     }
     let mut main_seen = false;
     for form in forms {
+        l.enter_module_of(form);
         match &form.kind {
             FormKind::Deftemplate(t) => {
                 let (module, name) = l.qualified(&t.name);
@@ -190,14 +192,12 @@ pub fn lower(
             }
             FormKind::Deffacts { name, facts } => {
                 let (module, short) = l.qualified(name);
-                let outer = std::mem::replace(&mut l.current, module);
                 for f in facts {
                     if let Some(fact) = l.constant_fact(f) {
                         l.program.facts.push(fact);
                         l.fact_modules.push(module);
                     }
                 }
-                l.current = outer;
                 l.info.defined.push(Defined { kind: "deffacts", name: short, joins: String::new(), module });
             }
             FormKind::Defglobal { globals, .. } => {
@@ -209,9 +209,7 @@ pub fn lower(
             }
             FormKind::Deffunction { name, params, body } => {
                 let (module, short) = l.qualified(name);
-                let outer = std::mem::replace(&mut l.current, module);
                 l.deffunction(&Name { text: short.clone(), span: name.span }, params, body);
-                l.current = outer;
                 l.info.defined.push(Defined {
                     kind: "deffunction",
                     name: short,
@@ -221,13 +219,10 @@ pub fn lower(
             }
             FormKind::Defrule(r) => {
                 let (module, short) = l.qualified(&r.name);
-                let outer = std::mem::replace(&mut l.current, module);
                 let joins = l.defrule(r, module, &short);
-                l.current = outer;
                 l.info.defined.push(Defined { kind: "defrule", name: short, joins, module });
             }
             FormKind::Defmodule { name, .. } => {
-                l.current = l.program.module_by_name(&name.text).unwrap_or(ModuleId::MAIN);
                 // MAIN is defined once more (CLIPS warns that it redefines it), later ones are
                 // errors (P0706).
                 let first_main = name.text == "MAIN" && !std::mem::replace(&mut main_seen, true);
@@ -430,6 +425,24 @@ impl Env for ConstEnv<'_> {
 }
 
 impl Lowerer {
+    /// Makes the module a construct names (`(deffacts A::f ...)`, `(defglobal A ...)`, a
+    /// defmodule) the current one, as CLIPS does: constructs after it without a module are
+    /// that module's.
+    fn enter_module_of(&mut self, form: &Form) {
+        let module = match &form.kind {
+            FormKind::Defmodule { name, .. } => Some(name.text.as_str()),
+            FormKind::Deftemplate(Deftemplate { name, .. })
+            | FormKind::Deffacts { name, .. }
+            | FormKind::Deffunction { name, .. }
+            | FormKind::Defrule(Defrule { name, .. }) => name.text.split_once("::").map(|(m, _)| m),
+            FormKind::Defglobal { module, .. } => module.as_ref().map(|m| m.text.as_str()),
+            FormKind::Unsupported { .. } | FormKind::Command(_) => None,
+        };
+        if let Some(id) = module.and_then(|m| self.program.module_by_name(m)) {
+            self.current = id;
+        }
+    }
+
     fn error(&mut self, code: &'static str, span: Span, message: impl Into<String>, label: &str) {
         self.diagnostics.push(Diagnostic::error(code, message).primary(span, label.to_string()));
     }

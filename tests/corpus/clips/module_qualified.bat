@@ -1,0 +1,17 @@
+; A construct named in a module (A::name) makes that module current, as a defmodule does: the
+; constructs after it without a module are that module's.
+(defmodule A (export ?ALL))
+(defmodule B)
+(deffacts A::g (t 1))
+(defrule r (t ?x) => (printout t "r " ?x crlf))
+(printout t (get-current-module) crlf)
+(list-defrules *)
+(reset)
+(focus A)
+(run)
+(clear)
+(defmodule A)
+(defmodule B)
+(deffacts A::g (t 1))
+(printout t (get-current-module) crlf)
+(exit)
