@@ -515,6 +515,18 @@ impl Shell {
                 self.run(limit);
             }
             "facts" => {
+                // `(facts [MODULE | *] [start [end [max]]])`: the module's visible facts, every
+                // fact with `*`, the current module's without either.
+                if !self.ensure_built() {
+                    return;
+                }
+                let scope = match call.args.first() {
+                    Some(a) if is_star(a) => Some(None),
+                    Some(Sexpr::Atom(Atom::Symbol(m), _)) => {
+                        self.built.as_ref().and_then(|b| b.program.module_by_name(m)).map(Some)
+                    }
+                    _ => None,
+                };
                 let numbers: Vec<i64> = call
                     .args
                     .iter()
@@ -523,7 +535,7 @@ impl Shell {
                         _ => None,
                     })
                     .collect();
-                self.list_facts(&numbers);
+                self.list_facts(scope.unwrap_or(Some(self.current_module_id())), &numbers);
             }
             "retract"
                 if call.args.iter().all(|a| matches!(a, Sexpr::Atom(Atom::Int(_), _)) || is_star(a)) =>
@@ -1084,7 +1096,8 @@ impl Shell {
     }
 
     /// `(facts)`, `(facts START)`, `(facts START END)`, `(facts START END MAX)`.
-    fn list_facts(&mut self, numbers: &[i64]) {
+    /// The facts visible in `module` (every fact with `None`), `numbers` as `(facts)` takes them.
+    fn list_facts(&mut self, module: Option<ModuleId>, numbers: &[i64]) {
         if !self.ensure_built() {
             return;
         }
@@ -1092,11 +1105,11 @@ impl Shell {
         let start = numbers.first().copied().unwrap_or(0).max(0) as u64;
         let end = numbers.get(1).copied().filter(|&e| e >= 0).map_or(u64::MAX, |e| e as u64);
         let max = numbers.get(2).copied().filter(|&m| m >= 0).map_or(usize::MAX, |m| m as usize);
-        let module = self.current_module_id();
         let mut n = 0;
         for (_, f) in b.session.facts() {
             let i = f.time_tag.saturating_sub(1);
-            if i < start || i > end || n >= max || !b.info.visible(&b.program, module, f.template) {
+            let visible = module.is_none_or(|m| b.info.visible(&b.program, m, f.template));
+            if i < start || i > end || n >= max || !visible {
                 continue;
             }
             let _ = writeln!(
