@@ -30,6 +30,7 @@ struct Watching {
     statistics: bool,
     compilations: bool,
     focus: bool,
+    globals: bool,
 }
 
 /// The lowered environment and its session.
@@ -124,6 +125,7 @@ impl Shell {
                 statistics: false,
                 compilations: true,
                 focus: false,
+                globals: false,
             },
             strategy: Strategy::Depth,
             out: String::new(),
@@ -579,6 +581,7 @@ impl Shell {
                         "statistics" => w.statistics = on,
                         "compilations" => w.compilations = on,
                         "focus" => w.focus = on,
+                        "globals" => w.globals = on,
                         "all" => {
                             *w = Watching {
                                 facts: on,
@@ -587,6 +590,7 @@ impl Shell {
                                 statistics: on,
                                 compilations: on,
                                 focus: on,
+                                globals: on,
                             }
                         }
                         _ => {}
@@ -1009,6 +1013,12 @@ impl Shell {
         let mut i = 0;
         while i < events.len() {
             match &events[i] {
+                TraceEvent::Global { name, value, old } if w.globals => {
+                    let (mut new, mut was) = (String::new(), String::new());
+                    write_value(&mut new, value, &program.symbols, true);
+                    write_value(&mut was, old, &program.symbols, true);
+                    let _ = writeln!(out, ":== ?*{name}* ==> {new} <== {was}");
+                }
                 TraceEvent::Focus { module, pushed, other } if w.focus => {
                     let (arrow, word) = if *pushed { ("==>", "from") } else { ("<==", "to") };
                     let other = other.as_ref().map_or(String::new(), |o| format!(" {word} {o}"));
@@ -1253,14 +1263,14 @@ fn is_star(a: &Sexpr) -> bool {
 }
 
 fn any_watch(w: Watching) -> bool {
-    w.facts || w.rules || w.activations || w.focus
+    w.facts || w.rules || w.activations || w.focus || w.globals
 }
 
 /// The engine traces everything the shell may print once any watch is on (effects included,
 /// so that output keeps its order).
 fn watch_of(w: Watching) -> Watch {
     let on = any_watch(w);
-    Watch { facts: w.facts, rules: on, activations: w.activations, focus: w.focus }
+    Watch { facts: w.facts, rules: on, activations: w.activations, focus: w.focus, globals: w.globals }
 }
 
 /// `f-N`: CLIPS's fact index is the engine's time tag minus one (`initial-fact` is f-0).

@@ -56,6 +56,7 @@ pub fn run(job: RulesRun<'_>) -> Result<String, String> {
         rules: !job.quiet,
         activations: job.watch.contains(&WatchItem::Activations),
         focus: false,
+        globals: false,
     });
     session.reset().map_err(|e| e.to_string())?;
     for (template, slots) in job.facts {

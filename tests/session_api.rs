@@ -25,7 +25,7 @@ fn adults_are_counted_once() {
     .expect("facts parse");
     program.symbols = symbols;
     let mut session = Session::new(Arc::new(program)).expect("builds");
-    session.set_watch(Watch { facts: false, rules: true, activations: false, focus: false });
+    session.set_watch(Watch { facts: false, rules: true, activations: false, focus: false, globals: false });
     session.reset().expect("reset");
     for f in facts {
         session.insert(f.template, f.slots).expect("insert");

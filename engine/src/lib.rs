@@ -377,13 +377,27 @@ impl Session {
     /// Sets every global to its initial value, in order (an initializer may read the globals
     /// before it).
     fn reset_globals(&mut self) -> Result<(), EngineError> {
-        self.fns.globals.borrow_mut().clear();
-        for g in &self.program.globals {
+        let old = std::mem::take(&mut *self.fns.globals.borrow_mut());
+        let program = self.program.clone();
+        for (i, g) in program.globals.iter().enumerate() {
             let v = eval::eval(&g.init, &*self.fns)
                 .map_err(|error| EngineError::Eval { rule: format!("?*{}*", g.name), error })?;
             self.fns.globals.borrow_mut().push(v);
+            if let Some(old) = old.get(i) {
+                self.watch_global(prodc_ir::GlobalId(i as u32), old.clone());
+            }
         }
         Ok(())
+    }
+
+    /// With `watch globals`, the trace tells of global `id`'s new value (and `old`, before).
+    fn watch_global(&mut self, id: prodc_ir::GlobalId, old: Value) {
+        if !self.watch.globals {
+            return;
+        }
+        let Some(value) = self.fns.globals.borrow().get(id.index()).cloned() else { return };
+        let name = self.program.globals.get(id.index()).map_or_else(String::new, |g| g.name.clone());
+        self.trace.push(TraceEvent::Global { name, value, old });
     }
 
     /// Carries over what expressions keep between calls (globals, the `gensym` counter, the
@@ -1403,7 +1417,9 @@ impl Session {
                 let slot = globals
                     .get_mut(global.index())
                     .ok_or_else(|| firing.action_err(format!("global #{} is not declared", global.0)))?;
-                *slot = value;
+                let old = std::mem::replace(slot, value);
+                drop(globals);
+                self.watch_global(*global, old);
             }
             Action::If { cond, then, otherwise } => {
                 let holds = eval::eval_bool(cond, frame).map_err(|e| firing.eval_err(e))?;

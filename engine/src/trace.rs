@@ -17,6 +17,8 @@ pub struct Watch {
     pub activations: bool,
     /// Modules pushed onto and popped off the focus stack (CLIPS's `watch focus`).
     pub focus: bool,
+    /// Global variables given values (CLIPS's `watch globals`).
+    pub globals: bool,
 }
 
 impl Watch {
@@ -24,7 +26,7 @@ impl Watch {
     /// stack, which such a program (one module, `MAIN`) changes only at a reset and at the end
     /// of a run; the CLIPS shell watches it when asked to.
     pub fn all() -> Watch {
-        Watch { facts: true, rules: true, activations: true, focus: false }
+        Watch { facts: true, rules: true, activations: true, focus: false, globals: false }
     }
 }
 
@@ -75,6 +77,12 @@ pub enum TraceEvent {
         rule_id: RuleId,
         tags: Vec<u64>,
         in_firing: bool,
+    },
+    /// A global variable given a value (`old`: its value before), by a bind or a reset.
+    Global {
+        name: String,
+        value: Value,
+        old: Value,
     },
     /// A module pushed onto the focus stack (`other`: the module below it) or popped off it
     /// (`other`: the module now on top).
@@ -190,6 +198,10 @@ pub fn render_trace(events: &[TraceEvent], program: &Program) -> String {
                 let (arrow, word) = if *pushed { ("==>", "from") } else { ("<==", "to") };
                 let other = other.as_ref().map_or(String::new(), |o| format!(" {word} {o}"));
                 let _ = writeln!(out, "{arrow} focus {module}{other}");
+            }
+            TraceEvent::Global { name, value, old } => {
+                let (value, old) = (value.display(program), old.display(program));
+                let _ = writeln!(out, "    global {name} = {value} (was {old})");
             }
             TraceEvent::Halt => out.push_str("    halt\n"),
         }
