@@ -590,6 +590,9 @@ struct Token {
     /// Terminal tokens: the node the change that made the activation entered the network at
     /// (`NIL` when unknown): part of its place among that change's activations (`creation_key`).
     entry: u32,
+    /// Terminal tokens: made by a retract (a `not` it unblocked), which CLIPS makes in the
+    /// reverse of an assert's order of nodes (`creation_key`).
+    by_retract: bool,
 }
 
 impl Token {
@@ -615,6 +618,7 @@ impl Token {
             stamp: 0,
             queued: false,
             entry: NIL,
+            by_retract: false,
         }
     }
 }
@@ -709,6 +713,7 @@ impl Arena {
         tok.terminal = false;
         tok.serial = 0;
         tok.entry = NIL;
+        tok.by_retract = false;
         tok.stamp = 0;
         tok.queued = false;
         if next_sibling != NIL {
@@ -3447,16 +3452,26 @@ impl Network {
         plan: &TiePlan,
         tags: &[u64],
         entry: Option<NodeId>,
+        by_retract: bool,
         out: &mut Vec<u64>,
     ) -> Option<NodeId> {
         out.clear();
         // A join's fact is in the token: the join of its newest fact's first position is the
         // entry however the engine propagated (a modify in place, one fact in two patterns).
         // Only a `not` / `exists` entered by a fact needs telling.
-        let entry = entry
-            .and_then(|e| plan.steps.iter().position(|s| s.node == e && !s.join))
-            .or_else(|| plan.newest_join(tags).map(|(e, _)| e));
+        let negated = entry.and_then(|e| plan.steps.iter().position(|s| s.node == e && !s.join));
+        let entry = negated.or_else(|| plan.newest_join(tags).map(|(e, _)| e));
         plan.creation_key_on(plan.steps.len(), tags, entry, false, out);
+        // A retract unblocks the `not`s a fact blocked in the reverse of the order an assert
+        // visits them (CLIPS's fact lists what it blocks last blocked first): the entry's
+        // alpha node and node go the other way.
+        if by_retract && negated.is_some() {
+            for i in [0, 2, 3] {
+                if let Some(x) = out.get_mut(i) {
+                    *x = u64::MAX - *x;
+                }
+            }
+        }
         entry.map(|e| plan.steps[e].node)
     }
 
@@ -3517,8 +3532,11 @@ impl Network {
         // `creation_key` finds a join entry from the tags: only a `not` / `exists` entered
         // needs looking up on the path (most activations are made by joins).
         let entry = self.entry.filter(|&e| !matches!(self.node(e).kind, Kind::Join(_)));
-        let entry = Self::creation_key(&plan, &self.tie_tag_buf, entry, &mut self.tie_buf);
-        self.toks.get_mut(t).entry = entry.map_or(NIL, |n| n.0);
+        let by_retract = !self.log_in_creation_order;
+        let entry = Self::creation_key(&plan, &self.tie_tag_buf, entry, by_retract, &mut self.tie_buf);
+        let tok = self.toks.get_mut(t);
+        tok.entry = entry.map_or(NIL, |n| n.0);
+        tok.by_retract = by_retract;
         // Only lex and mea read the tags.
         let condition_tags = match self.strategy {
             Strategy::Lex | Strategy::Mea => plan.condition_tags(&self.tag_buf),
@@ -3595,6 +3613,10 @@ impl Network {
             // A retract visits the fact's alpha nodes in the reverse of the order its assert did
             // (CLIPS's fact lists its alpha matches last made first), at each the partial
             // matches with the fact first, then the `not`s it blocked (`NetworkRetract`).
+            // The `not`s it unblocked, in the order it blocked them (their nodes oldest first).
+            (false, true, Some(e)) if !matches!(self.node(e).kind, Kind::Join(_)) => {
+                vec![self.alpha_rank(e).own as u64, 1, self.node(e).tie.0 as u64]
+            }
             (false, _, Some(e)) => {
                 let negated = !matches!(self.node(e).kind, Kind::Join(_));
                 vec![self.alpha_rank(e).own as u64, u64::from(negated)]
@@ -3772,7 +3794,7 @@ impl Network {
                     }
                 };
                 let mut tie = Vec::new();
-                Self::creation_key(plan, &tie_tags, entry, &mut tie);
+                Self::creation_key(plan, &tie_tags, entry, tok.by_retract, &mut tie);
                 let specificity = net.rule_specificity.get(rule.index()).copied().unwrap_or(0);
                 let tags = plan.condition_tags(&tags);
                 Some(agenda_key(strategy, *salience, specificity, *rule, tok.stamp, &tags, &tie_tags, &tie))
