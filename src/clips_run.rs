@@ -546,6 +546,7 @@ impl Shell {
             }
             "agenda" => self.list_agenda(arg_text(0).as_deref()),
             "list-focus-stack" => self.list_focus_stack(),
+            "list-defmodules" => self.list_defmodules(),
             "rules" | "list-defrules" => self.list_constructs("defrule", arg_text(0).as_deref()),
             "list-deffunctions" => self.list_constructs("deffunction", arg_text(0).as_deref()),
             "list-deffacts" => self.list_constructs("deffacts", arg_text(0).as_deref()),
@@ -604,10 +605,15 @@ impl Shell {
                         b.session.set_strategy(self.strategy);
                     }
                 }
-                None => self.error(format!(
-                    "strategy {} is not supported (depth, breadth, lex, mea, simplicity, complexity are)",
-                    arg_text(0).unwrap_or_default()
-                )),
+                None => {
+                    let name = arg_text(0).unwrap_or_default();
+                    if name != "random" {
+                        self.out.push_str("[ARGACCES5] Function set-strategy expected argument #1 to be of type symbol with value depth, breadth, lex, mea, complexity, simplicity, or random\n");
+                    }
+                    self.error(format!(
+                        "strategy {name} is not supported (depth, breadth, lex, mea, simplicity, complexity are)"
+                    ))
+                }
             },
             "assert" => {
                 if !self.ensure_built() {
@@ -1185,6 +1191,18 @@ impl Shell {
     }
 
     /// `(list-focus-stack)`: the focused modules, top first, one per line.
+    fn list_defmodules(&mut self) {
+        if !self.ensure_built() {
+            return;
+        }
+        let b = self.built.as_ref().expect("built");
+        for m in &b.program.modules {
+            let _ = writeln!(self.out, "{}", m.name);
+        }
+        let n = b.program.modules.len();
+        let _ = writeln!(self.out, "For a total of {n} defmodule{}.", if n == 1 { "" } else { "s" });
+    }
+
     fn list_focus_stack(&mut self) {
         if !self.ensure_built() {
             return;

@@ -158,6 +158,8 @@ pub enum Func {
     Acoth,
     DegGrad,
     GradDeg,
+    /// `(clear-focus-stack)`: every module off the focus stack.
+    ClearFocusStack,
 }
 
 impl Func {
@@ -271,6 +273,7 @@ impl Func {
         ("acoth", Func::Acoth),
         ("deg-grad", Func::DegGrad),
         ("grad-deg", Func::GradDeg),
+        ("clear-focus-stack", Func::ClearFocusStack),
     ];
 
     pub fn by_name(name: &str) -> Option<Func> {
@@ -292,7 +295,18 @@ impl Func {
     /// setting changes): evaluating such a call twice is not evaluating it once.
     pub fn has_effects(self) -> bool {
         use Func::*;
-        matches!(self, Gensym | GensymStar | SetGen | Random | Seed | Focus | PopFocus | SetFactDuplication)
+        matches!(
+            self,
+            Gensym
+                | GensymStar
+                | SetGen
+                | Random
+                | Seed
+                | Focus
+                | PopFocus
+                | ClearFocusStack
+                | SetFactDuplication
+        )
     }
 
     /// The fewest and most arguments the function takes (`None`: no upper bound).
@@ -315,7 +329,7 @@ impl Func {
             Format => (1, None),
             ReplaceMember => (3, None),
             Gensym | GensymStar | Pi | PopFocus | GetFocusStack | GetFocus | GetFactDuplication
-            | GetStrategy => (0, Some(0)),
+            | GetStrategy | ClearFocusStack => (0, Some(0)),
             Focus => (1, None),
             If => (3, Some(3)),
             Pow => (2, Some(2)),
@@ -1077,6 +1091,10 @@ fn call_unchecked(f: Func, args: &[Value], env: &dyn Env) -> Res {
                 env.focus(crate::ModuleId(int(m)? as u32))?;
             }
             Ok(Value::Symbol(env.symbols()?.truth(true)))
+        }
+        ClearFocusStack => {
+            while env.pop_focus()?.is_some() {}
+            Ok(Value::Symbol(env.symbols()?.truth(false)))
         }
         PopFocus => match env.pop_focus()? {
             Some(name) => Ok(Value::Symbol(env.symbols()?.intern(&name))),

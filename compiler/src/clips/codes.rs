@@ -23,9 +23,11 @@ still reported.",
         title: "CLIPS literal out of range",
         explanation: "\
 A number that does not fit in 64 bits (an integer beyond ±9223372036854775807, a float beyond
-±1.8e308) cannot be represented.
+±1.8e308) cannot be represented. An integer is a warning, as in CLIPS, and reads as the nearest
+that fits (CLIPS's `[SCANNER1] WARNING: Over or underflow of long long integer.`); a float is an
+error.
 
-    (assert (count (c 99999999999999999999)))    ; error
+    (assert (count (c 99999999999999999999)))    ; warning: read as 9223372036854775807
 
 Fix: use a smaller number, or a float for large magnitudes.",
     },

@@ -2560,6 +2560,7 @@ impl Lowerer {
             "list-deffunctions",
             "list-defglobals",
             "list-focus-stack",
+            "list-defmodules",
             "refresh",
             "batch",
         ];

@@ -345,9 +345,14 @@ impl Builder {
             );
         };
         match inner.as_rule() {
+            // CLIPS warns (`[SCANNER1] WARNING: Over or underflow of long long integer.`) and
+            // takes the nearest integer there is.
             Rule::integer => text.parse().map(Atom::Int).unwrap_or_else(|_| {
-                out_of_range("integer");
-                Atom::Int(0)
+                self.diags.borrow_mut().push(
+                    Diagnostic::warning("P0702", format!("the integer `{text}` is out of range"))
+                        .primary(self.span(&inner), "does not fit in 64 bits: read as the nearest that does"),
+                );
+                Atom::Int(if text.starts_with('-') { i64::MIN } else { i64::MAX })
             }),
             Rule::float => match text.parse::<f64>() {
                 Ok(x) if x.is_finite() => Atom::Float(x),

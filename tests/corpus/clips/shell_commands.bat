@@ -1,0 +1,16 @@
+; Commands: list-defmodules, clear-focus-stack (a command and a function), set-strategy of an
+; unknown strategy ([ARGACCES5], the strategy stays).
+(defmodule A (export ?ALL))
+(defmodule B)
+(list-defmodules)
+(set-strategy lifo)
+(get-strategy)
+(printout t (get-strategy) crlf)
+(focus A B)
+(printout t (get-focus-stack) crlf)
+(clear-focus-stack)
+(printout t (get-focus-stack) crlf)
+(defrule B::r => (focus A) (clear-focus-stack) (printout t "r " (get-focus-stack) crlf))
+(focus B)
+(run)
+(exit)
