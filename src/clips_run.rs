@@ -12,7 +12,7 @@ use std::fmt::Write as _;
 use std::path::{Path, PathBuf};
 use std::sync::Arc;
 
-use prodc_compiler::clips::ast::{Atom, Call, Defrule, Deftemplate, Form, FormKind, Sexpr};
+use prodc_compiler::clips::ast::{Atom, Call, Form, FormKind, Sexpr};
 use prodc_compiler::clips::{self, ClipsInfo, FileKind};
 use prodc_engine::{EngineError, Host, Session, StopReason, Strategy, TOP_LEVEL, TraceEvent, Watch};
 use prodc_ir::eval::{Effect, EvalError};
@@ -241,16 +241,7 @@ impl Shell {
     fn define(&mut self, form: Form) {
         // A construct named in a module (`A::name`, `(defglobal A ...)`) makes it the current
         // module, as a defmodule does.
-        let module = match &form.kind {
-            FormKind::Defmodule { name, .. } => Some(name.text.as_str()),
-            FormKind::Deftemplate(Deftemplate { name, .. })
-            | FormKind::Deffacts { name, .. }
-            | FormKind::Deffunction { name, .. }
-            | FormKind::Defrule(Defrule { name, .. }) => name.text.split_once("::").map(|(m, _)| m),
-            FormKind::Defglobal { module, .. } => module.as_ref().map(|m| m.text.as_str()),
-            _ => None,
-        };
-        if let Some(m) = module {
+        if let Some(m) = clips::module_named(&form) {
             self.current_module = m.to_string();
         }
         let rule = matches!(form.kind, FormKind::Defrule(_));

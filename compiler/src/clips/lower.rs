@@ -429,16 +429,7 @@ impl Lowerer {
     /// defmodule) the current one, as CLIPS does: constructs after it without a module are
     /// that module's.
     fn enter_module_of(&mut self, form: &Form) {
-        let module = match &form.kind {
-            FormKind::Defmodule { name, .. } => Some(name.text.as_str()),
-            FormKind::Deftemplate(Deftemplate { name, .. })
-            | FormKind::Deffacts { name, .. }
-            | FormKind::Deffunction { name, .. }
-            | FormKind::Defrule(Defrule { name, .. }) => name.text.split_once("::").map(|(m, _)| m),
-            FormKind::Defglobal { module, .. } => module.as_ref().map(|m| m.text.as_str()),
-            FormKind::Unsupported { .. } | FormKind::Command(_) => None,
-        };
-        if let Some(id) = module.and_then(|m| self.program.module_by_name(m)) {
+        if let Some(id) = module_named(form).and_then(|m| self.program.module_by_name(m)) {
             self.current = id;
         }
     }
@@ -2714,6 +2705,20 @@ fn field_comparison(test: &Expr, field: VarId) -> Option<(CmpOp, Expr)> {
         (Expr::Var(v), other) if *v == field && !reads_field(other) => Some((op, other.clone())),
         (other, Expr::Var(v)) if *v == field && !reads_field(other) => Some((flipped, other.clone())),
         _ => None,
+    }
+}
+
+/// The module a construct names, which CLIPS makes the current one: a defmodule's, a
+/// qualified construct's (`(deffacts A::f ...)`), a defglobal's (`(defglobal A ...)`).
+pub fn module_named(form: &Form) -> Option<&str> {
+    match &form.kind {
+        FormKind::Defmodule { name, .. } => Some(name.text.as_str()),
+        FormKind::Deftemplate(Deftemplate { name, .. })
+        | FormKind::Deffacts { name, .. }
+        | FormKind::Deffunction { name, .. }
+        | FormKind::Defrule(Defrule { name, .. }) => name.text.split_once("::").map(|(m, _)| m),
+        FormKind::Defglobal { module, .. } => module.as_ref().map(|m| m.text.as_str()),
+        FormKind::Unsupported { .. } | FormKind::Command(_) => None,
     }
 }
 

@@ -12,7 +12,7 @@ mod parse;
 mod specificity;
 
 pub use codes::CODES;
-pub use lower::{ClipsInfo, Defined, IMPLIED_SLOT, INITIAL_FACT, Lowered, fact_values, lower};
+pub use lower::{ClipsInfo, Defined, IMPLIED_SLOT, INITIAL_FACT, Lowered, fact_values, lower, module_named};
 
 use prodc_ir::FileId;
 
