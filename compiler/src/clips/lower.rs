@@ -589,8 +589,10 @@ impl Lowerer {
         }
     }
 
-    /// A slot's default, as CLIPS derives it: `(default v)`, else the first allowed value, the
-    /// low end of a range, or the zero of the first allowed type; `nil` or `()` otherwise.
+    /// A slot's default, as CLIPS derives it: `(default v)`, else a value of the first type the
+    /// slot takes, of symbol, string, integer and float: the first of that type its allowed
+    /// values list, else (a number) the low end of its range, else the type's zero (`nil`, `""`,
+    /// `0`, `0.0`). A multislot's is that value as many times as its least cardinality.
     /// A `(default-dynamic e)` is kept in `dynamic` (its slot's index) to be evaluated at each
     /// assert; the derived default stands in the template.
     fn slot_def(
@@ -601,7 +603,7 @@ impl Lowerer {
         checks: &mut SlotConstraints,
     ) -> SlotDef {
         let mut default = None;
-        let (mut allowed, mut range, mut of_type) = (None, None, None);
+        let mut least = 0;
         for (facet, values) in &s.facets {
             match facet.text.as_str() {
                 "default" | "default-dynamic" => {
@@ -626,14 +628,15 @@ impl Lowerer {
                 }
                 "allowed-values" | "allowed-symbols" | "allowed-strings" | "allowed-numbers"
                 | "allowed-integers" | "allowed-floats" | "allowed-lexemes" => {
-                    allowed = allowed.or_else(|| values.first().and_then(|v| self.constant(v)));
                     let listed = values.iter().filter_map(|v| self.constant(v)).collect();
                     checks.allowed.push((facet.text.clone(), listed));
                 }
+                "cardinality" => {
+                    if let Some(Sexpr::Atom(Atom::Int(n), _)) = values.first() {
+                        least = (*n).max(0) as usize;
+                    }
+                }
                 "range" => {
-                    range = range.or_else(|| {
-                        values.first().and_then(|v| self.constant(v)).filter(|v| v.as_f64().is_some())
-                    });
                     let bound = |v: Option<&Sexpr>| match v {
                         Some(Sexpr::Atom(Atom::Int(i), _)) => (Some(*i as f64), i.to_string()),
                         Some(Sexpr::Atom(Atom::Float(f), _)) => (Some(*f), funcs::format_float(*f)),
@@ -649,31 +652,57 @@ impl Lowerer {
                             _ => None,
                         })
                         .collect();
-                    of_type = of_type.or_else(|| {
-                        values.first().and_then(|v| match v {
-                            Sexpr::Atom(Atom::Symbol(t), _) => match t.as_str() {
-                                "INTEGER" | "NUMBER" => Some(Value::Int(0)),
-                                "FLOAT" => Some(Value::Float(0.0)),
-                                "STRING" => Some(Value::Str(Arc::from(""))),
-                                _ => None,
-                            },
-                            _ => None,
-                        })
-                    });
                 }
                 _ => {}
             }
         }
-        // CLIPS derives from the allowed values first, then the range, then the type.
-        let derived = allowed.or(range).or(of_type);
         let default = default.unwrap_or_else(|| {
-            if s.multi { Value::Multi(Arc::from([])) } else { derived.unwrap_or_else(|| self.nil()) }
+            let one = self.derived_default(checks);
+            match s.multi {
+                true => Value::Multi(std::iter::repeat_n(one, least).collect()),
+                false => one,
+            }
         });
         SlotDef {
             name: s.name.text.clone(),
             ty: if s.multi { Type::Multi } else { Type::Any },
             default,
             span: s.span,
+        }
+    }
+
+    /// The value CLIPS derives for a slot without a default (see `slot_def`).
+    fn derived_default(&self, checks: &SlotConstraints) -> Value {
+        let takes = |t: &str| {
+            checks.types.is_empty()
+                || checks.types.iter().any(|x| {
+                    x == t
+                        || x == "?VARIABLE"
+                        || (x == "LEXEME" && matches!(t, "SYMBOL" | "STRING"))
+                        || (x == "NUMBER" && matches!(t, "INTEGER" | "FLOAT"))
+                })
+        };
+        let Some(ty) = ["SYMBOL", "STRING", "INTEGER", "FLOAT"].into_iter().find(|t| takes(t)) else {
+            return self.nil();
+        };
+        let of_type = |v: &Value| match ty {
+            "SYMBOL" => matches!(v, Value::Symbol(_)),
+            "STRING" => matches!(v, Value::Str(_)),
+            "INTEGER" => matches!(v, Value::Int(_)),
+            _ => matches!(v, Value::Float(_)),
+        };
+        let listed = checks.allowed.iter().flat_map(|(_, values)| values).find(|v| of_type(v));
+        if let Some(v) = listed {
+            return v.clone();
+        }
+        let low = checks.range.as_ref().and_then(|[(low, _), _]| *low);
+        match (ty, low) {
+            ("INTEGER", Some(x)) => Value::Int(x as i64),
+            ("FLOAT", Some(x)) => Value::Float(x),
+            ("INTEGER", None) => Value::Int(0),
+            ("FLOAT", None) => Value::Float(0.0),
+            ("STRING", _) => Value::Str(Arc::from("")),
+            _ => self.nil(),
         }
     }
 
