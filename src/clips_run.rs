@@ -919,6 +919,10 @@ impl Shell {
         let mut cycle = 0;
         loop {
             if limit.is_some_and(|l| fired >= l) {
+                // CLIPS says so for a limit of 0 alone, whatever the agenda holds.
+                if limit == Some(0) {
+                    self.out.push_str("rule firing limit reached\n");
+                }
                 break;
             }
             let b = self.built.as_mut().expect("built");

@@ -1,0 +1,17 @@
+; (run 0) says "rule firing limit reached" (whatever the agenda holds) and fires nothing; with
+; (watch statistics) the statistics follow.
+(defrule a (x ?) => (printout t "a" crlf))
+(assert (x 1) (x 2))
+(run 0)
+(run 1)
+(watch rules)
+(run 0)
+(run 1)
+(run 0)
+(unwatch rules)
+(clear)
+(watch statistics)
+(defrule a (x ?) => )
+(assert (x 1))
+(run 0)
+(exit)
