@@ -1167,22 +1167,26 @@ impl<'a> MatchEnv<'a> {
     /// A variable's value, borrowed from its fact's slot.
     fn slot_of(&self, var: VarId) -> Result<&'a Value, EvalError> {
         let loc = self.locs.get(var.index()).ok_or(EvalError::Unavailable("unlocated variables"))?;
-        let fact = match self.tok.get(loc.pos as usize) {
-            Some(&f) => f,
-            None => self.extra.ok_or(EvalError::Unavailable("unbound variables"))?,
-        };
+        let fact = self.fact_at(loc)?;
         let slot = loc.slot.ok_or(EvalError::Unavailable("values of fact variables"))?;
         let fact = self.ctx.facts.fact(fact).ok_or(EvalError::Unavailable("retracted facts"))?;
         fact.slot(slot).ok_or(EvalError::Type("slot out of range"))
+    }
+
+    /// The fact at a variable's position: the token's, or the one being matched.
+    fn fact_at(&self, loc: &Loc) -> Result<FactId, EvalError> {
+        match self.tok.get(loc.pos as usize) {
+            Some(&f) => Ok(f),
+            None => self.extra.ok_or(EvalError::Unavailable("unbound variables")),
+        }
     }
 }
 
 impl Env for MatchEnv<'_> {
     fn var(&self, var: VarId) -> Result<Value, EvalError> {
         // A fact variable (`?f <- (a)` read by `(test (neq ?f ?g))`): the fact's address.
-        if let Some(Loc { pos, slot: None }) = self.locs.get(var.index()) {
-            let fact = self.tok.get(*pos as usize).copied().or(self.extra);
-            let fact = fact.ok_or(EvalError::Unavailable("unbound variables"))?;
+        if let Some(loc @ Loc { slot: None, .. }) = self.locs.get(var.index()) {
+            let fact = self.fact_at(loc)?;
             let facts = self.ctx.facts;
             return Ok(Value::Fact(facts.owner(fact).to_bits(), facts.tag(fact)));
         }
