@@ -19,6 +19,7 @@ use prodc_ir::eval::{Effect, EvalError};
 use prodc_ir::funcs::write_value;
 use prodc_ir::{ModuleId, Program, RuleId, Span, Symbols, TemplateId, Value};
 
+use crate::clips_io;
 use crate::diagnostics::{self, Sources};
 
 /// What `(watch ...)` turns on.
@@ -70,31 +71,21 @@ pub struct Shell {
     /// CLIPS's current module: where top-level commands look (`(agenda)`, `(facts)`), changed
     /// by `defmodule`, `focus`, `set-current-module`, `reset` and `run`.
     current_module: String,
+    /// The files `open` named, for every session built.
+    routers: clips_io::Shared,
 }
 
-/// Where rule firings send their effects: `printout` goes to the output (routers `t` and
-/// `stdout`, and CLIPS's own display routers); other logical names discard, like `nil`.
+/// Where rule firings send their effects: `printout` to its router (`clips_io::route`).
 struct Output<'a> {
     out: &'a mut String,
     symbols: &'a Symbols,
-}
-
-fn printable_router(router: &str) -> bool {
-    matches!(router, "t" | "stdout" | "wdisplay" | "wdialog" | "werror" | "wwarning" | "wtrace" | "wprompt")
-}
-
-fn write_parts(out: &mut String, parts: &[Value], symbols: &Symbols) {
-    for v in parts {
-        write_value(out, v, symbols, false);
-    }
+    routers: &'a clips_io::Shared,
 }
 
 impl Host for Output<'_> {
     fn effect(&mut self, effect: Effect) -> Result<(), String> {
-        if let Effect::Write { router, parts } = effect
-            && printable_router(&router)
-        {
-            write_parts(self.out, &parts, self.symbols);
+        if let Effect::Write { router, parts } = effect {
+            clips_io::route(self.out, self.routers, &router, &parts, self.symbols);
         }
         Ok(())
     }
@@ -137,6 +128,7 @@ impl Shell {
             gensym_and_symbols: Symbols::default(),
             reported: HashSet::new(),
             current_module: "MAIN".into(),
+            routers: Default::default(),
         }
     }
 
@@ -382,6 +374,8 @@ impl Shell {
         };
         session.set_strategy(self.strategy);
         session.set_modify_makes_new_fact(true);
+        clips_io::register(&mut session, &program, &self.routers);
+        self.routers.borrow_mut().direct = self.stream && lowered.info.reads_input;
         if let Some(b) = &self.built {
             session.take_state_from(&b.session);
         } else if let Some(old) = self.cleared.take() {
@@ -741,9 +735,20 @@ impl Shell {
         let lowered = clips::lower(&forms, &self.implied, symbols, &self.current_globals());
         let errors: Vec<_> = lowered.diagnostics.iter().filter(|d| d.is_error()).collect();
         if !errors.is_empty() {
-            // CLIPS stops reading the command at its first error, and prints that one.
-            if let Some(text) = &errors[0].clips {
+            // CLIPS stops reading the command at its first error, and prints that one. A
+            // variable no command bound is an error of evaluation there.
+            let first = errors[0];
+            if let Some(text) = &first.clips {
                 self.out.push_str(text);
+            } else if first.code == "P0709" {
+                let span = first.span();
+                let text = self.sources.text(prodc_ir::FileId(span.file));
+                let var = text.get(span.start as usize..span.end as usize).unwrap_or("?");
+                let _ = writeln!(
+                    self.out,
+                    "[EVALUATN1] Variable {} is unbound",
+                    var.trim_start_matches(['$', '?'])
+                );
             }
             for d in errors {
                 self.report(&diagnostics::human(&self.sources, d));
@@ -776,7 +781,7 @@ impl Shell {
             b.session.exec_actions(
                 &body.body,
                 &body.vars,
-                &mut Output { out: &mut self.out, symbols: &symbols.symbols },
+                &mut Output { out: &mut self.out, symbols: &symbols.symbols, routers: &self.routers },
             )
         };
         self.flush_trace();
@@ -822,6 +827,10 @@ impl Shell {
                     func.name()
                 ),
             ),
+            // The shell's own host functions (`clips_io`) fail with CLIPS's messages.
+            EngineError::Eval { rule, error: EvalError::Host(message) } if message.starts_with('[') => {
+                (Some(rule), message.clone())
+            }
             EngineError::Eval { rule, error } => (Some(rule), format!("[PRODC] {error}")),
             EngineError::Action { rule, message } => (Some(rule), format!("[PRODC] {message}")),
             EngineError::NoFactIndex { rule, index } => {
@@ -925,11 +934,18 @@ impl Shell {
                 }
                 break;
             }
+            if self.routers.borrow().direct {
+                // The firing's output goes straight out: what the shell printed before it first.
+                self.flush_out();
+            }
             let b = self.built.as_mut().expect("built");
             let outcome = if any_watch(watch) {
                 b.session.run(Some(1), &mut Silent)
             } else {
-                b.session.run(Some(1), &mut Output { out: &mut self.out, symbols: &b.program.symbols })
+                b.session.run(
+                    Some(1),
+                    &mut Output { out: &mut self.out, symbols: &b.program.symbols, routers: &self.routers },
+                )
             };
             let outcome = match outcome {
                 Ok(o) => o,
@@ -1065,10 +1081,8 @@ impl Shell {
                 TraceEvent::Deactivate { rule, rule_id, tags, .. } if w.activations => {
                     activation(out, false, rule, *rule_id, tags)
                 }
-                TraceEvent::Effect { effect: Effect::Write { router, parts } }
-                    if printable_router(router) =>
-                {
-                    write_parts(out, parts, &program.symbols);
+                TraceEvent::Effect { effect: Effect::Write { router, parts } } => {
+                    clips_io::route(out, &self.routers, router, parts, &program.symbols);
                 }
                 _ => {}
             }

@@ -3,6 +3,7 @@
 //! Exit codes (as ripgrep): 0 success (warnings allowed), 1 errors in the input, 2 usage or I/O
 //! errors. All I/O of the project's libraries happens here.
 
+mod clips_io;
 mod clips_run;
 mod diagnostics;
 mod graph;

@@ -1138,11 +1138,24 @@ fn call_unchecked(f: Func, args: &[Value], env: &dyn Env) -> Res {
     }
 }
 
-/// Splits text into values the way CLIPS's `explode$` reads it (its scanner's tokens): numbers,
-/// strings and symbols as themselves; any other token (a variable, a wildcard, a global, a
-/// parenthesis, `&`, `|`, `~`) as a string of its text. A `;` starts a comment to the line's end.
+/// Splits text into values the way CLIPS's `explode$` reads it: its scanner's tokens, one after
+/// the other (see [`read_token`]).
 fn explode(text: &str, symbols: &crate::Symbols) -> Vec<Value> {
     let mut out = Vec::new();
+    let mut rest = text;
+    while let Some((value, end)) = read_token(rest, symbols) {
+        out.push(value);
+        rest = &rest[end..];
+    }
+    out
+}
+
+/// The first token of `text` as CLIPS's scanner reads it (for `explode$` and `read`), and the
+/// byte offset just past it; `None` when only white space and comments are left. Numbers,
+/// strings and symbols read as themselves; any other token (a variable, a wildcard, a global,
+/// a parenthesis, `&`, `|`, `~`) as a string of its text. A `;` starts a comment to the line's
+/// end; a string runs to its closing quote, across lines, or to the end of the text.
+pub fn read_token(text: &str, symbols: &crate::Symbols) -> Option<(Value, usize)> {
     let mut chars = text.char_indices().peekable();
     while let Some(&(start, c)) = chars.peek() {
         match c {
@@ -1164,30 +1177,23 @@ fn explode(text: &str, symbols: &crate::Symbols) -> Vec<Value> {
                         c => s.push(c),
                     }
                 }
-                out.push(Value::Str(Arc::from(s)));
+                let end = chars.peek().map_or(text.len(), |&(i, _)| i);
+                return Some((Value::Str(Arc::from(s)), end));
             }
-            '(' | ')' | '&' | '|' | '~' => {
-                chars.next();
-                out.push(Value::Str(Arc::from(c.to_string())));
-            }
+            '(' | ')' | '&' | '|' | '~' => return Some((Value::Str(Arc::from(c.to_string())), start + 1)),
             _ => {
-                let mut end = text.len();
-                while let Some(&(i, c)) = chars.peek() {
-                    if c.is_whitespace() || "\"()&|~;".contains(c) {
-                        end = i;
-                        break;
-                    }
-                    chars.next();
-                }
+                let end = text[start..].find(|c: char| c.is_whitespace() || "\"()&|~;".contains(c));
+                let end = end.map_or(text.len(), |e| start + e);
                 let word = &text[start..end];
-                out.push(match word.starts_with('?') || word.starts_with("$?") {
+                let value = match word.starts_with('?') || word.starts_with("$?") {
                     true => Value::Str(Arc::from(word)),
                     false => atom(word, symbols),
-                });
+                };
+                return Some((value, end));
             }
         }
     }
-    out
+    None
 }
 
 /// A number if the word reads as one, else a symbol.

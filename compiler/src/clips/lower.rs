@@ -17,9 +17,10 @@ use std::sync::Arc;
 
 use prodc_ir::eval::{self, Env, EvalError};
 use prodc_ir::{
-    Action, CmpOp, Condition, Constraint as IrConstraint, Expr, Fact, FactQuery, FactSetKind, Func, Global,
-    GlobalId, Module, ModuleId, Part, Pattern as IrPattern, ProcId, Procedure, Program, Rule, Segments,
-    SlotDef, SlotId, SlotView, Span, Symbols, Template, TemplateId, Type, Value, VarDef, VarId, funcs,
+    Action, CmpOp, Condition, Constraint as IrConstraint, Expr, Fact, FactQuery, FactSetKind, FnId, Func,
+    Global, GlobalId, HostFn, Module, ModuleId, Part, Pattern as IrPattern, ProcId, Procedure, Program, Rule,
+    Segments, SlotDef, SlotId, SlotView, Span, Symbols, Template, TemplateId, Type, Value, VarDef, VarId,
+    funcs,
 };
 
 use super::ast::*;
@@ -28,6 +29,22 @@ use crate::diag::Diagnostic;
 /// The name of the one slot of an ordered (implied) template.
 pub const IMPLIED_SLOT: &str = "implied";
 pub const INITIAL_FACT: &str = "initial-fact";
+
+/// CLIPS's I/O functions, with the fewest and most arguments each takes. They are calls of host
+/// functions of the program (`Expr::Call`), declared in every program, in this order: the runner serves them
+/// (files, standard input), the engine only passes the calls on.
+/// - `(open FILE NAME [MODE])`: opens a file as the logical name NAME (`"r"`, `"w"`, `"a"`).
+/// - `(close [NAME])`: closes it (every file, without NAME).
+/// - `(read [NAME])` and `(readline [NAME])`: a token or a line; `EOF` at the end.
+/// - `(remove FILE)` and `(rename FILE NEW)`: `TRUE` when done.
+pub const IO_FUNCTIONS: [(&str, (usize, Option<usize>)); 6] = [
+    ("open", (2, Some(3))),
+    ("close", (0, Some(1))),
+    ("read", (0, Some(1))),
+    ("readline", (0, Some(1))),
+    ("remove", (1, Some(1))),
+    ("rename", (2, Some(2))),
+];
 
 /// What the CLIPS runner needs besides the program.
 #[derive(Clone, Debug)]
@@ -49,6 +66,8 @@ pub struct ClipsInfo {
     /// `(default-dynamic ...)` slots by template: their expressions, lowered into each assert
     /// that does not give the slot (so a fact of such a template is never a constant).
     pub dynamic_defaults: HashMap<TemplateId, Vec<(SlotId, Vec<Sexpr>)>>,
+    /// Whether the program calls `read` or `readline`: it may wait for input.
+    pub reads_input: bool,
     /// By deftemplate, by slot: what CLIPS checks of the literal values an assert gives.
     constraints: HashMap<TemplateId, Vec<SlotConstraints>>,
 }
@@ -115,6 +134,7 @@ impl Default for ClipsInfo {
             modules: Vec::new(),
             template_modules: Vec::new(),
             dynamic_defaults: HashMap::new(),
+            reads_input: false,
             constraints: HashMap::new(),
         }
     }
@@ -144,6 +164,12 @@ pub fn lower(
     l.program.symbols.intern("nil");
     l.program.modules.push(Module { name: "MAIN".into(), span: Span::default() });
     l.info.modules.push(ModuleScope::default());
+    // The same ids in every program lowered: a top-level command's calls are run in the
+    // session of the environment's program.
+    for (name, _) in IO_FUNCTIONS {
+        let (name, params, span) = (name.to_string(), Vec::new(), Span::default());
+        l.program.functions.push(HostFn { name, doc: None, params, ret: Some(Type::Any), span });
+    }
     let initial = l.implied_template(INITIAL_FACT, Span::default());
     l.program.templates[initial.index()].slots.clear();
     l.info.initial_fact = initial;
@@ -2532,6 +2558,12 @@ impl Lowerer {
                 return None;
             }
             return Some(Expr::Fn(Func::Focus, modules));
+        }
+        if let Some(at) = IO_FUNCTIONS.iter().position(|(n, _)| *n == name) {
+            self.check_arity(call, IO_FUNCTIONS[at].1)?;
+            self.info.reads_input |= name.starts_with("read");
+            let args = self.args(&call.args, vars, pre)?;
+            return Some(Expr::Call(FnId(at as u32), args));
         }
         if let Some(f) = Func::by_name(name) {
             let args = self.args(&call.args, vars, pre)?;

@@ -12,7 +12,9 @@ mod parse;
 mod specificity;
 
 pub use codes::CODES;
-pub use lower::{ClipsInfo, Defined, IMPLIED_SLOT, INITIAL_FACT, Lowered, fact_values, lower, module_named};
+pub use lower::{
+    ClipsInfo, Defined, IMPLIED_SLOT, INITIAL_FACT, IO_FUNCTIONS, Lowered, fact_values, lower, module_named,
+};
 
 use prodc_ir::FileId;
 

@@ -1,0 +1,53 @@
+;; CLIPS's file I/O: open, read, readline, printout and format to a file, close, remove, rename;
+;; standard input read at its end (the corpus runs with no input: EOF).
+(deftemplate item (slot name) (slot count))
+(defrule read-items
+   ?c <- (command read)
+   =>
+   (retract ?c)
+   (open "io_files.txt" in "r")
+   (bind ?header (readline in))
+   (printout t "header: " ?header crlf)
+   (bind ?tok (read in))
+   (while (neq ?tok EOF) do
+      (printout t (type ?tok) " " ?tok crlf)
+      (if (numberp ?tok) then (assert (number ?tok)))
+      (bind ?tok (read in)))
+   (printout t "again: " (read in) " " (readline in) crlf)
+   (close in))
+(defrule write-report
+   (command write)
+   (number ?n)
+   =>
+   (printout out "number " ?n crlf)
+   (format out "%5.1f|%n" ?n))
+(defrule ask
+   (declare (salience -10))
+   =>
+   (printout t "answer? ")
+   (bind ?a (read))
+   (printout t "got " ?a " " (type ?a) crlf)
+   (printout t "line: " (readline t) crlf))
+(reset)
+(assert (command read))
+(run 1)
+(facts)
+(printout t (open "io_files.tmp" out "w") crlf)
+(printout t (open "io_files.tmp" out "w") " (already open)" crlf)
+(assert (command write))
+(run 3)
+(printout t (close out) " " (close out) crlf)
+(open "io_files.tmp" out "a")
+(printout out "appended" crlf)
+(close)
+(printout t (rename "io_files.tmp" "io_files.tmp2") (open "io_files.tmp" x "r") crlf)
+(open "io_files.tmp2" back)
+(bind ?l (readline back))
+(while (neq ?l EOF) do (printout t "[" ?l "]" crlf) (bind ?l (readline back)))
+(printout t (readline back) (read back) crlf)
+(close back)
+(printout t (remove "io_files.tmp2") (remove "io_files.tmp2") crlf)
+(printout nil "nowhere" crlf)
+(printout nosuch "nowhere" crlf)
+(run)
+(exit)
