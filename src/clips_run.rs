@@ -928,10 +928,6 @@ impl Shell {
         let mut cycle = 0;
         loop {
             if limit.is_some_and(|l| fired >= l) {
-                // CLIPS says so for a limit of 0 alone, whatever the agenda holds.
-                if limit == Some(0) {
-                    self.out.push_str("rule firing limit reached\n");
-                }
                 break;
             }
             if self.routers.borrow().direct {
@@ -994,6 +990,11 @@ impl Shell {
             if self.out.len() > 1 << 16 {
                 self.flush_out();
             }
+        }
+        // CLIPS 6.30 counts the limit down as rules fire and then compares what is left of it
+        // with the rules fired: it says so when the run fired half its limit (or 0 of 0).
+        if limit.is_some_and(|l| l == 2 * fired) {
+            self.out.push_str("rule firing limit reached\n");
         }
         let b = self.built.as_ref().expect("built");
         self.current_module = match b.session.focus_stack().first() {

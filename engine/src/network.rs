@@ -3588,7 +3588,7 @@ impl Network {
         }
         self.queue(a, rule, salience, ctx);
         if self.watch_activations {
-            self.log_activation(true, rule, a, self.tag_buf.clone());
+            self.log_activation(true, rule, a, self.tag_buf.clone(), ctx.facts);
         }
     }
 
@@ -3602,17 +3602,21 @@ impl Network {
 
     /// Logs an activation made (just `queue`d: its creation key is in `tie_buf`) or withdrawn,
     /// for `watch activations`.
-    fn log_activation(&mut self, added: bool, rule: RuleId, t: TokenId, tags: Vec<u64>) {
+    fn log_activation(&mut self, added: bool, rule: RuleId, t: TokenId, tags: Vec<u64>, store: &FactStore) {
         if !self.alpha_ranks_ready {
             self.rank_alpha_nodes();
         }
         let order = match (self.log_in_creation_order, added, self.entry) {
             (true, true, _) => self.tie_buf.clone(),
-            // A `not` the new fact blocks: the start of the creation key of what the change
-            // makes at that node.
+            // A `not` the new fact blocks: where the change would make the activation at that
+            // node (its left memory walked newest first).
             (true, false, Some(e)) => {
-                let rank = self.alpha_rank(e);
-                vec![u64::MAX - rank.block as u64, 0, u64::MAX - rank.own as u64, u64::MAX - e.0 as u64]
+                let plan = self.tie_plan(self.toks.get(t).node);
+                let facts = self.toks.get(t).facts.iter();
+                let tie_tags: Vec<u64> = facts.zip(&tags).map(|(&f, &tag)| store.tie_tag(f, tag)).collect();
+                let mut key = Vec::new();
+                Self::creation_key(&plan, &tie_tags, Some(e), false, &mut key);
+                key
             }
             // A retract visits the fact's alpha nodes in the reverse of the order its assert did
             // (CLIPS's fact lists its alpha matches last made first), at each the partial
@@ -3667,7 +3671,7 @@ impl Network {
             self.agendas[module.index()].remove(|(t, serial)| toks.queued(t, serial));
             if self.watch_activations {
                 let tags = self.toks.get(t).facts.iter().map(|&f| facts.tag(f)).collect();
-                self.log_activation(false, rule, t, tags);
+                self.log_activation(false, rule, t, tags, facts);
             }
         }
         self.drop_support(t, serial, facts);
@@ -3763,7 +3767,7 @@ impl Network {
         for t in fired {
             self.queue(t, rule, salience, ctx);
             if self.watch_activations {
-                self.log_activation(true, rule, t, self.tag_buf.clone());
+                self.log_activation(true, rule, t, self.tag_buf.clone(), ctx.facts);
             }
         }
     }
