@@ -1,0 +1,20 @@
+; CLIPS 6.30 counts a run's limit down as rules fire, then compares what is left of it with the
+; rules fired: "rule firing limit reached" shows when a run fired half its limit (or 0 of 0),
+; not when it fired all of it.
+(defrule r ?f <- (a ?x&:(> ?x 0)) => (printout t "fire " ?x crlf) (retract ?f))
+(assert (a 1))
+(printout t "run 2, 1 activation" crlf)
+(run 2)
+(assert (a 1) (a 2))
+(printout t "run 2, 2 activations" crlf)
+(run 2)
+(assert (a 1) (a 2) (a 3))
+(printout t "run 4, 3 activations" crlf)
+(run 4)
+(assert (a 1) (a 2) (a 3) (a 4))
+(printout t "run 4, 4 activations" crlf)
+(run 2)
+(run 4)
+(printout t "run 6, none" crlf)
+(run 6)
+(exit)
