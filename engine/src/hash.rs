@@ -199,16 +199,6 @@ impl<T: Hash + Eq + Clone> Bag<T> {
     pub fn as_slice(&self) -> &[T] {
         &self.items
     }
-    /// Where the item is in `as_slice`.
-    pub fn position<Q: ?Sized + Hash + Eq>(&self, item: &Q) -> Option<usize>
-    where
-        T: Borrow<Q>,
-    {
-        match &self.pos {
-            Some(pos) => pos.get(item).copied(),
-            None => self.items.iter().position(|x| x.borrow() == item),
-        }
-    }
     pub fn is_empty(&self) -> bool {
         self.items.is_empty()
     }
@@ -301,13 +291,6 @@ impl<T: Hash + Eq + Clone> Buckets<T> {
     }
     pub fn bucket(&self, id: u32) -> &[T] {
         self.slots.get(id as usize).map_or(&[], |(bag, _)| bag.as_slice())
-    }
-    /// Where the item is in bucket `id` (as `bucket` reads it).
-    pub fn position_in<Q: ?Sized + Hash + Eq>(&self, id: u32, item: &Q) -> Option<usize>
-    where
-        T: Borrow<Q>,
-    {
-        self.slots.get(id as usize)?.0.position(item)
     }
     /// Removes an item from the bucket `insert` put it in, by that id: no key is hashed or
     /// compared (the stored hash finds the table's entry if the bucket empties).

@@ -576,6 +576,10 @@ struct Token {
     /// Set while the token is being deleted: an NCC whose owner is going does not react to the
     /// owner's subnetwork results going with it.
     dying: bool,
+    /// A `not` / `exists` record an assert blocked, its block number not settled yet
+    /// (`Network::note_block`): meanwhile `entry` holds the part of the change that blocked it
+    /// and `count` the node the blocking fact entered at (`NIL`: the record was new).
+    pending: bool,
     /// In a parked subtree (see `Network::park`): kept up to date, but invisible (no
     /// activations, not in the conflict set or the partial matches).
     parked: bool,
@@ -583,16 +587,17 @@ struct Token {
     /// over the other tokens of a subtree without looking at their nodes.
     terminal: bool,
     /// Terminal tokens: the activation's identity (serial, 0 for other tokens), the change that
-    /// made it, and whether it is on the agenda (false once fired: refraction).
+    /// made it (for a blocked `not` / `exists` record: its block number), and whether
+    /// it is on the agenda (false once fired: refraction).
     serial: u64,
     stamp: u64,
     queued: bool,
     /// Terminal tokens: the node the change that made the activation entered the network at
     /// (`NIL` when unknown): part of its place among that change's activations (`creation_key`).
     entry: u32,
-    /// Terminal tokens: made by a retract (a `not` it unblocked), which CLIPS makes in the
-    /// reverse of an assert's order of nodes (`creation_key`).
-    by_retract: bool,
+    /// Terminal tokens made by a retract: `Some`, with (for one that unblocked a `not`) the
+    /// record's block number, which orders what CLIPS makes (`creation_key`).
+    by_retract: Option<u64>,
 }
 
 impl Token {
@@ -612,13 +617,14 @@ impl Token {
             count: 0,
             buckets: [NIL; BUCKET_IDS],
             dying: false,
+            pending: false,
             parked: false,
             terminal: false,
             serial: 0,
             stamp: 0,
             queued: false,
             entry: NIL,
-            by_retract: false,
+            by_retract: None,
         }
     }
 }
@@ -709,11 +715,12 @@ impl Arena {
         tok.count = 0;
         tok.buckets = [NIL; BUCKET_IDS];
         tok.dying = false;
+        tok.pending = false;
         tok.parked = parked;
         tok.terminal = false;
         tok.serial = 0;
         tok.entry = NIL;
-        tok.by_retract = false;
+        tok.by_retract = None;
         tok.stamp = 0;
         tok.queued = false;
         if next_sibling != NIL {
@@ -769,7 +776,8 @@ impl Arena {
     }
 
     /// Makes fact `f` record `rec`'s blocker, listed first among the records `f` blocks.
-    fn block(&mut self, rec: TokenId, f: FactId) {
+    /// Fact `f` blocks record `rec`, as block number `seq` (`Network::next_block_seq`).
+    fn block(&mut self, rec: TokenId, f: FactId, seq: u64) {
         debug_assert!(self.get(rec).blocker.is_none(), "a record has one blocker at a time");
         let i = f.index() as usize;
         if self.blocked_by.len() <= i {
@@ -782,6 +790,7 @@ impl Arena {
         self.blocked_by[i] = rec.0;
         let tok = self.get_mut(rec);
         tok.blocker = Some(f);
+        tok.stamp = seq;
         tok.next_of_fact = next;
         tok.prev_of_fact = NIL;
     }
@@ -1049,16 +1058,20 @@ impl TiePlan {
 
     /// The creation key of the token of `steps[..len]` with `tags`, entered at `steps[entry]`
     /// (by this change) or, with `None`, made by the change of its newest fact; `flip` reverses
-    /// the order (a memory walked newest first).
+    /// the order (a memory walked newest first). `unblocked`: the entry is a `not` a retract
+    /// unblocked, for the record of block number `unblocked` (see `creation_key`).
     fn creation_key_on(
         &self,
         len: usize,
         tags: &[u64],
         entry: Option<usize>,
         flip: bool,
+        unblocked: Option<u64>,
         out: &mut Vec<u64>,
     ) {
-        let w = |x: u64| if flip { u64::MAX - x } else { x };
+        let reverse_entry = unblocked.is_some();
+        let below_w = |x: u64| if flip { u64::MAX - x } else { x };
+        let w = |x: u64| if flip != reverse_entry { u64::MAX - x } else { x };
         let e = match entry {
             Some(e) => e,
             None => {
@@ -1076,17 +1089,21 @@ impl TiePlan {
         out.push(w(ordinal));
         out.push(w(u64::MAX - step.rank.own as u64));
         out.push(w(u64::MAX - step.tie.0 as u64));
-        if left > 0 {
-            self.creation_key_on(e, &tags[..left], None, !flip, out);
+        // The block number of an unblocked record orders it among the others; the tokens an
+        // entry is entered for are met newest first.
+        match unblocked {
+            Some(seq) => out.push(u64::MAX - seq),
+            None if left > 0 => self.creation_key_on(e, &tags[..left], None, !flip, None, out),
+            None => {}
         }
         // Below the entry: each node, and a join's fact (the entry's own fact is not repeated).
         let below = &self.steps[e + 1..len];
         out.reserve(2 * below.len());
         let mut t = left + usize::from(step.join);
         for s in below {
-            out.push(w(u64::MAX - s.tie.0 as u64));
+            out.push(below_w(u64::MAX - s.tie.0 as u64));
             if s.join {
-                out.push(w(tags[t]));
+                out.push(below_w(tags[t]));
                 t += 1;
             }
         }
@@ -1116,6 +1133,11 @@ pub(crate) struct Network {
     pub strategy: Strategy,
     /// The stamp of the working-memory change being propagated.
     pub stamp: u64,
+    /// Counts the blocks of `not` / `exists` records: a record's number orders it in its
+    /// blocker's list as CLIPS orders it (the last blocked first).
+    block_seq: u64,
+    /// While a retract unblocks a `not` record: its block's number (`creation_key`).
+    unblocking: u64,
     next_serial: u64,
     /// Truth maintenance: activation serial -> facts it logically supports.
     pub supports: FxMap<u64, Vec<FactId>>,
@@ -1660,6 +1682,8 @@ impl Network {
             rule_specificity: Vec::new(),
             strategy: Strategy::Depth,
             stamp: 0,
+            block_seq: 0,
+            unblocking: 0,
             next_serial: 0,
             tie_buf: Vec::new(),
             tie_plans: Vec::new(),
@@ -2689,6 +2713,13 @@ impl Network {
             let tok = self.toks.get_mut(t);
             tok.parked = parked;
             let (node, serial, first_child) = (tok.node, tok.serial, tok.first_child);
+            // A blocked record is blocked again, as a rematch would make it and block it.
+            if !parked && tok.blocker.is_some() {
+                self.block_seq += 1;
+                self.toks.get_mut(t).stamp = self.block_seq;
+                self.note_block(t, None);
+            }
+            let tok = self.toks.get(t);
             if !tok.terminal {
                 if serial != 0 {
                     // A supporting partial match whose fact changed: CLIPS's modify retracts it.
@@ -2793,7 +2824,7 @@ impl Network {
             while let Some(next) = self.alpha(a).linked.last_below(cursor) {
                 cursor = Some(next);
                 self.entry = Some(next.1);
-                self.right_remove(next.1, id, fact, &hashes, modifying, ctx);
+                self.right_remove(next.1, id, modifying, ctx);
                 self.entry = None;
             }
             let mem = self.alpha_mut(a);
@@ -2948,42 +2979,42 @@ impl Network {
         }
         self.fill_left_index(n, ctx.facts);
         let toks = self.left_bucket(n, fact, hashes, ctx);
-        let is_join = matches!(self.node(n).kind, Kind::Join(_));
+        if matches!(self.node(n).kind, Kind::Join(_)) {
+            let mut i = 0;
+            while let Some(t) = self.tok_at(&toks, i) {
+                i += 1;
+                let outcome = self.beta_tests(n, &self.toks.get(t).facts, id, ctx);
+                if self.passed(n, outcome) {
+                    self.join_token(n, t, id, ctx);
+                }
+            }
+            return;
+        }
+        // A `not` / `exists` record that has a blocker keeps it: only the others are tested,
+        // newest first, as CLIPS walks its left memory (the order the fact blocks them in).
+        let mut open: SmallVec<[(TokenId, bool); 8]> = SmallVec::new();
         let mut i = 0;
         while let Some(t) = self.tok_at(&toks, i) {
             i += 1;
-            // A `not` / `exists` record that has a blocker keeps it: only the others are tested.
-            let rec = match is_join {
-                true => None,
-                false => match self.record(n, t) {
-                    Some((rec, exists)) if self.toks.get(rec).blocker.is_none() => Some((rec, exists)),
-                    _ => continue,
-                },
-            };
-            let outcome = self.beta_tests(n, &self.toks.get(t).facts, id, ctx);
-            if !self.passed(n, outcome) {
-                continue;
+            if let Some((rec, exists)) = self.record(n, t)
+                && self.toks.get(rec).blocker.is_none()
+            {
+                open.push((rec, exists));
             }
-            match rec {
-                None => self.join_token(n, t, id, ctx),
-                Some((rec, exists)) => {
-                    self.toks.block(rec, id);
-                    self.record_changed(n, rec, true, exists, ctx);
-                }
+        }
+        for (rec, exists) in open.into_iter().rev() {
+            let parent = TokenId(self.toks.get(rec).parent);
+            let outcome = self.beta_tests(n, &self.toks.get(parent).facts, id, ctx);
+            if self.passed(n, outcome) {
+                let seq = self.next_block_seq();
+                self.toks.block(rec, id, seq);
+                self.note_block(rec, Some(n));
+                self.record_changed(n, rec, true, exists, ctx);
             }
         }
     }
 
-    #[allow(clippy::too_many_arguments)]
-    fn right_remove(
-        &mut self,
-        n: NodeId,
-        id: FactId,
-        fact: &Fact,
-        hashes: &[Option<u64>],
-        modifying: bool,
-        ctx: &Ctx,
-    ) {
+    fn right_remove(&mut self, n: NodeId, id: FactId, modifying: bool, ctx: &Ctx) {
         if matches!(self.node(n).kind, Kind::Join(_)) {
             // The fact's own tokens at this join, each with its subtree: no token recomputed.
             if modifying && self.parkable(n) {
@@ -2997,35 +3028,45 @@ impl Network {
             return;
         }
         // Only the records the fact blocks here change, each if it finds no other blocker. They
-        // are taken in the order of their parent tokens on the left (the order a scan of the
-        // left bucket would meet them): the order in which they pass on, or stop, is the order
-        // the activations below are made or go.
+        // are taken the last blocked first, as CLIPS takes them from its fact's list: the order
+        // in which they pass on, or stop, is the order the activations below are made or go.
         let Kind::Neg { exists, .. } = self.node(n).kind else { return };
-        self.fill_left_index(n, ctx.facts);
-        let toks = self.left_bucket(n, fact, hashes, ctx);
-        let mut blocked: SmallVec<[(usize, TokenId); 8]> = SmallVec::new();
+        let mut blocked: SmallVec<[TokenId; 8]> = SmallVec::new();
         let mut cur = self.toks.first_blocked(id);
         while let Some(rec) = cur {
             let tok = self.toks.get(rec);
             if tok.node == n {
-                blocked.push((self.position_in(&toks, TokenId(tok.parent)), rec));
+                blocked.push(rec);
             }
             cur = (tok.next_of_fact != NIL).then_some(TokenId(tok.next_of_fact));
         }
         if blocked.is_empty() {
             return;
         }
-        blocked.sort_unstable();
+        // The list's order is the engine's; the block numbers are CLIPS's (`settle_blocks`).
+        self.settle_blocks(&blocked, ctx.facts);
+        blocked.sort_unstable_by_key(|&rec| std::cmp::Reverse(self.toks.get(rec).stamp));
         // Every record the fact blocks has the fact's join key: one bucket on the right holds
         // the candidates of them all.
-        let facts = self.right_bucket(n, &self.toks.get(blocked[0].1).facts, &[], ctx);
-        for (_, rec) in blocked {
+        let facts = self.right_bucket(n, &self.toks.get(blocked[0]).facts, &[], ctx);
+        for rec in blocked {
             self.toks.unblock(rec);
             match self.find_blocker(n, rec, &facts, Some(id), ctx) {
-                Some(other) => self.toks.block(rec, other),
-                None => self.record_changed(n, rec, false, exists, ctx),
+                Some(other) => {
+                    let seq = self.next_block_seq();
+                    self.toks.block(rec, other, seq)
+                }
+                None => {
+                    self.unblocking = self.toks.get(rec).stamp;
+                    self.record_changed(n, rec, false, exists, ctx)
+                }
             }
         }
+    }
+
+    fn next_block_seq(&mut self) -> u64 {
+        self.block_seq += 1;
+        self.block_seq
     }
 
     /// The first fact among `facts` (but `skip`) that matches the pattern of `not` / `exists`
@@ -3064,16 +3105,6 @@ impl Network {
             Candidates::Bucket(a, k, b) => self.alpha(*a).indices[*k].map.bucket(*b),
             Candidates::None => &[],
         }
-    }
-
-    /// Where token `t` is among the candidates `c` (past the end if it is not there).
-    fn position_in(&self, c: &Candidates<NodeId>, t: TokenId) -> usize {
-        let pos = match c {
-            Candidates::Whole(_) => Some(self.toks.get(t).mem_pos as usize),
-            Candidates::Bucket(n, k, b) => self.node(*n).memory.indices[*k].map.position_in(*b, &t),
-            Candidates::None => None,
-        };
-        pos.unwrap_or(usize::MAX)
     }
 
     /// The first token of join `n` (of any join with `None`) that ends with fact `f`, other
@@ -3183,7 +3214,9 @@ impl Network {
                 let rec = self.new_record(n, t);
                 let blocker = self.find_blocker(n, rec, &facts, None, ctx);
                 if let Some(f) = blocker {
-                    self.toks.block(rec, f);
+                    let seq = self.next_block_seq();
+                    self.toks.block(rec, f, seq);
+                    self.note_block(rec, None);
                 }
                 if blocker.is_some() == exists {
                     self.insert_mem(n, rec, ctx);
@@ -3456,7 +3489,7 @@ impl Network {
         plan: &TiePlan,
         tags: &[u64],
         entry: Option<NodeId>,
-        by_retract: bool,
+        by_retract: Option<u64>,
         out: &mut Vec<u64>,
     ) -> Option<NodeId> {
         out.clear();
@@ -3465,17 +3498,11 @@ impl Network {
         // Only a `not` / `exists` entered by a fact needs telling.
         let negated = entry.and_then(|e| plan.steps.iter().position(|s| s.node == e && !s.join));
         let entry = negated.or_else(|| plan.newest_join(tags).map(|(e, _)| e));
-        plan.creation_key_on(plan.steps.len(), tags, entry, false, out);
-        // A retract unblocks the `not`s a fact blocked in the reverse of the order an assert
-        // visits them (CLIPS's fact lists what it blocks last blocked first): the entry's
-        // alpha node and node go the other way.
-        if by_retract && negated.is_some() {
-            for i in [0, 2, 3] {
-                if let Some(x) = out.get_mut(i) {
-                    *x = u64::MAX - *x;
-                }
-            }
-        }
+        // A retract unblocks the `not`s its fact blocked in the reverse of the order they were
+        // blocked (CLIPS's fact lists what it blocks last blocked first): by their block
+        // numbers, the entry's alpha node and node the other way.
+        let unblocked = negated.and(by_retract);
+        plan.creation_key_on(plan.steps.len(), tags, entry, false, unblocked, out);
         entry.map(|e| plan.steps[e].node)
     }
 
@@ -3536,7 +3563,7 @@ impl Network {
         // `creation_key` finds a join entry from the tags: only a `not` / `exists` entered
         // needs looking up on the path (most activations are made by joins).
         let entry = self.entry.filter(|&e| !matches!(self.node(e).kind, Kind::Join(_)));
-        let by_retract = !self.log_in_creation_order;
+        let by_retract = (!self.log_in_creation_order).then_some(self.unblocking);
         let entry = Self::creation_key(&plan, &self.tie_tag_buf, entry, by_retract, &mut self.tie_buf);
         let tok = self.toks.get_mut(t);
         tok.entry = entry.map_or(NIL, |n| n.0);
@@ -3592,6 +3619,60 @@ impl Network {
         }
     }
 
+    /// Notes that an assert blocked record `rec` (just given its block number), met by a fact
+    /// entering its node (`entry`) or made new (`None`); its number is settled later
+    /// (`settle_blocks`).
+    fn note_block(&mut self, rec: TokenId, entry: Option<NodeId>) {
+        let phase = self.log_phase as u32;
+        let tok = self.toks.get_mut(rec);
+        tok.pending = true;
+        tok.entry = phase;
+        tok.count = entry.map_or(NIL, |n| n.0);
+    }
+
+    /// Before `blocked` (records of one node, one blocker) are unblocked: the ones an assert
+    /// blocked get the block numbers CLIPS's order of blocking them gives. The records one
+    /// part of a change blocked share out the numbers they were given as they were met, in the
+    /// order of their creation keys (a new fact visits a node's left memory newest first; new
+    /// records come in the order CLIPS makes their tokens).
+    fn settle_blocks(&mut self, blocked: &[TokenId], facts: &FactStore) {
+        let mut noted: SmallVec<[(u32, u64, TokenId); 8]> = SmallVec::new();
+        for &rec in blocked {
+            let tok = self.toks.get_mut(rec);
+            if std::mem::replace(&mut tok.pending, false) {
+                noted.push((tok.entry, tok.stamp, rec));
+            }
+        }
+        if noted.len() < 2 {
+            return;
+        }
+        noted.sort_unstable();
+        for group in noted.chunk_by(|a, b| a.0 == b.0).filter(|g| g.len() > 1) {
+            let mut keyed: Vec<(Vec<u64>, TokenId)> = group
+                .iter()
+                .map(|&(_, _, rec)| {
+                    let entry = self.toks.get(rec).count;
+                    (self.record_key(rec, (entry != NIL).then_some(NodeId(entry)), facts), rec)
+                })
+                .collect();
+            keyed.sort();
+            for ((_, rec), &(_, seq, _)) in keyed.into_iter().zip(group) {
+                self.toks.get_mut(rec).stamp = seq;
+            }
+        }
+    }
+
+    /// The creation key of record `rec` as made by the change of its newest fact, or as met by
+    /// a fact entering its node (`entry`).
+    fn record_key(&mut self, rec: TokenId, entry: Option<NodeId>, facts: &FactStore) -> Vec<u64> {
+        let plan = self.tie_plan(self.toks.get(rec).node);
+        let tie_tags: Vec<u64> =
+            self.toks.get(rec).facts.iter().map(|&f| facts.tie_tag(f, facts.tag(f))).collect();
+        let mut key = Vec::new();
+        Self::creation_key(&plan, &tie_tags, entry, None, &mut key);
+        key
+    }
+
     /// Starts a part of a change: an assert (`creation_order`: its log is put in CLIPS's
     /// order of the nodes it visits), or a retract.
     pub fn begin_log_phase(&mut self, creation_order: bool) -> u64 {
@@ -3615,7 +3696,7 @@ impl Network {
                 let facts = self.toks.get(t).facts.iter();
                 let tie_tags: Vec<u64> = facts.zip(&tags).map(|(&f, &tag)| store.tie_tag(f, tag)).collect();
                 let mut key = Vec::new();
-                Self::creation_key(&plan, &tie_tags, Some(e), false, &mut key);
+                Self::creation_key(&plan, &tie_tags, Some(e), None, &mut key);
                 key
             }
             // A retract visits the fact's alpha nodes in the reverse of the order its assert did
