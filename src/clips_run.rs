@@ -275,34 +275,38 @@ impl Shell {
 
     fn load(&mut self, path: &Path) {
         let Some(forms) = self.parse_file(path, FileKind::Program) else { return };
-        let before = self.built_defined();
+        // What was defined before, by kind, module and name: CLIPS warns of a redefinition.
+        let before: Vec<(&'static str, ModuleId, String)> =
+            match self.forms.is_empty() || !self.ensure_built() {
+                true => Vec::new(),
+                false => {
+                    let defined = self.built.as_ref().map_or(&[][..], |b| &b.info.defined[..]);
+                    defined.iter().map(|d| (d.kind, d.module, d.name.clone())).collect()
+                }
+            };
+        let file = forms.first().map(|f| f.span.file);
         for form in forms {
             if !matches!(form.kind, FormKind::Command(_) | FormKind::Unsupported { .. }) {
                 self.define(form);
             }
         }
         if self.watch.compilations && self.ensure_built() {
-            let defined = self.built.as_ref().map_or(&[][..], |b| &b.info.defined[before..]);
-            for clips::Defined { kind, name, joins, .. } in defined {
+            let defined = self.built.as_ref().map_or(&[][..], |b| &b.info.defined[..]);
+            for clips::Defined { kind, name, joins, module, span } in defined {
+                if Some(span.file) != file {
+                    continue;
+                }
+                let joins = if joins.is_empty() { String::new() } else { format!(" {joins}") };
                 if *kind == "defmodule" && name == "MAIN" {
                     // MAIN exists from the start: CLIPS redefines it.
                     self.out.push_str("\n[CSTRCPSR1] WARNING: Redefining defmodule: MAIN\n");
-                    continue;
+                } else if before.iter().any(|(k, m, n)| k == kind && m == module && n == name) {
+                    let _ = write!(self.out, "\n[CSTRCPSR1] WARNING: Redefining {kind}: {name}{joins}\n");
+                } else {
+                    let _ = writeln!(self.out, "Defining {kind}: {name}{joins}");
                 }
-                let _ = writeln!(
-                    self.out,
-                    "Defining {kind}: {name}{}",
-                    if joins.is_empty() { String::new() } else { format!(" {joins}") }
-                );
             }
         }
-    }
-
-    fn built_defined(&mut self) -> usize {
-        if self.forms.is_empty() {
-            return 0;
-        }
-        if self.ensure_built() { self.built.as_ref().map_or(0, |b| b.info.defined.len()) } else { 0 }
     }
 
     /// Lowers the environment into a new session if a construct changed; facts carry over.

@@ -81,6 +81,8 @@ pub struct Defined {
     /// For a rule, CLIPS's `+j`/`=j` join notation (what `(load)` shows).
     pub joins: String,
     pub module: ModuleId,
+    /// The form that defined it.
+    pub span: Span,
 }
 
 /// A module's `export` and `import` specifications, for deftemplates (the constructs whose
@@ -209,12 +211,17 @@ pub fn lower(
         }
     }
     let mut main_seen = false;
-    for form in forms {
+    let superseded = superseded(forms);
+    for (i, form) in forms.iter().enumerate() {
         l.enter_module_of(form);
+        if superseded.contains(&i) {
+            continue;
+        }
+        let span = form.span;
         match &form.kind {
             FormKind::Deftemplate(t) => {
                 let (module, name) = l.qualified(&t.name);
-                l.info.defined.push(Defined { kind: "deftemplate", name, joins: String::new(), module })
+                l.info.defined.push(Defined { kind: "deftemplate", name, joins: String::new(), module, span })
             }
             FormKind::Deffacts { name, facts } => {
                 let (module, short) = l.qualified(name);
@@ -224,13 +231,25 @@ pub fn lower(
                         l.fact_modules.push(module);
                     }
                 }
-                l.info.defined.push(Defined { kind: "deffacts", name: short, joins: String::new(), module });
+                l.info.defined.push(Defined {
+                    kind: "deffacts",
+                    name: short,
+                    joins: String::new(),
+                    module,
+                    span,
+                });
             }
             FormKind::Defglobal { globals, .. } => {
                 for (name, init) in globals {
                     l.defglobal(name, init);
                     let (name, module) = (name.text.clone(), l.current);
-                    l.info.defined.push(Defined { kind: "defglobal", name, joins: String::new(), module });
+                    l.info.defined.push(Defined {
+                        kind: "defglobal",
+                        name,
+                        joins: String::new(),
+                        module,
+                        span,
+                    });
                 }
             }
             FormKind::Deffunction { name, params, body } => {
@@ -241,12 +260,13 @@ pub fn lower(
                     name: short,
                     joins: String::new(),
                     module,
+                    span,
                 });
             }
             FormKind::Defrule(r) => {
                 let (module, short) = l.qualified(&r.name);
                 let joins = l.defrule(r, module, &short);
-                l.info.defined.push(Defined { kind: "defrule", name: short, joins, module });
+                l.info.defined.push(Defined { kind: "defrule", name: short, joins, module, span });
             }
             FormKind::Defmodule { name, .. } => {
                 // MAIN is defined once more (CLIPS warns that it redefines it), later ones are
@@ -254,7 +274,13 @@ pub fn lower(
                 let first_main = name.text == "MAIN" && !std::mem::replace(&mut main_seen, true);
                 if name.text != "MAIN" || first_main {
                     let (name, module) = (name.text.clone(), l.current);
-                    l.info.defined.push(Defined { kind: "defmodule", name, joins: String::new(), module });
+                    l.info.defined.push(Defined {
+                        kind: "defmodule",
+                        name,
+                        joins: String::new(),
+                        module,
+                        span,
+                    });
                 }
             }
             FormKind::Unsupported { .. } | FormKind::Command(_) => {}
@@ -2863,6 +2889,29 @@ fn make_logical(actions: &mut [Action]) {
             _ => {}
         }
     }
+}
+
+/// The forms a later form of the same kind and name (in the same module) redefines: as in
+/// CLIPS, a defrule or deffacts defined again replaces the one before.
+fn superseded(forms: &[&Form]) -> std::collections::HashSet<usize> {
+    let mut current = "MAIN";
+    let mut last: HashMap<(&str, &str, &str), usize> = HashMap::new();
+    let mut earlier = std::collections::HashSet::new();
+    for (i, form) in forms.iter().enumerate() {
+        if let Some(m) = module_named(form) {
+            current = m;
+        }
+        let (kind, name) = match &form.kind {
+            FormKind::Defrule(r) => ("defrule", r.name.text.as_str()),
+            FormKind::Deffacts { name, .. } => ("deffacts", name.text.as_str()),
+            _ => continue,
+        };
+        let short = name.rsplit("::").next().unwrap_or(name);
+        if let Some(before) = last.insert((kind, current, short), i) {
+            earlier.insert(before);
+        }
+    }
+    earlier
 }
 
 /// What a top-level conditional element shows in an activation (`ClipsInfo::shapes`): a fact

@@ -1,0 +1,2 @@
+; loaded twice by redefine.bat
+(defrule show (item ?n) => (printout t "item " ?n crlf))
