@@ -2715,8 +2715,8 @@ impl Network {
             let (node, serial, first_child) = (tok.node, tok.serial, tok.first_child);
             // A blocked record is blocked again, as a rematch would make it and block it.
             if !parked && tok.blocker.is_some() {
-                self.block_seq += 1;
-                self.toks.get_mut(t).stamp = self.block_seq;
+                let seq = self.next_block_seq();
+                self.toks.get_mut(t).stamp = seq;
                 self.note_block(t, None);
             }
             let tok = self.toks.get(t);
@@ -3006,8 +3006,7 @@ impl Network {
             let parent = TokenId(self.toks.get(rec).parent);
             let outcome = self.beta_tests(n, &self.toks.get(parent).facts, id, ctx);
             if self.passed(n, outcome) {
-                let seq = self.next_block_seq();
-                self.toks.block(rec, id, seq);
+                self.block(rec, id);
                 self.note_block(rec, Some(n));
                 self.record_changed(n, rec, true, exists, ctx);
             }
@@ -3052,10 +3051,7 @@ impl Network {
         for rec in blocked {
             self.toks.unblock(rec);
             match self.find_blocker(n, rec, &facts, Some(id), ctx) {
-                Some(other) => {
-                    let seq = self.next_block_seq();
-                    self.toks.block(rec, other, seq)
-                }
+                Some(other) => self.block(rec, other),
                 None => {
                     self.unblocking = self.toks.get(rec).stamp;
                     self.record_changed(n, rec, false, exists, ctx)
@@ -3067,6 +3063,12 @@ impl Network {
     fn next_block_seq(&mut self) -> u64 {
         self.block_seq += 1;
         self.block_seq
+    }
+
+    /// Fact `f` blocks record `rec`, with the next block number.
+    fn block(&mut self, rec: TokenId, f: FactId) {
+        let seq = self.next_block_seq();
+        self.toks.block(rec, f, seq);
     }
 
     /// The first fact among `facts` (but `skip`) that matches the pattern of `not` / `exists`
@@ -3214,8 +3216,7 @@ impl Network {
                 let rec = self.new_record(n, t);
                 let blocker = self.find_blocker(n, rec, &facts, None, ctx);
                 if let Some(f) = blocker {
-                    let seq = self.next_block_seq();
-                    self.toks.block(rec, f, seq);
+                    self.block(rec, f);
                     self.note_block(rec, None);
                 }
                 if blocker.is_some() == exists {
