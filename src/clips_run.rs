@@ -495,6 +495,14 @@ impl Shell {
                 Some(rule) => self.undefrule(&rule),
                 None => self.error("`(undefrule)` needs a rule name"),
             },
+            "undeffacts" => match arg_text(0) {
+                Some(name) => self.undeffacts(&name),
+                None => self.error("`(undeffacts)` needs a deffacts name"),
+            },
+            "undeftemplate" => match arg_text(0) {
+                Some(name) => self.undeftemplate(&name),
+                None => self.error("`(undeftemplate)` needs a deftemplate name"),
+            },
             "reset" => self.reset(),
             "run" => {
                 let limit = match call.args.first() {
@@ -717,6 +725,49 @@ impl Shell {
             return;
         }
         self.forms.retain(|f| !named(f));
+        self.dirty = true;
+    }
+
+    /// `(undeffacts NAME)`: the deffacts goes (its facts stay until the next reset).
+    fn undeffacts(&mut self, name: &str) {
+        let named = |f: &Form| match &f.kind {
+            FormKind::Deffacts { name: n, .. } => name == "*" || short_name(&n.text) == short_name(name),
+            _ => false,
+        };
+        if !self.forms.iter().any(named) {
+            if name != "*" {
+                let _ = writeln!(self.out, "[PRNTUTIL1] Unable to find deffacts {name}.");
+            }
+            return;
+        }
+        self.forms.retain(|f| !named(f));
+        self.dirty = true;
+    }
+
+    /// `(undeftemplate NAME)`: the deftemplate goes, unless a fact, a rule or a deffacts uses it
+    /// (CLIPS's `[PRNTUTIL4]`).
+    fn undeftemplate(&mut self, name: &str) {
+        let named = |f: &Form| matches!(&f.kind, FormKind::Deftemplate(t) if short_name(&t.name.text) == short_name(name));
+        let Some(at) = self.forms.iter().position(named) else {
+            let _ = writeln!(self.out, "[PRNTUTIL1] Unable to find deftemplate {name}.");
+            return;
+        };
+        if !self.ensure_built() {
+            return;
+        }
+        let b = self.built.as_ref().expect("built");
+        let template = b.program.template_by_name(short_name(name));
+        let has_facts = b.session.facts().any(|(_, f)| Some(f.template) == template);
+        // A rule or deffacts uses it when the environment does not lower without it.
+        let form = self.forms.remove(at);
+        let forms: Vec<&Form> = self.forms.iter().collect();
+        let symbols = b.program.symbols.clone();
+        let lowered = clips::lower(&forms, &self.implied, symbols, &self.current_globals());
+        if has_facts || lowered.diagnostics.iter().any(|d| d.is_error()) {
+            self.forms.insert(at, form);
+            let _ = writeln!(self.out, "[PRNTUTIL4] Unable to delete deftemplate {name}.");
+            return;
+        }
         self.dirty = true;
     }
 
