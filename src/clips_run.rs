@@ -323,9 +323,11 @@ impl Shell {
         // them any more (an undefined rule's): their facts stay, as in CLIPS.
         if let Some(b) = &self.built {
             for (_, f) in b.session.facts() {
-                let name = &b.program.template(f.template).name;
-                if b.info.ordered.get(f.template.index()) == Some(&true) && !self.implied.contains(name) {
-                    self.implied.push(name.clone());
+                if b.info.ordered.get(f.template.index()) == Some(&true) {
+                    let qualified = qualified_template(&b.program, &b.info, f.template);
+                    if !self.implied.contains(&qualified) {
+                        self.implied.push(qualified);
+                    }
                 }
             }
         }
@@ -388,8 +390,14 @@ impl Shell {
         // The facts of the old session, with their indices (at the start: `initial-fact`).
         match &self.built {
             Some(b) => {
-                let name_of = |f: &prodc_engine::Fact| b.program.template(f.template).name.clone();
-                session.carry_facts_from(&b.session, |f| program.template_by_name(&name_of(f)));
+                // A fact keeps its template's name and module.
+                let new_templates: HashMap<String, TemplateId> = (0..program.templates.len())
+                    .map(|i| TemplateId(i as u32))
+                    .map(|t| (qualified_template(&program, &lowered.info, t), t))
+                    .collect();
+                session.carry_facts_from(&b.session, |f| {
+                    new_templates.get(&qualified_template(&b.program, &b.info, f.template)).copied()
+                });
                 // Refraction survives: a match of an unchanged rule that is not on the old
                 // agenda has fired.
                 let pending: std::collections::HashSet<(String, Vec<u64>)> =
@@ -632,11 +640,18 @@ impl Shell {
         }
     }
 
+    /// The current module, and the template it sees by `name` (CLIPS's view of the top level).
+    fn seen_template(&self, name: &str) -> (ModuleId, Option<TemplateId>) {
+        let Some(b) = self.built.as_ref() else { return (ModuleId::MAIN, None) };
+        let module = b.program.module_by_name(&self.current_module).unwrap_or(ModuleId::MAIN);
+        (module, b.info.template_named(&b.program, module, name))
+    }
+
     /// Whether `fact` is made of constants only, with no slot defaulting dynamically.
     fn is_constant_fact(&self, fact: &Call) -> bool {
         let atom = |e: &Sexpr| matches!(e, Sexpr::Atom(a, _) if !matches!(a, Atom::Variable(_) | Atom::MultiVariable(_) | Atom::Global(_)));
         let b = self.built.as_ref();
-        let template = b.and_then(|b| b.program.template_by_name(&fact.function.text));
+        let template = self.seen_template(&fact.function.text).1;
         match (b, template) {
             // A deftemplate's fact: `(slot constant...)` each.
             (Some(b), Some(t)) if !b.info.ordered[t.index()] => {
@@ -650,17 +665,16 @@ impl Shell {
     /// Asserts a constant fact from a command or a facts file; a relation no construct named
     /// gets its implied template (the environment is lowered again).
     fn assert_constant(&mut self, fact: &Call) {
-        let known =
-            self.built.as_ref().is_some_and(|b| b.program.template_by_name(&fact.function.text).is_some());
-        if !known {
-            self.implied.push(fact.function.text.clone());
+        if self.seen_template(&fact.function.text).1.is_none() {
+            self.implied.push(format!("{}::{}", self.current_module, fact.function.text));
             self.dirty = true;
             if !self.ensure_built() {
                 return;
             }
         }
+        let module = self.seen_template(&fact.function.text).0;
         let b = self.built.as_mut().expect("built");
-        match clips::fact_values(&b.program, &b.info, fact) {
+        match clips::fact_values(&b.program, &b.info, module, fact) {
             Ok((template, slots)) => {
                 b.session.set_watch(watch_of(self.watch));
                 if let Err(e) = b.session.insert(template, slots) {
@@ -814,8 +828,9 @@ impl Shell {
         let b = self.built.as_mut().expect("built");
         if lowered.program.templates.len() != b.program.templates.len() {
             // It names a relation no construct did: lower the environment with it and retry.
-            for t in &lowered.program.templates[b.program.templates.len()..] {
-                self.implied.push(t.name.clone());
+            for t in b.program.templates.len()..lowered.program.templates.len() {
+                let t = TemplateId(t as u32);
+                self.implied.push(qualified_template(&lowered.program, &lowered.info, t));
             }
             self.dirty = true;
             if self.ensure_built() {
@@ -1334,6 +1349,12 @@ impl Shell {
 /// CLIPS's line after a rule's actions stopped (an error, or `halt` while rules are watched).
 fn halted_in(rule: &str) -> String {
     format!("[PRCCODE4] Execution halted during the actions of defrule {}.\n", short_name(rule))
+}
+
+/// A template's name with its module's (`MODULE::name`): an ordered relation is its module's.
+fn qualified_template(program: &Program, info: &ClipsInfo, t: TemplateId) -> String {
+    let module = info.template_modules.get(t.index()).copied().flatten().unwrap_or(ModuleId::MAIN);
+    format!("{}::{}", program.module_name(module), program.template(t).name)
 }
 
 /// A rule's name as CLIPS shows it: without its module (`M1::r` is `r`).

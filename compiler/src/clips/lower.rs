@@ -126,6 +126,17 @@ impl ClipsInfo {
     }
 }
 
+impl ClipsInfo {
+    /// The template named `name` that module `from` sees: its own, else one it imports.
+    pub fn template_named(&self, program: &Program, from: ModuleId, name: &str) -> Option<TemplateId> {
+        let named = program.templates.iter().enumerate().filter(|(_, t)| t.name == name);
+        let visible: Vec<TemplateId> =
+            named.map(|(i, _)| TemplateId(i as u32)).filter(|&t| self.visible(program, from, t)).collect();
+        let own = visible.iter().find(|t| self.template_modules.get(t.index()) == Some(&Some(from)));
+        own.or(visible.first()).copied()
+    }
+}
+
 impl Default for ClipsInfo {
     fn default() -> ClipsInfo {
         ClipsInfo {
@@ -172,7 +183,7 @@ pub fn lower(
         let (name, params, span) = (name.to_string(), Vec::new(), Span::default());
         l.program.functions.push(HostFn { name, doc: None, params, ret: Some(Type::Any), span });
     }
-    let initial = l.implied_template(INITIAL_FACT, Span::default());
+    let initial = l.implied_template(INITIAL_FACT, ModuleId::MAIN, Span::default());
     l.program.templates[initial.index()].slots.clear();
     l.info.initial_fact = initial;
     // Like a deftemplate of MAIN: other modules see it when MAIN exports it.
@@ -205,9 +216,13 @@ pub fn lower(
             }
         }
     }
-    for name in implied {
-        if !l.templates.contains_key(name) {
-            l.implied_template(name, Span::default());
+    // The relations of facts and commands, each in its module (`MODULE::name`).
+    for qualified in implied {
+        let (module, name) = qualified.split_once("::").unwrap_or(("MAIN", qualified));
+        let module = l.program.module_by_name(module).unwrap_or(ModuleId::MAIN);
+        let own = |l: &Lowerer, t: TemplateId| l.info.template_modules.get(t.index()) == Some(&Some(module));
+        if !l.info.template_named(&l.program, module, name).is_some_and(|t| own(&l, t)) {
+            l.implied_template(name, module, Span::default());
         }
     }
     let mut main_seen = false;
@@ -311,7 +326,6 @@ struct Lowerer {
     program: Program,
     info: ClipsInfo,
     diagnostics: Vec<Diagnostic>,
-    templates: HashMap<String, TemplateId>,
     procs: HashMap<String, ProcId>,
     /// Deffunctions that are one expression of their parameters.
     inline: HashMap<ProcId, Expr>,
@@ -503,7 +517,9 @@ impl Lowerer {
             .push(Diagnostic::error(code, message).primary(span, label.to_string()).clips_says(clips));
     }
 
-    fn implied_template(&mut self, name: &str, span: Span) -> TemplateId {
+    /// An ordered relation's template, in `module` (CLIPS makes one in the module that first
+    /// names a relation it sees no template of).
+    fn implied_template(&mut self, name: &str, module: ModuleId, span: Span) -> TemplateId {
         // A relation's name is a symbol of the environment too (`gensym*` skips it).
         self.program.symbols.intern(name);
         let id = TemplateId(self.program.templates.len() as u32);
@@ -514,37 +530,43 @@ impl Lowerer {
             span,
         };
         self.program.templates.push(Template::new(name, vec![slot], span));
-        self.templates.insert(name.to_string(), id);
         self.info.ordered.resize(id.index() + 1, false);
         self.info.ordered[id.index()] = true;
+        self.info.template_modules.resize(id.index() + 1, None);
+        self.info.template_modules[id.index()] = Some(module);
         id
     }
 
     /// The template a pattern or fact names, visible from the current module (reported when
     /// not); an unknown relation gets its implied template.
     fn template_of(&mut self, relation: &Name) -> TemplateId {
-        match self.templates.get(&relation.text) {
-            Some(&t) => {
-                // `initial-fact` stands in for the patterns of a rule without any, anywhere.
-                if t != self.info.initial_fact && !self.info.visible(&self.program, self.current, t) {
-                    let home = self.info.template_modules[t.index()].unwrap_or_default();
-                    let message = format!(
-                        "deftemplate `{}` belongs to module {}, which module {} does not import it from",
-                        relation.text,
-                        self.program.module_name(home),
-                        self.program.module_name(self.current)
-                    );
-                    self.error("P0712", relation.span, message, "not visible here");
-                }
-                t
-            }
-            None => self.implied_template(&relation.text, relation.span),
+        // `initial-fact` stands in for the patterns of a rule without any, anywhere.
+        if relation.text == INITIAL_FACT {
+            return self.info.initial_fact;
         }
+        if let Some(t) = self.info.template_named(&self.program, self.current, &relation.text) {
+            return t;
+        }
+        let deftemplate = (self.program.templates.iter().enumerate())
+            .find(|(i, t)| t.name == relation.text && self.info.ordered.get(*i) == Some(&false));
+        if let Some((i, _)) = deftemplate {
+            let home = self.info.template_modules[i].unwrap_or_default();
+            let message = format!(
+                "deftemplate `{}` belongs to module {}, which module {} does not import it from",
+                relation.text,
+                self.program.module_name(home),
+                self.program.module_name(self.current)
+            );
+            self.error("P0712", relation.span, message, "not visible here");
+            return TemplateId(i as u32);
+        }
+        self.implied_template(&relation.text, self.current, relation.span)
     }
 
     fn deftemplate(&mut self, t: &Deftemplate) {
         let (module, short) = self.qualified(&t.name);
-        if self.templates.contains_key(&short) {
+        let here = self.info.template_named(&self.program, module, &short);
+        if here.is_some_and(|t| self.info.template_modules.get(t.index()) == Some(&Some(module))) {
             self.error(
                 "P0706",
                 t.name.span,
@@ -564,7 +586,6 @@ impl Lowerer {
         }
         self.info.constraints.insert(id, checks);
         self.program.templates.push(Template::new(short.as_str(), slots, t.name.span));
-        self.templates.insert(short, id);
         self.info.ordered.resize(id.index() + 1, false);
         self.info.template_modules.resize(id.index() + 1, None);
         self.info.template_modules[id.index()] = Some(module);
@@ -2056,18 +2077,20 @@ impl Lowerer {
             let mut templates = Vec::new();
             for t in &m.args {
                 match t {
-                    Sexpr::Atom(Atom::Symbol(t), span) => match self.templates.get(t) {
-                        Some(&id) => templates.push(id),
-                        None => {
-                            self.error(
-                                "P0708",
-                                *span,
-                                format!("no deftemplate `{t}`"),
-                                "not defined before the query",
-                            );
-                            return None;
+                    Sexpr::Atom(Atom::Symbol(t), span) => {
+                        match self.info.template_named(&self.program, self.current, t) {
+                            Some(id) => templates.push(id),
+                            None => {
+                                self.error(
+                                    "P0708",
+                                    *span,
+                                    format!("no deftemplate `{t}`"),
+                                    "not defined before the query",
+                                );
+                                return None;
+                            }
                         }
-                    },
+                    }
                     _ => ok = false,
                 }
             }
@@ -3051,13 +3074,17 @@ fn atom_constant(atom: &Atom, symbols: &Symbols) -> Option<Value> {
 }
 
 /// The values of a constant fact (an `(assert ...)` command's, a facts file's), defaults
-/// filled in; an error, with what CLIPS prints for it, when it is not one.
+/// filled in, of the template module `from` sees; an error, with what CLIPS prints for it, when
+/// it is not one.
 pub fn fact_values(
     program: &Program,
     info: &ClipsInfo,
+    from: ModuleId,
     call: &Call,
 ) -> Result<(TemplateId, Vec<Value>), Box<Diagnostic>> {
-    let (template, values) = fact_values_unchecked(program, call).map_err(|message| {
+    let name = call.function.text.as_str();
+    let template = info.template_named(program, from, name);
+    let (template, values) = fact_values_unchecked(program, template, call).map_err(|message| {
         Box::new(Diagnostic::error("P0708", message).primary(call.span, "in this fact"))
     })?;
     let slots = || {
@@ -3076,10 +3103,13 @@ pub fn fact_values(
     }
 }
 
-fn fact_values_unchecked(program: &Program, call: &Call) -> Result<(TemplateId, Vec<Value>), String> {
+fn fact_values_unchecked(
+    program: &Program,
+    template: Option<TemplateId>,
+    call: &Call,
+) -> Result<(TemplateId, Vec<Value>), String> {
     let name = call.function.text.as_str();
-    let template =
-        program.template_by_name(name).ok_or_else(|| format!("no template or relation `{name}`"))?;
+    let template = template.ok_or_else(|| format!("no template or relation `{name}`"))?;
     let t = program.template(template);
     let atom = |e: &Sexpr| {
         match e {
