@@ -500,11 +500,11 @@ impl Shell {
                 None => self.error("`(save-facts)` needs a file name"),
             },
             "undefrule" => match arg_text(0) {
-                Some(rule) => self.undefrule(&rule),
+                Some(rule) => self.undefine("defrule", &rule),
                 None => self.error("`(undefrule)` needs a rule name"),
             },
             "undeffacts" => match arg_text(0) {
-                Some(name) => self.undeffacts(&name),
+                Some(name) => self.undefine("deffacts", &name),
                 None => self.error("`(undeffacts)` needs a deffacts name"),
             },
             "undeftemplate" => match arg_text(0) {
@@ -725,32 +725,21 @@ impl Shell {
         }
     }
 
-    /// `(undefrule NAME)`, `(undefrule *)`: the rule's definition goes, with its activations
-    /// (the environment is built again without it: facts and refraction carry over).
-    fn undefrule(&mut self, rule: &str) {
-        let named = |f: &Form| match &f.kind {
-            FormKind::Defrule(r) => rule == "*" || short_name(&r.name.text) == short_name(rule),
-            _ => false,
-        };
-        if !self.forms.iter().any(named) {
-            if rule != "*" {
-                let _ = writeln!(self.out, "[PRNTUTIL1] Unable to find defrule {rule}.");
-            }
-            return;
-        }
-        self.forms.retain(|f| !named(f));
-        self.dirty = true;
-    }
-
-    /// `(undeffacts NAME)`: the deffacts goes (its facts stay until the next reset).
-    fn undeffacts(&mut self, name: &str) {
-        let named = |f: &Form| match &f.kind {
-            FormKind::Deffacts { name: n, .. } => name == "*" || short_name(&n.text) == short_name(name),
-            _ => false,
+    /// `(undefrule NAME)` and `(undeffacts NAME)` (or `*`): the construct's definition goes
+    /// (the environment is built again without it: facts and refraction carry over; a
+    /// deffacts' facts stay until the next reset).
+    fn undefine(&mut self, kind: &str, name: &str) {
+        let named = |f: &Form| {
+            let defined = match &f.kind {
+                FormKind::Defrule(r) if kind == "defrule" => &r.name.text,
+                FormKind::Deffacts { name, .. } if kind == "deffacts" => &name.text,
+                _ => return false,
+            };
+            name == "*" || short_name(defined) == short_name(name)
         };
         if !self.forms.iter().any(named) {
             if name != "*" {
-                let _ = writeln!(self.out, "[PRNTUTIL1] Unable to find deffacts {name}.");
+                let _ = writeln!(self.out, "[PRNTUTIL1] Unable to find {kind} {name}.");
             }
             return;
         }
