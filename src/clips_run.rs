@@ -759,7 +759,7 @@ impl Shell {
             return;
         }
         let b = self.built.as_ref().expect("built");
-        let template = b.program.template_by_name(short_name(name));
+        let template = self.seen_template(short_name(name)).1;
         let has_facts = b.session.facts().any(|(_, f)| Some(f.template) == template);
         // A rule or deffacts uses it when the environment does not lower without it.
         let form = self.forms.remove(at);

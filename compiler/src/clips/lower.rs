@@ -31,8 +31,8 @@ pub const IMPLIED_SLOT: &str = "implied";
 pub const INITIAL_FACT: &str = "initial-fact";
 
 /// CLIPS's I/O functions, with the fewest and most arguments each takes. They are calls of host
-/// functions of the program (`Expr::Call`), declared in every program, in this order: the runner serves them
-/// (files, standard input), the engine only passes the calls on.
+/// functions of the program (`Expr::Call`), declared in every program in this order: the runner
+/// serves them (files, standard input), the engine only passes the calls on.
 /// - `(open FILE NAME [MODE])`: opens a file as the logical name NAME (`"r"`, `"w"`, `"a"`).
 /// - `(close [NAME])`: closes it (every file, without NAME).
 /// - `(read [NAME])` and `(readline [NAME])`: a token or a line; `EOF` at the end.
@@ -129,11 +129,18 @@ impl ClipsInfo {
 impl ClipsInfo {
     /// The template named `name` that module `from` sees: its own, else one it imports.
     pub fn template_named(&self, program: &Program, from: ModuleId, name: &str) -> Option<TemplateId> {
-        let named = program.templates.iter().enumerate().filter(|(_, t)| t.name == name);
-        let visible: Vec<TemplateId> =
-            named.map(|(i, _)| TemplateId(i as u32)).filter(|&t| self.visible(program, from, t)).collect();
-        let own = visible.iter().find(|t| self.template_modules.get(t.index()) == Some(&Some(from)));
-        own.or(visible.first()).copied()
+        self.own_template(program, from, name).or_else(|| {
+            let mut named = (0..program.templates.len() as u32).map(TemplateId);
+            named.find(|&t| program.template(t).name == name && self.visible(program, from, t))
+        })
+    }
+
+    /// The template named `name` that module `module` defines (or made for an ordered relation).
+    fn own_template(&self, program: &Program, module: ModuleId, name: &str) -> Option<TemplateId> {
+        let mut named = (0..program.templates.len() as u32).map(TemplateId);
+        named.find(|&t| {
+            program.template(t).name == name && self.template_modules.get(t.index()) == Some(&Some(module))
+        })
     }
 }
 
@@ -162,7 +169,8 @@ pub struct Lowered {
 }
 
 /// Lowers every construct of `forms` (commands are skipped), in order. `implied` names ordered
-/// relations known only from facts asserted at run time, so that they get a template.
+/// relations known only from facts asserted at run time, as `MODULE::name`, so that they get a
+/// template in their module.
 /// `symbols` is the table to extend: a running session's, so that its symbols keep their ids.
 /// `current_globals`: the running environment's values of globals, by name (see
 /// `Lowerer::current_globals`).
@@ -220,8 +228,7 @@ pub fn lower(
     for qualified in implied {
         let (module, name) = qualified.split_once("::").unwrap_or(("MAIN", qualified));
         let module = l.program.module_by_name(module).unwrap_or(ModuleId::MAIN);
-        let own = |l: &Lowerer, t: TemplateId| l.info.template_modules.get(t.index()) == Some(&Some(module));
-        if !l.info.template_named(&l.program, module, name).is_some_and(|t| own(&l, t)) {
+        if l.info.own_template(&l.program, module, name).is_none() {
             l.implied_template(name, module, Span::default());
         }
     }
@@ -565,8 +572,7 @@ impl Lowerer {
 
     fn deftemplate(&mut self, t: &Deftemplate) {
         let (module, short) = self.qualified(&t.name);
-        let here = self.info.template_named(&self.program, module, &short);
-        if here.is_some_and(|t| self.info.template_modules.get(t.index()) == Some(&Some(module))) {
+        if self.info.own_template(&self.program, module, &short).is_some() {
             self.error(
                 "P0706",
                 t.name.span,
