@@ -46,14 +46,12 @@ pub(crate) fn parse_facts<'i>(file: FileId, source: &'i str, diags: &mut Vec<Dia
 }
 
 fn parse_sequence<'i>(file: FileId, source: &'i str, rule: Rule, diags: &mut Vec<Diagnostic>) -> Parsed<'i> {
-    // Literal tokens (`;`, `{`, `->`) are not rules: only detailed attempts report them.
-    pest::set_error_detail(true);
     let mut items = Vec::new();
     let mut broken_names = Vec::new();
     let mut pos = skip_trivia(source, 0);
     while pos < source.len() {
         let rest = &source[pos..];
-        match RulesParser::parse(rule, rest) {
+        match syntax::parse_detailed::<RulesParser, _>(rule, rest) {
             Ok(mut pairs) => {
                 let Some(node) =
                     pairs.next().and_then(|top| top.into_inner().find(|p| p.as_rule() != Rule::EOI))
@@ -84,8 +82,7 @@ pub(crate) fn parse_signal<'i>(
     source: &'i str,
     diags: &mut Vec<Diagnostic>,
 ) -> Option<Node<'i>> {
-    pest::set_error_detail(true);
-    match RulesParser::parse(Rule::lone_signal, source) {
+    match syntax::parse_detailed::<RulesParser, _>(Rule::lone_signal, source) {
         Ok(mut pairs) => {
             pairs.next().and_then(|top| top.into_inner().find(|p| p.as_rule() == Rule::signal_literal))
         }

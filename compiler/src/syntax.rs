@@ -3,6 +3,22 @@
 
 use pest::RuleType;
 use pest::error::{Error as PestError, ErrorVariant, InputLocation};
+use pest::iterators::Pairs;
+
+/// Parses `text` by `rule` of parser `P`: first without pest's error detail (which records
+/// every rule attempted at every step, most of a parse's cost), and only for text that does not
+/// parse again with it, so that the error says what was expected (literal tokens such as `;`
+/// or `->` are reported only by detailed attempts).
+pub(crate) fn parse_detailed<P: pest::Parser<R>, R: RuleType>(
+    rule: R,
+    text: &str,
+) -> Result<Pairs<'_, R>, Box<PestError<R>>> {
+    pest::set_error_detail(false);
+    P::parse(rule, text).or_else(|_| {
+        pest::set_error_detail(true);
+        P::parse(rule, text).map_err(Box::new)
+    })
+}
 
 /// How a grammar names its rules in messages.
 pub(crate) struct Words<R> {

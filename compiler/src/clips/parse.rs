@@ -4,7 +4,6 @@
 
 use std::cell::RefCell;
 
-use pest::Parser as _;
 use pest::iterators::Pair;
 use prodc_ir::{FileId, Span};
 
@@ -23,12 +22,11 @@ const WORDS: Words<Rule> =
 
 /// Parses every top-level form of `source`, reporting each syntax error (P0701).
 pub(crate) fn parse(file: FileId, source: &str, diags: &mut Vec<Diagnostic>) -> Vec<Form> {
-    pest::set_error_detail(true);
     let mut forms = Vec::new();
     let mut pos = skip_trivia(source, 0);
     while pos < source.len() {
         let rest = &source[pos..];
-        match ClipsParser::parse(Rule::lone_form, rest) {
+        match syntax::parse_detailed::<ClipsParser, _>(Rule::lone_form, rest) {
             Ok(mut pairs) => {
                 let Some(node) =
                     pairs.next().and_then(|top| top.into_inner().find(|p| p.as_rule() == Rule::form))
