@@ -105,8 +105,25 @@ impl<T: Hash + Eq> IndexedSet<T> {
         true
     }
     /// Looks the item up by a borrowed form (a token by its fact slice): removal needs no
-    /// owned copy of the item.
+    /// owned copy of the item. The last item takes its place (O(1)).
     pub fn remove<Q: ?Sized + Hash + Eq>(&mut self, item: &Q) -> bool
+    where
+        T: Borrow<Q>,
+    {
+        self.remove_with(item, false)
+    }
+
+    /// `remove`, keeping the others in insertion order: the items after it move up one place
+    /// (O(n), with their positions re-filed). For a memory whose order is observable (see
+    /// `Network::keeps_order`).
+    pub fn remove_ordered<Q: ?Sized + Hash + Eq>(&mut self, item: &Q) -> bool
+    where
+        T: Borrow<Q>,
+    {
+        self.remove_with(item, true)
+    }
+
+    fn remove_with<Q: ?Sized + Hash + Eq>(&mut self, item: &Q, keep_order: bool) -> bool
     where
         T: Borrow<Q>,
     {
@@ -120,16 +137,22 @@ impl<T: Hash + Eq> IndexedSet<T> {
         if positions.is_empty() {
             entry.remove();
         }
-        self.items.swap_remove(i);
-        self.hashes.swap_remove(i);
-        if let Some(&moved) = self.hashes.get(i) {
-            let from = self.items.len() as u32;
-            if let Some(p) = self.pos.get_mut(&moved).and_then(|ps| ps.iter_mut().find(|p| **p == from)) {
-                *p = i as u32;
+        if keep_order {
+            self.items.remove(i);
+            self.hashes.remove(i);
+            for (at, &moved) in self.hashes.iter().enumerate().skip(i) {
+                refile(&mut self.pos, moved, at as u32 + 1, at as u32);
+            }
+        } else {
+            self.items.swap_remove(i);
+            self.hashes.swap_remove(i);
+            if let Some(&moved) = self.hashes.get(i) {
+                refile(&mut self.pos, moved, self.items.len() as u32, i as u32);
             }
         }
         true
     }
+
     pub fn is_empty(&self) -> bool {
         self.items.is_empty()
     }
@@ -140,6 +163,14 @@ impl<T: Hash + Eq> IndexedSet<T> {
         self.items.clear();
         self.hashes.clear();
         self.pos.clear();
+    }
+}
+
+/// Files the item with hash `hash` that was at position `from` of an [`IndexedSet`] under
+/// position `to`.
+fn refile(pos: &mut FxMap<u64, SmallVec<[u32; 1]>>, hash: u64, from: u32, to: u32) {
+    if let Some(p) = pos.get_mut(&hash).and_then(|ps| ps.iter_mut().find(|p| **p == from)) {
+        *p = to;
     }
 }
 
@@ -176,7 +207,9 @@ impl<T: Hash + Eq + Clone> Bag<T> {
         }
         self.items.push(item);
     }
-    pub fn remove<Q: ?Sized + Hash + Eq>(&mut self, item: &Q) -> bool
+    /// Removes `item`; the last item takes its place (`keep_order` false, O(1)), or the items
+    /// after it move up one place (`keep_order`, O(n)).
+    pub fn remove<Q: ?Sized + Hash + Eq>(&mut self, item: &Q, keep_order: bool) -> bool
     where
         T: Borrow<Q>,
     {
@@ -190,9 +223,18 @@ impl<T: Hash + Eq + Clone> Bag<T> {
                 None => return false,
             },
         };
-        self.items.swap_remove(i);
-        if let (Some(pos), Some(moved)) = (&mut self.pos, self.items.get(i)) {
-            pos.insert(moved.clone(), i);
+        if keep_order {
+            self.items.remove(i);
+            if let Some(pos) = &mut self.pos {
+                for (at, moved) in self.items.iter().enumerate().skip(i) {
+                    pos.insert(moved.clone(), at);
+                }
+            }
+        } else {
+            self.items.swap_remove(i);
+            if let (Some(pos), Some(moved)) = (&mut self.pos, self.items.get(i)) {
+                pos.insert(moved.clone(), i);
+            }
         }
         true
     }
@@ -274,16 +316,22 @@ impl<T: Hash + Eq + Clone> Buckets<T> {
         slots[id as usize].0.push(item);
         id
     }
-    /// One probe, as `insert`; an emptied bucket leaves through the same entry.
-    pub fn remove<Q: ?Sized + Hash + Eq>(&mut self, hash: u64, is_key: impl Fn(&T) -> bool, item: &Q)
-    where
+    /// One probe, as `insert`; an emptied bucket leaves through the same entry. With
+    /// `keep_order`, the bucket's other items stay in insertion order (see [`Bag::remove`]).
+    pub fn remove<Q: ?Sized + Hash + Eq>(
+        &mut self,
+        hash: u64,
+        is_key: impl Fn(&T) -> bool,
+        item: &Q,
+        keep_order: bool,
+    ) where
         T: Borrow<Q>,
     {
         let slots = &mut self.slots;
         let Ok(entry) = self.by_hash.find_entry(hash, |&id| holds(slots, id, hash, &is_key)) else { return };
         let id = *entry.get();
         let bag = &mut slots[id as usize].0;
-        bag.remove(item);
+        bag.remove(item, keep_order);
         if bag.is_empty() {
             entry.remove();
             self.free.push(id);
@@ -299,7 +347,7 @@ impl<T: Hash + Eq + Clone> Buckets<T> {
         T: Borrow<Q>,
     {
         let Some((bag, hash)) = self.slots.get_mut(id as usize) else { return };
-        if !bag.remove(item) || !bag.is_empty() {
+        if !bag.remove(item, false) || !bag.is_empty() {
             return;
         }
         self.free.push(id);
@@ -323,17 +371,26 @@ mod tests {
 
     #[test]
     fn bag_removes_below_and_above_the_map_threshold() {
-        let mut bag = Bag::default();
-        for i in 0..40u32 {
-            bag.push(i);
+        for keep_order in [false, true] {
+            let mut bag = Bag::default();
+            for i in 0..40u32 {
+                bag.push(i);
+            }
+            for i in (0..40u32).step_by(3) {
+                assert!(bag.remove(&i, keep_order));
+                assert!(!bag.remove(&i, keep_order));
+            }
+            let mut rest: Vec<u32> = bag.as_slice().to_vec();
+            if !keep_order {
+                rest.sort();
+            }
+            assert_eq!(rest, (0..40).filter(|i| i % 3 != 0).collect::<Vec<_>>());
+            // The position map still finds every item.
+            for i in rest {
+                assert!(bag.remove(&i, keep_order));
+            }
+            assert!(bag.is_empty());
         }
-        for i in (0..40u32).step_by(3) {
-            assert!(bag.remove(&i));
-            assert!(!bag.remove(&i));
-        }
-        let mut rest: Vec<u32> = bag.as_slice().to_vec();
-        rest.sort();
-        assert_eq!(rest, (0..40).filter(|i| i % 3 != 0).collect::<Vec<_>>());
     }
 
     /// Every item hashes alike: positions under one hash must still be told apart by equality,
@@ -377,15 +434,15 @@ mod tests {
         let one = b.find(7, key(1)).expect("bucket 1");
         assert_eq!(b.bucket(one), [10, 11]);
         assert_eq!(b.bucket(b.find(7, key(2)).expect("bucket 2")), [20]);
-        b.remove(7, key(2), &20);
+        b.remove(7, key(2), &20, false);
         assert_eq!(b.find(7, key(2)), None);
         b.insert(9, key(3), 30);
         assert_eq!(b.find(7, key(1)), Some(one), "other buckets keep their ids");
         assert_eq!(b.bucket(b.find(9, key(3)).expect("bucket 3")), [30]);
-        b.remove(7, key(1), &10);
+        b.remove(7, key(1), &10, false);
         assert_eq!(b.find(7, key(1)), Some(one), "the next item stands for the key");
-        b.remove(7, key(1), &11);
-        b.remove(9, key(3), &30);
+        b.remove(7, key(1), &11, false);
+        b.remove(9, key(3), &30, false);
         assert!(b.is_empty());
         // By id: the same bucket, and an emptied one leaves the hash map.
         let one = b.insert(7, key(1), 10);
@@ -399,6 +456,24 @@ mod tests {
         b.remove_from(one, &11);
         b.remove_from(one, &11);
         assert!(b.is_empty());
+    }
+
+    #[test]
+    fn indexed_set_removes_in_order() {
+        let mut set = IndexedSet::default();
+        for i in 0..10 {
+            assert!(set.insert(Colliding(i % 3 + 10 * (i / 3))));
+        }
+        for i in [0, 4, 9] {
+            assert!(set.remove_ordered(&set.as_slice()[i.min(set.as_slice().len() - 1)].clone()));
+        }
+        let kept: Vec<u32> = set.as_slice().iter().map(|c| c.0).collect();
+        assert_eq!(kept, [1, 2, 10, 11, 20, 21, 22]);
+        assert!(set.insert(Colliding(0)));
+        for c in set.as_slice().to_vec() {
+            assert!(set.remove_ordered(&c), "{c:?} still findable after the moves");
+        }
+        assert!(set.is_empty());
     }
 
     #[test]

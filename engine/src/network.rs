@@ -2827,13 +2827,18 @@ impl Network {
                 self.right_remove(next.1, id, modifying, ctx);
                 self.entry = None;
             }
+            let (whole_in_order, buckets_in_order) = self.kept_in_order(a);
             let mem = self.alpha_mut(a);
-            mem.facts.remove(&id);
-            for (idx, h) in mem.indices.iter_mut().zip(&hashes) {
+            match whole_in_order {
+                true => mem.facts.remove_ordered(&id),
+                false => mem.facts.remove(&id),
+            };
+            for (k, (idx, h)) in mem.indices.iter_mut().zip(&hashes).enumerate() {
                 if let Some(h) = *h {
                     let Index { spec, map, .. } = idx;
                     let probe = Probe::Fact(spec, fact);
-                    map.remove(h, |&rep| fact_has_key(&probe, spec, ctx.facts, rep), &id);
+                    let keep_order = buckets_in_order & (1 << k.min(63)) != 0;
+                    map.remove(h, |&rep| fact_has_key(&probe, spec, ctx.facts, rep), &id, keep_order);
                 }
             }
             if mem.facts.is_empty() {
@@ -2853,6 +2858,27 @@ impl Network {
             }
         }
         debug_assert!(self.toks.first_blocked(id).is_none(), "a fact gone still blocks a record");
+    }
+
+    /// Which parts of alpha memory `a` keep their facts in the order they entered (time-tag
+    /// order: a fact of a memory with a `not` / `exists` below is never modified in place), as
+    /// CLIPS's alpha memories do: the whole memory, and the buckets of its indices (a mask).
+    /// Only a `not` / `exists` sees the order: its record's blocker is the first fact that
+    /// matches, of the whole memory or of its key's bucket, and which fact that is decides when
+    /// the record is unblocked again, and so the order of what that makes. The rest take the
+    /// removal that moves the last fact into the gap, O(1) where keeping the order is O(n).
+    fn kept_in_order(&self, a: AlphaId) -> (bool, u64) {
+        let mem = self.alpha(a);
+        let (mut whole, mut buckets) = (false, 0u64);
+        for &n in &mem.successors {
+            if let Kind::Neg { join, .. } = &self.node(n).kind {
+                match mem.indices[join.right_index].keyed {
+                    true => buckets |= 1 << join.right_index.min(63),
+                    false => whole = true,
+                }
+            }
+        }
+        (whole, buckets)
     }
 
     // ---------------------------------------------------------------- beta side
@@ -3399,6 +3425,7 @@ impl Network {
                         probe.hash(),
                         |&rep| tok_has_key(&probe, spec, &self.toks, ctx.facts, rep),
                         &t,
+                        false,
                     );
                 }
             }
