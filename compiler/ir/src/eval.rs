@@ -162,8 +162,76 @@ pub enum Effect {
     Write { router: String, parts: Vec<Value> },
 }
 
+/// The functions [`int_call`] computes on ints; a macro, to be a pattern.
+macro_rules! INT_ARITH {
+    () => {
+        Func::Add | Func::Sub | Func::Mul | Func::Mod | Func::IntDiv
+    };
+}
+
 /// Evaluates `expr` in `env`.
+///
+/// Integer arithmetic (most of what rules compute: `(+ ?n 1)`, `(mod ?n 10)`) is tried first
+/// as `i64`s ([`int_call`]), without entering the general interpreter, whose frame is large.
+#[inline]
 pub fn eval(expr: &Expr, env: &dyn Env) -> Result<Value, EvalError> {
+    if let Expr::Fn(f @ INT_ARITH!(), args) = expr
+        && let Some(i) = int_call(*f, args, env)
+    {
+        return Ok(Value::Int(i));
+    }
+    eval_any(expr, env)
+}
+
+/// The value of `expr` when it is an int had without the interpreter: an int constant, a
+/// variable or global that holds one, or integer arithmetic on such ints ([`int_call`]).
+/// `None` for anything else, which has then been evaluated in part for nothing: nothing it
+/// reads has an effect, so the caller evaluates it again in full. Inline: a call per leaf
+/// costs more than the leaf.
+#[inline(always)]
+fn int_value(expr: &Expr, env: &dyn Env) -> Option<i64> {
+    match expr {
+        Expr::Const(Value::Int(i)) => Some(*i),
+        Expr::Var(v) => match env.var_ref(*v)? {
+            Value::Int(i) => Some(*i),
+            _ => None,
+        },
+        Expr::Global(g) => match env.global(*g) {
+            Ok(Value::Int(i)) => Some(i),
+            _ => None,
+        },
+        Expr::Fn(f @ INT_ARITH!(), args) => int_call(*f, args, env),
+        _ => None,
+    }
+}
+
+/// `f` on `args` when every argument is an int ([`int_value`]) and the result is one: CLIPS's
+/// `+ - *` over ints (wrapping around, as `funcs::call` folds them), `div` and `mod` of two
+/// (`None` for a zero divisor or an overflow: the interpreter gives the error).
+fn int_call(f: Func, args: &[Expr], env: &dyn Env) -> Option<i64> {
+    match (f, args) {
+        (Func::Mod | Func::IntDiv, [a, b]) => {
+            let (x, y) = (int_value(a, env)?, int_value(b, env)?);
+            if f == Func::Mod { x.checked_rem(y) } else { x.checked_div(y) }
+        }
+        (Func::Add | Func::Sub | Func::Mul, [first, rest @ ..]) if !rest.is_empty() => {
+            let op = match f {
+                Func::Add => i64::wrapping_add,
+                Func::Sub => i64::wrapping_sub,
+                _ => i64::wrapping_mul,
+            };
+            let mut acc = int_value(first, env)?;
+            for a in rest {
+                acc = op(acc, int_value(a, env)?);
+            }
+            Some(acc)
+        }
+        _ => None,
+    }
+}
+
+/// The interpreter: every expression (see [`eval`]).
+fn eval_any(expr: &Expr, env: &dyn Env) -> Result<Value, EvalError> {
     match expr {
         Expr::Const(v) => Ok(v.clone()),
         Expr::Var(v) => env.var(*v),
@@ -212,6 +280,8 @@ fn operand<'e>(expr: &'e Expr, env: &'e dyn Env) -> Result<Cow<'e, Value>, EvalE
             Some(value) => Ok(Cow::Borrowed(value)),
             None => env.var(*v).map(Cow::Owned),
         },
+        // Straight to the environment, not through the interpreter.
+        Expr::Global(g) => env.global(*g).map(Cow::Owned),
         _ => eval(expr, env).map(Cow::Owned),
     }
 }
@@ -243,6 +313,21 @@ fn test(expr: &Expr, env: &dyn Env) -> Result<bool, EvalError> {
                 return Ok(!want);
             }
             (Func::Not, [a]) => return test(a, env).map(|t| !t),
+            // A comparison of ints (`(< ?n ?*limit*)`, `(= (mod ?n 10) 0)`) as `i64`s: no
+            // value, no `Result`, no `Cow`. Else as below (`test2` compares ints alike).
+            (Func::NumEq | Func::NumNe | Func::Lt | Func::Le | Func::Gt | Func::Ge, [a, b])
+                if let Some(x) = int_value(a, env)
+                    && let Some(y) = int_value(b, env) =>
+            {
+                return Ok(match f {
+                    Func::NumEq => x == y,
+                    Func::NumNe => x != y,
+                    Func::Lt => x < y,
+                    Func::Le => x <= y,
+                    Func::Gt => x > y,
+                    _ => x >= y,
+                });
+            }
             (_, [a, b]) => {
                 let (a, b) = (operand(a, env)?, operand(b, env)?);
                 if let Some(t) = funcs::test2(*f, &a, &b) {
