@@ -171,16 +171,17 @@ macro_rules! INT_ARITH {
 
 /// Evaluates `expr` in `env`.
 ///
-/// Integer arithmetic (most of what rules compute: `(+ ?n 1)`, `(mod ?n 10)`) is tried first
-/// as `i64`s ([`int_call`]), without entering the general interpreter, whose frame is large.
+/// Variables, globals and integer arithmetic (most of what rules compute: `(+ ?n 1)`, `(mod
+/// ?n 10)`, tried first as `i64`s: [`int_call`]) are had without entering the general
+/// interpreter, whose frame is large and whose dispatch is long.
 #[inline]
 pub fn eval(expr: &Expr, env: &dyn Env) -> Result<Value, EvalError> {
-    if let Expr::Fn(f @ INT_ARITH!(), args) = expr
-        && let Some(i) = int_call(*f, args, env)
-    {
-        return Ok(Value::Int(i));
+    match expr {
+        Expr::Var(v) => env.var(*v),
+        Expr::Global(g) => env.global(*g),
+        Expr::Fn(f @ INT_ARITH!(), args) if let Some(i) = int_call(*f, args, env) => Ok(Value::Int(i)),
+        _ => eval_any(expr, env),
     }
-    eval_any(expr, env)
 }
 
 /// The value of `expr` when it is an int had without the interpreter: an int constant, a
@@ -269,20 +270,39 @@ fn eval_any(expr: &Expr, env: &dyn Env) -> Result<Value, EvalError> {
     }
 }
 
-/// An argument's value: a constant or a variable the environment holds is borrowed, anything
-/// else evaluated. Most arguments of CLIPS functions are such leaves, so most calls clone and
-/// drop no argument.
+/// An argument's value: borrowed where it is ([`in_place`]), else evaluated. Most arguments
+/// of CLIPS functions are leaves, so most calls clone and drop no argument.
 #[inline]
 fn operand<'e>(expr: &'e Expr, env: &'e dyn Env) -> Result<Cow<'e, Value>, EvalError> {
+    if let Some(value) = in_place(expr, env) {
+        return Ok(Cow::Borrowed(value));
+    }
     match expr {
-        Expr::Const(v) => Ok(Cow::Borrowed(v)),
-        Expr::Var(v) => match env.var_ref(*v) {
-            Some(value) => Ok(Cow::Borrowed(value)),
-            None => env.var(*v).map(Cow::Owned),
-        },
+        Expr::Var(v) => env.var(*v).map(Cow::Owned),
         // Straight to the environment, not through the interpreter.
         Expr::Global(g) => env.global(*g).map(Cow::Owned),
         _ => eval(expr, env).map(Cow::Owned),
+    }
+}
+
+/// The value of `expr` where it already is, borrowed: a constant, a variable's value the
+/// environment holds, or an element of such a multifield (`(nth$ ?k ?list)`, a rule's tests
+/// read many): no clone, no `Result`, no interpreter. `None` for anything else (an index out
+/// of range too: its `nil` is made by the interpreter), which the caller evaluates: nothing
+/// read here has an effect.
+fn in_place<'e>(expr: &'e Expr, env: &'e dyn Env) -> Option<&'e Value> {
+    match expr {
+        Expr::Const(v) => Some(v),
+        Expr::Var(v) => env.var_ref(*v),
+        Expr::Fn(Func::Nth, args) => match args.as_slice() {
+            [index, list] => {
+                let i = int_value(index, env)?;
+                let Value::Multi(items) = in_place(list, env)? else { return None };
+                items.get(usize::try_from(i).ok()?.checked_sub(1)?)
+            }
+            _ => None,
+        },
+        _ => None,
     }
 }
 
