@@ -281,8 +281,24 @@ fn operand<'e>(expr: &'e Expr, env: &'e dyn Env) -> Result<Cow<'e, Value>, EvalE
         Expr::Var(v) => env.var(*v).map(Cow::Owned),
         // Straight to the environment, not through the interpreter.
         Expr::Global(g) => env.global(*g).map(Cow::Owned),
+        Expr::Fn(Func::If, args) if let [c, then, otherwise] = args.as_slice() => {
+            branch(c, then, otherwise, env)
+        }
         _ => eval(expr, env).map(Cow::Owned),
     }
+}
+
+/// The value of `(if c then otherwise)` as an argument: the branch taken, read as an argument
+/// (in place when it can be: an inlined deffunction's `(if (eq ?l L) then R else ?l)`), not
+/// evaluated into a value of its own. Out of line: `operand` is inlined, and this recurses.
+#[inline(never)]
+fn branch<'e>(
+    c: &'e Expr,
+    then: &'e Expr,
+    otherwise: &'e Expr,
+    env: &'e dyn Env,
+) -> Result<Cow<'e, Value>, EvalError> {
+    operand(if test(c, env)? { then } else { otherwise }, env)
 }
 
 /// The value of `expr` where it already is, borrowed: a constant, a variable's value the
