@@ -171,17 +171,19 @@ macro_rules! INT_ARITH {
 
 /// Evaluates `expr` in `env`.
 ///
-/// Variables, globals and integer arithmetic (most of what rules compute: `(+ ?n 1)`, `(mod
-/// ?n 10)`, tried first as `i64`s: [`int_call`]) are had without entering the general
-/// interpreter, whose frame is large and whose dispatch is long.
+/// Integer arithmetic (most of what rules compute: `(+ ?n 1)`, `(mod ?n 10)`) is tried first
+/// as `i64`s ([`int_call`]), without entering the general interpreter, whose frame is large
+/// and whose dispatch is long. Nothing else here: a larger `eval` is no longer inlined where
+/// it is called (`Session::changes`), which costs more than reading a variable or a global
+/// here saves.
 #[inline]
 pub fn eval(expr: &Expr, env: &dyn Env) -> Result<Value, EvalError> {
-    match expr {
-        Expr::Var(v) => env.var(*v),
-        Expr::Global(g) => env.global(*g),
-        Expr::Fn(f @ INT_ARITH!(), args) if let Some(i) = int_call(*f, args, env) => Ok(Value::Int(i)),
-        _ => eval_any(expr, env),
+    if let Expr::Fn(f @ INT_ARITH!(), args) = expr
+        && let Some(i) = int_call(*f, args, env)
+    {
+        return Ok(Value::Int(i));
     }
+    eval_any(expr, env)
 }
 
 /// The value of `expr` when it is an int had without the interpreter: an int constant, a
