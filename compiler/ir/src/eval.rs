@@ -351,20 +351,14 @@ fn test(expr: &Expr, env: &dyn Env) -> Result<bool, EvalError> {
                 return Ok(!want);
             }
             (Func::Not, [a]) => return test(a, env).map(|t| !t),
-            // A comparison of ints (`(< ?n ?*limit*)`, `(= (mod ?n 10) 0)`) as `i64`s: no
-            // value, no `Result`, no `Cow`. Else as below (`test2` compares ints alike).
+            // A comparison of ints (`(< ?n ?*limit*)`, `(= (mod ?n 10) 0)`) from `i64`s: no
+            // `Result`, no `Cow`, no interpreter for the arguments. Else as below.
             (Func::NumEq | Func::NumNe | Func::Lt | Func::Le | Func::Gt | Func::Ge, [a, b])
                 if let Some(x) = int_value(a, env)
-                    && let Some(y) = int_value(b, env) =>
+                    && let Some(y) = int_value(b, env)
+                    && let Some(t) = funcs::test2(*f, &Value::Int(x), &Value::Int(y)) =>
             {
-                return Ok(match f {
-                    Func::NumEq => x == y,
-                    Func::NumNe => x != y,
-                    Func::Lt => x < y,
-                    Func::Le => x <= y,
-                    Func::Gt => x > y,
-                    _ => x >= y,
-                });
+                return Ok(t);
             }
             (_, [a, b]) => {
                 let (a, b) = (operand(a, env)?, operand(b, env)?);
