@@ -1797,7 +1797,13 @@ impl Lowerer {
                 Some(Action::Bind { var: v, value })
             }
             Sexpr::Atom(Atom::Global(name), span) => {
-                self.global(name, *span).map(|global| Action::SetGlobal { global, value })
+                let global = self.global(name, *span)?;
+                // `(bind ?*x*)` with no value gives the global its initial value again.
+                let value = match args.len() {
+                    1 => self.program.globals[global.index()].init.clone(),
+                    _ => value,
+                };
+                Some(Action::SetGlobal { global, value })
             }
             other => {
                 self.error("P0710", other.span(), "`bind` assigns a variable", "not a variable");

@@ -1,0 +1,15 @@
+; `(bind ?*x*)` with no value gives a global its initial value again, at the top level and in
+; a rule's actions; the initial value's expression is evaluated again (?*b* below).
+(defglobal ?*x* = 7 ?*a* = 1 ?*b* = (+ ?*a* 1))
+(bind ?*x* 3)
+(printout t ?*x* crlf)
+(bind ?*x*)
+(printout t ?*x* crlf)
+(bind ?*a* 10)
+(bind ?*b* 0)
+(bind ?*b*)
+(printout t ?*b* crlf)
+(defrule r => (bind ?*x* 5) (printout t ?*x* " " (bind ?*x*) " " ?*x* crlf))
+(reset)
+(run)
+(exit)
