@@ -412,12 +412,13 @@ impl Session {
     }
 
     /// Carries over what outlives the program itself from any earlier session: the `gensym`
-    /// counter, the random generator and the fact-duplication setting (what CLIPS's `(clear)`
-    /// keeps).
+    /// counter, the random generator and the settings of fact duplication and of resetting
+    /// globals (what CLIPS's `(clear)` keeps).
     pub fn take_settings_from(&mut self, other: &Session) {
         self.fns.gensym.set(other.fns.gensym.get());
         self.fns.set_rng(other.fns.settled_rng().clone());
         self.fns.duplication.set(other.fns.duplication.get());
+        self.fns.reset_globals.set(other.fns.reset_globals.get());
     }
 
     /// Sets the random generator to `other`'s, advanced by `draws` numbers: one for each
@@ -569,7 +570,9 @@ impl Session {
         let ctx = Ctx { facts: &self.facts, fns: &self.fns };
         self.net.clear(&ctx);
         self.flush_activations();
-        self.reset_globals()?;
+        if self.fns.reset_globals.get() {
+            self.reset_globals()?;
+        }
         let program = self.program.clone();
         for f in &program.facts {
             let mut slots = f.slots.clone();

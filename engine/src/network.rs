@@ -20,7 +20,7 @@ use prodc_ir::funcs::GlibcRandom;
 use serde::{Deserialize, Serialize};
 use smallvec::SmallVec;
 
-use prodc_ir::eval::{self, Env, EvalError};
+use prodc_ir::eval::{self, Env, EvalError, Setting};
 use prodc_ir::{
     BinOp, CmpOp, Condition, Constraint, Expr, FnId, Func, ModuleId, Pattern, Program, Rule, RuleId, SlotId,
     TemplateId, Type, Value, VarId,
@@ -77,6 +77,9 @@ pub(crate) struct Functions {
     /// Whether a fact equal to a live one is asserted again (CLIPS `set-fact-duplication`;
     /// off by default, as in CLIPS).
     pub duplication: Cell<bool>,
+    /// Whether a reset gives the globals their initial values (CLIPS `set-reset-globals`; on
+    /// by default).
+    pub reset_globals: Cell<bool>,
     /// The agenda's strategy, for `get-strategy` (the network's, copied by `set_strategy`).
     pub strategy: Cell<Strategy>,
 }
@@ -124,10 +127,14 @@ impl Env for Functions {
     fn pop_focus(&self) -> Result<Option<String>, EvalError> {
         Ok(self.pop_focus_top().map(|m| self.program.module_name(m).to_string()))
     }
-    fn fact_duplication(&self, set: Option<bool>) -> Result<bool, EvalError> {
+    fn setting(&self, setting: Setting, set: Option<bool>) -> Result<bool, EvalError> {
+        let cell = match setting {
+            Setting::FactDuplication => &self.duplication,
+            Setting::ResetGlobals => &self.reset_globals,
+        };
         Ok(match set {
-            Some(on) => self.duplication.replace(on),
-            None => self.duplication.get(),
+            Some(on) => cell.replace(on),
+            None => cell.get(),
         })
     }
     fn focus_stack(&self) -> Result<Vec<String>, EvalError> {
@@ -152,6 +159,7 @@ impl Functions {
             focus: RefCell::new(vec![ModuleId::MAIN]),
             focus_changes: RefCell::new(None),
             duplication: Cell::new(false),
+            reset_globals: Cell::new(true),
             strategy: Cell::new(Strategy::Depth),
         }
     }

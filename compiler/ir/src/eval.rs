@@ -72,10 +72,10 @@ pub trait Env {
     fn pop_focus(&self) -> Result<Option<String>, EvalError> {
         self.outer().ok_or(EvalError::Unavailable("the focus stack"))?.pop_focus()
     }
-    /// Whether equal facts may be asserted (CLIPS's fact duplication); with `Some`, sets it.
-    /// Gives the setting before.
-    fn fact_duplication(&self, set: Option<bool>) -> Result<bool, EvalError> {
-        self.outer().ok_or(EvalError::Unavailable("fact duplication"))?.fact_duplication(set)
+    /// A setting of the session (CLIPS's `get-` and `set-fact-duplication`, `-reset-globals`);
+    /// with `Some`, sets it. Gives the setting before.
+    fn setting(&self, setting: Setting, set: Option<bool>) -> Result<bool, EvalError> {
+        self.outer().ok_or(EvalError::Unavailable("settings"))?.setting(setting, set)
     }
     /// The focus stack's modules by name, top first.
     fn focus_stack(&self) -> Result<Vec<String>, EvalError> {
@@ -85,6 +85,15 @@ pub trait Env {
     fn strategy(&self) -> Result<&'static str, EvalError> {
         self.outer().ok_or(EvalError::Unavailable("the strategy"))?.strategy()
     }
+}
+
+/// A setting of the session that CLIPS's functions read and change ([`Env::setting`]).
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum Setting {
+    /// Whether a fact equal to a live one is asserted again (`set-fact-duplication`; off).
+    FactDuplication,
+    /// Whether a reset gives the globals their initial values (`set-reset-globals`; on).
+    ResetGlobals,
 }
 
 #[derive(Clone, Debug, PartialEq)]

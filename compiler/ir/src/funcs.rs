@@ -12,7 +12,7 @@ use std::sync::Arc;
 use serde::{Deserialize, Serialize};
 
 use crate::Value;
-use crate::eval::{Env, EvalError};
+use crate::eval::{Env, EvalError, Setting};
 
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Hash, Serialize, Deserialize)]
 pub enum Func {
@@ -133,6 +133,10 @@ pub enum Func {
     /// `(set-fact-duplication BOOL)`: sets it (anything but `FALSE` is on); gives the old
     /// setting.
     SetFactDuplication,
+    /// `(get-reset-globals)`: whether a reset gives the globals their initial values.
+    GetResetGlobals,
+    /// `(set-reset-globals BOOL)`: sets it, as `set-fact-duplication` does its own.
+    SetResetGlobals,
     /// `(get-strategy)`: the conflict-resolution strategy's name (`depth`, ...).
     GetStrategy,
     /// `(type v)`: the value's CLIPS type, as a symbol (`INTEGER`, `MULTIFIELD`, ...).
@@ -251,6 +255,8 @@ impl Func {
         ("get-focus", Func::GetFocus),
         ("get-fact-duplication", Func::GetFactDuplication),
         ("set-fact-duplication", Func::SetFactDuplication),
+        ("get-reset-globals", Func::GetResetGlobals),
+        ("set-reset-globals", Func::SetResetGlobals),
         ("get-strategy", Func::GetStrategy),
         ("type", Func::Type),
         ("cosh", Func::Cosh),
@@ -288,7 +294,8 @@ impl Func {
     /// session's state (the focus stack, the strategy, a setting).
     pub fn reads_session(self) -> bool {
         use Func::*;
-        self.has_effects() || matches!(self, GetFocusStack | GetFocus | GetFactDuplication | GetStrategy)
+        self.has_effects()
+            || matches!(self, GetFocusStack | GetFocus | GetFactDuplication | GetResetGlobals | GetStrategy)
     }
 
     /// Whether calling the function has an effect (a generator advances, the focus stack or a
@@ -306,6 +313,7 @@ impl Func {
                 | PopFocus
                 | ClearFocusStack
                 | SetFactDuplication
+                | SetResetGlobals
         )
     }
 
@@ -329,7 +337,7 @@ impl Func {
             Format => (1, None),
             ReplaceMember => (3, None),
             Gensym | GensymStar | Pi | PopFocus | GetFocusStack | GetFocus | GetFactDuplication
-            | GetStrategy | ClearFocusStack => (0, Some(0)),
+            | GetResetGlobals | GetStrategy | ClearFocusStack => (0, Some(0)),
             Focus => (1, None),
             If => (3, Some(3)),
             Pow => (2, Some(2)),
@@ -1100,10 +1108,13 @@ fn call_unchecked(f: Func, args: &[Value], env: &dyn Env) -> Res {
             Some(name) => Ok(Value::Symbol(env.symbols()?.intern(&name))),
             None => Ok(Value::Symbol(env.symbols()?.truth(false))),
         },
-        GetFactDuplication => truth(env.fact_duplication(None)?, env),
-        SetFactDuplication => {
+        GetFactDuplication => truth(env.setting(Setting::FactDuplication, None)?, env),
+        GetResetGlobals => truth(env.setting(Setting::ResetGlobals, None)?, env),
+        SetFactDuplication | SetResetGlobals => {
+            let setting =
+                if f == SetFactDuplication { Setting::FactDuplication } else { Setting::ResetGlobals };
             let on = !matches!(arg(0), Value::Symbol(s) if *s == env.symbols()?.truth(false));
-            truth(env.fact_duplication(Some(on))?, env)
+            truth(env.setting(setting, Some(on))?, env)
         }
         GetStrategy => Ok(Value::Symbol(env.symbols()?.intern(env.strategy()?))),
         GetFocusStack => {

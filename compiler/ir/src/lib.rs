@@ -24,7 +24,7 @@ pub use funcs::Func;
 pub use value::{Symbol, Symbols, Type, Value};
 
 /// Version of the IR's serialized form; bumped on every incompatible change.
-pub const IR_VERSION: u32 = 9;
+pub const IR_VERSION: u32 = 10;
 
 macro_rules! handle {
     ($($(#[$doc:meta])* $name:ident),* $(,)?) => {$(
