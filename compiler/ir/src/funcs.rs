@@ -349,6 +349,14 @@ impl Func {
 
 type Res = Result<Value, EvalError>;
 
+/// The setting a `get-` / `set-` function reads or changes.
+fn setting_of(f: Func) -> Setting {
+    match f {
+        Func::GetResetGlobals | Func::SetResetGlobals => Setting::ResetGlobals,
+        _ => Setting::FactDuplication,
+    }
+}
+
 fn num(v: &Value) -> Result<f64, EvalError> {
     v.as_f64().ok_or(ArgKind::Number.mismatch())
 }
@@ -1108,13 +1116,10 @@ fn call_unchecked(f: Func, args: &[Value], env: &dyn Env) -> Res {
             Some(name) => Ok(Value::Symbol(env.symbols()?.intern(&name))),
             None => Ok(Value::Symbol(env.symbols()?.truth(false))),
         },
-        GetFactDuplication => truth(env.setting(Setting::FactDuplication, None)?, env),
-        GetResetGlobals => truth(env.setting(Setting::ResetGlobals, None)?, env),
+        GetFactDuplication | GetResetGlobals => truth(env.setting(setting_of(f), None)?, env),
         SetFactDuplication | SetResetGlobals => {
-            let setting =
-                if f == SetFactDuplication { Setting::FactDuplication } else { Setting::ResetGlobals };
             let on = !matches!(arg(0), Value::Symbol(s) if *s == env.symbols()?.truth(false));
-            truth(env.setting(setting, Some(on))?, env)
+            truth(env.setting(setting_of(f), Some(on))?, env)
         }
         GetStrategy => Ok(Value::Symbol(env.symbols()?.intern(env.strategy()?))),
         GetFocusStack => {
