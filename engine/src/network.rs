@@ -591,6 +591,9 @@ struct Token {
     /// In a parked subtree (see `Network::park`): kept up to date, but invisible (no
     /// activations, not in the conflict set or the partial matches).
     parked: bool,
+    /// A `not` / `exists` record whose condition stopped holding, kept in its node's memory
+    /// with its subtree parked rather than deleted (see `Network::shut`).
+    shut: bool,
     /// A terminal's token (made by `Network::activate`): lets `Network::reissue_below` pass
     /// over the other tokens of a subtree without looking at their nodes.
     terminal: bool,
@@ -627,6 +630,7 @@ impl Token {
             dying: false,
             pending: false,
             parked: false,
+            shut: false,
             terminal: false,
             serial: 0,
             stamp: 0,
@@ -725,6 +729,7 @@ impl Arena {
         tok.dying = false;
         tok.pending = false;
         tok.parked = parked;
+        tok.shut = false;
         tok.terminal = false;
         tok.serial = 0;
         tok.entry = NIL;
@@ -777,6 +782,7 @@ impl Arena {
         let tok = &mut self.toks[t.0 as usize];
         tok.serial = 0;
         tok.queued = false;
+        tok.shut = false;
         tok.mem_pos = NIL;
         tok.first_child = NIL;
         tok.facts.clear();
@@ -840,6 +846,16 @@ impl Arena {
         match self.of_fact.get(f.index() as usize) {
             Some(&t) if t != NIL => Some(TokenId(t)),
             _ => None,
+        }
+    }
+
+    /// The last of `t`'s siblings (children are linked newest first): the oldest.
+    fn oldest_sibling(&self, mut t: TokenId) -> TokenId {
+        loop {
+            match self.toks[t.0 as usize].next_sibling {
+                NIL => return t,
+                next => t = TokenId(next),
+            }
         }
     }
 
@@ -925,6 +941,11 @@ struct Node {
     /// with no tests allowed, and with infallible tests allowed): what decides whether a modify
     /// can skip rematching and whether the join's tokens can be parked.
     reads: [Option<u64>; 2],
+    /// `not` / `exists` nodes: whether every node below evaluates only expressions of its
+    /// tokens' and facts' values (`Expr::reads_only_vars`) and none is an NCC, so that a
+    /// subtree kept up to date while invisible is what rebuilding it later would make
+    /// (`Network::shut`).
+    pure_below: bool,
     share_key: Option<String>,
     refs: u32,
     rule: RuleId,
@@ -1165,6 +1186,13 @@ pub(crate) struct Network {
     pub visits: u64,
     /// Parked join tokens (see `Network::park`), by node.
     parked: Vec<(NodeId, TokenId)>,
+    /// Shut records (see `Network::shut`), by node; some may have been opened or freed since.
+    shut: Vec<(NodeId, TokenId)>,
+    /// Whether a test in a parked subtree failed to evaluate since the network was last
+    /// cleared. The error was not reported (CLIPS would not have evaluated the test then), so
+    /// shut records are rebuilt when they open, which meets and reports it as CLIPS does; none
+    /// are shut meanwhile.
+    parked_error: bool,
     /// Reused buffers for an activation's time tags and agenda key.
     tag_buf: Vec<u64>,
     /// The same facts' `FactStore::tie_tag`s, for the creation key.
@@ -1671,6 +1699,7 @@ impl Network {
             children: SortedSet::default(),
             ncc_partners: 0,
             reads: [None; 2],
+            pure_below: false,
             share_key: None,
             refs: 1,
             rule: RuleId(0),
@@ -1707,6 +1736,8 @@ impl Network {
             errors: Vec::new(),
             visits: 0,
             parked: Vec::new(),
+            shut: Vec::new(),
+            parked_error: false,
             tag_buf: Vec::new(),
             tie_tag_buf: Vec::new(),
             key_buf: Vec::new(),
@@ -2219,6 +2250,7 @@ impl Network {
             children: SortedSet::default(),
             ncc_partners: 0,
             reads: [None; 2],
+            pure_below: false,
             share_key: share_key.clone(),
             refs: 1,
             rule,
@@ -2411,6 +2443,8 @@ impl Network {
         // Only the root token is left.
         self.toks = Arena::new();
         self.parked.clear();
+        self.shut.clear();
+        self.parked_error = false;
         self.toks.get_mut(ROOT_TOKEN).mem_pos = 0;
         self.node_mut(ROOT).memory.tokens.push(ROOT_TOKEN);
         for agenda in &mut self.agendas {
@@ -2631,18 +2665,47 @@ impl Network {
         true
     }
 
-    /// Works out every join's `reads` (after the network changed shape).
+    /// Works out every join's `reads` and every `not` / `exists`'s `pure_below` (after the
+    /// network changed shape).
     fn refresh_reads(&mut self) {
         for i in 0..self.nodes.len() {
             let n = NodeId(i as u32);
             let Some(node) = &self.nodes[i] else { continue };
-            if !matches!(node.kind, Kind::Join(_)) {
-                continue;
+            match node.kind {
+                Kind::Join(_) => {
+                    let pos = node.len - 1;
+                    let reads = [self.reads_below(n, pos, false), self.reads_below(n, pos, true)];
+                    self.node_mut(n).reads = reads;
+                }
+                Kind::Neg { .. } => {
+                    let pure = node.ncc_partners == 0 && self.pure_below(n);
+                    self.node_mut(n).pure_below = pure;
+                }
+                _ => {}
             }
-            let pos = node.len - 1;
-            let reads = [self.reads_below(n, pos, false), self.reads_below(n, pos, true)];
-            self.node_mut(n).reads = reads;
         }
+    }
+
+    /// Whether every node below `n` evaluates only expressions of values (`Node::pure_below`).
+    fn pure_below(&self, n: NodeId) -> bool {
+        let mut stack: Nodes = Nodes::from_slice(&self.node(n).all_children);
+        while let Some(d) = stack.pop() {
+            let node = self.node(d);
+            let pure = node.ncc_partners == 0
+                && match &node.kind {
+                    Kind::Join(j) | Kind::Neg { join: j, .. } => {
+                        j.tests.iter().all(|t| t.rhs.exprs().iter().all(Expr::reads_only_vars))
+                    }
+                    Kind::Test { expr, .. } => expr.reads_only_vars(),
+                    Kind::Terminal { .. } | Kind::Never => true,
+                    Kind::Root | Kind::Ncc { .. } => false,
+                };
+            if !pure {
+                return false;
+            }
+            stack.extend(node.all_children.iter().copied());
+        }
+        true
     }
 
     /// The slots of position `pos` of the tokens that node `n` and the nodes below it read
@@ -2719,10 +2782,13 @@ impl Network {
             // The token is read once per visit: most of a subtree's tokens are not terminals
             // (Miss Manners visits six for each activation it makes again).
             let tok = self.toks.get_mut(t);
-            tok.parked = parked;
+            // A shut record inside stays parked, its subtree with it (`Network::shut`).
+            let shut_inside = tok.shut && t != top;
+            tok.parked = parked || shut_inside;
             let (node, serial, first_child) = (tok.node, tok.serial, tok.first_child);
-            // A blocked record is blocked again, as a rematch would make it and block it.
-            if !parked && tok.blocker.is_some() {
+            // A blocked record is blocked again, as a rematch would make it and block it; not
+            // `top`, whose own blocking is its caller's (an `exists` record that opens).
+            if !parked && tok.blocker.is_some() && t != top {
                 let seq = self.next_block_seq();
                 self.toks.get_mut(t).stamp = seq;
                 self.note_block(t, None);
@@ -2742,18 +2808,20 @@ impl Network {
                     self.queue(t, rule, salience, ctx);
                 }
             }
-            if first_child != NIL {
-                t = TokenId(first_child);
+            // Children oldest first, as rebuilding makes them (a join walks its alpha memory
+            // oldest fact first): that order is what tells apart what the keys do not.
+            if first_child != NIL && !shut_inside {
+                t = self.toks.oldest_sibling(TokenId(first_child));
                 continue;
             }
-            // The next sibling of the nearest token on the way up that has one.
+            // The next newer sibling of the nearest token on the way up that has one.
             loop {
                 if t == top {
                     return;
                 }
                 let tok = self.toks.get(t);
-                if tok.next_sibling != NIL {
-                    t = TokenId(tok.next_sibling);
+                if tok.prev_sibling != NIL {
+                    t = TokenId(tok.prev_sibling);
                     break;
                 }
                 t = TokenId(tok.parent);
@@ -2799,12 +2867,30 @@ impl Network {
     }
 
     /// Deletes every parked subtree (before the network changes shape: a rule added below a
-    /// parked token would be primed under it, maybe with tests that can fail).
+    /// parked token would be primed under it, maybe with tests that can fail, or with effects).
+    /// A shut record leaves its memory, as CLIPS's does.
     fn discard_parked(&mut self, ctx: &Ctx) {
         while let Some((n, t)) = self.parked.pop() {
             let tok = self.toks.get(t);
             if tok.parked && tok.node == n && tok.mem_pos != NIL {
                 self.delete_token(t, ctx);
+            }
+        }
+        let mut shut = Vec::new();
+        for (i, node) in self.nodes.iter().enumerate() {
+            if let Some(node @ Node { kind: Kind::Neg { .. }, .. }) = node {
+                let n = NodeId(i as u32);
+                shut.extend(node.memory.tokens.iter().filter(|&&t| self.toks.get(t).shut).map(|&t| (n, t)));
+            }
+        }
+        for (n, rec) in shut {
+            // Deleting one shut record's subtree may have freed another.
+            let tok = self.toks.get(rec);
+            if tok.shut && tok.node == n && tok.mem_pos != NIL {
+                let parent_parked = self.toks.get(TokenId(tok.parent)).parked;
+                self.toks.get_mut(rec).shut = false;
+                self.remove_mem(n, rec, ctx);
+                self.toks.get_mut(rec).parked = parent_parked;
             }
         }
     }
@@ -2927,14 +3013,25 @@ impl Network {
     }
 
     /// Whether tests passed; an evaluation error counts as failed and is recorded for `n`'s rule.
-    fn passed(&mut self, n: NodeId, outcome: Result<bool, EvalError>) -> bool {
+    /// Whether a test of node `n` for left token `left` passed; an error counts as failed and
+    /// is recorded, but for a parked token: CLIPS would not have evaluated the test now.
+    fn passed(&mut self, n: NodeId, left: TokenId, outcome: Result<bool, EvalError>) -> bool {
         match outcome {
             Ok(pass) => pass,
             Err(e) => {
-                let rule = self.node(n).rule;
-                self.errors.push((rule, e));
+                self.matching_error(n, left, e);
                 false
             }
+        }
+    }
+
+    /// Records error `e` of a test of node `n` for left token `left` (see `passed`).
+    fn matching_error(&mut self, n: NodeId, left: TokenId, e: EvalError) {
+        if self.toks.get(left).parked {
+            self.parked_error = true;
+        } else {
+            let rule = self.node(n).rule;
+            self.errors.push((rule, e));
         }
     }
 
@@ -3018,7 +3115,7 @@ impl Network {
             while let Some(t) = self.tok_at(&toks, i) {
                 i += 1;
                 let outcome = self.beta_tests(n, &self.toks.get(t).facts, id, ctx);
-                if self.passed(n, outcome) {
+                if self.passed(n, t, outcome) {
                     self.join_token(n, t, id, ctx);
                 }
             }
@@ -3039,7 +3136,7 @@ impl Network {
         for (rec, exists) in open.into_iter().rev() {
             let parent = TokenId(self.toks.get(rec).parent);
             let outcome = self.beta_tests(n, &self.toks.get(parent).facts, id, ctx);
-            if self.passed(n, outcome) {
+            if self.passed(n, parent, outcome) {
                 self.block(rec, id);
                 self.note_block(rec, Some(n));
                 self.record_changed(n, rec, true, exists, ctx);
@@ -3128,8 +3225,9 @@ impl Network {
                     false
                 })
         });
+        let parent = TokenId(self.toks.get(rec).parent);
         for e in errors {
-            self.passed(n, Err(e));
+            self.matching_error(n, parent, e);
         }
         found
     }
@@ -3239,7 +3337,7 @@ impl Network {
                 while let Some(f) = self.fact_at(&facts, i) {
                     i += 1;
                     let outcome = self.beta_tests_with(n, Some(&side), &self.toks.get(t).facts, f, ctx);
-                    if self.passed(n, outcome) {
+                    if self.passed(n, t, outcome) {
                         self.join_token(n, t, f, ctx);
                     }
                 }
@@ -3269,10 +3367,7 @@ impl Network {
                 self.insert_mem(n, child, ctx);
             }
             Step::Test(Ok(false)) => {}
-            Step::Test(Err(e)) => {
-                let rule = self.node(n).rule;
-                self.errors.push((rule, e));
-            }
+            Step::Test(Err(e)) => self.matching_error(n, t, e),
             Step::Terminal => self.activate(n, t, ctx),
         }
     }
@@ -3338,10 +3433,55 @@ impl Network {
     /// or lost its last one: a match lets an `exists` token through and stops a `not` token;
     /// losing it does the opposite.
     fn record_changed(&mut self, n: NodeId, rec: TokenId, matched: bool, exists: bool, ctx: &Ctx) {
-        if matched == exists {
+        let holds = matched == exists;
+        if self.toks.get(rec).shut {
+            debug_assert!(holds, "a shut record can only start to hold");
+            self.open(n, rec, ctx);
+        } else if holds {
             self.insert_mem(n, rec, ctx);
+        } else if self.parks_records(n) {
+            self.shut(n, rec, ctx);
         } else {
             self.remove_mem(n, rec, ctx);
+        }
+    }
+
+    /// Whether a record of `not` / `exists` node `n` whose condition stops holding may be shut
+    /// (`Network::shut`), and a shut one opened by unparking its subtree. Not with `watch
+    /// activations` or logical support (as `parkable`), nor after a test in a parked subtree
+    /// failed to evaluate.
+    fn parks_records(&self, n: NodeId) -> bool {
+        !self.watch_activations && self.supports.is_empty() && !self.parked_error && self.node(n).pure_below
+    }
+
+    /// Record `rec` of node `n` stops holding (a `not` blocked, an `exists` without a fact).
+    /// CLIPS deletes its subtree and makes it again when the record holds again; when nothing
+    /// below can tell (`Node::pure_below`), the record stays in the memory instead, its
+    /// subtree parked: kept up to date as facts come and go, but invisible, its activations
+    /// withdrawn, until the record holds again (`open`) or goes. A control fact that comes and
+    /// goes, `(not (phase ...))`, no longer rebuilds all that is below it each time.
+    fn shut(&mut self, n: NodeId, rec: TokenId, ctx: &Ctx) {
+        debug_assert!(matches!(self.node(n).kind, Kind::Neg { .. }));
+        let parent = TokenId(self.toks.get(rec).parent);
+        // Below a parked token, the subtree is parked already.
+        if !self.toks.get(parent).parked {
+            self.reissue_below(rec, true, ctx);
+        }
+        self.toks.get_mut(rec).shut = true;
+    }
+
+    /// Shut record `rec` of node `n` holds again: its subtree's activations are made again,
+    /// as rebuilding it would make them (`reissue_below`), or, if shutting is no longer sound
+    /// (`parks_records`), the subtree is rebuilt.
+    fn open(&mut self, n: NodeId, rec: TokenId, ctx: &Ctx) {
+        self.toks.get_mut(rec).shut = false;
+        let parent_parked = self.toks.get(TokenId(self.toks.get(rec).parent)).parked;
+        if !self.parks_records(n) {
+            self.remove_mem(n, rec, ctx);
+            self.toks.get_mut(rec).parked = parent_parked;
+            self.insert_mem(n, rec, ctx);
+        } else if !parent_parked {
+            self.reissue_below(rec, false, ctx);
         }
     }
 
@@ -3691,7 +3831,8 @@ impl Network {
                     (self.record_key(rec, (entry != NIL).then_some(NodeId(entry)), facts), rec)
                 })
                 .collect();
-            keyed.sort();
+            // Stable: records the keys do not tell apart keep the order they were met in.
+            keyed.sort_by(|a, b| a.0.cmp(&b.0));
             for ((_, rec), &(_, seq, _)) in keyed.into_iter().zip(group) {
                 self.toks.get_mut(rec).stamp = seq;
             }

@@ -250,6 +250,7 @@ impl Network {
                 children: SortedSet::default(),
                 ncc_partners: 0,
                 reads: [None; 2],
+                pure_below: false,
                 share_key: n.share_key,
                 refs: n.refs,
                 rule: n.rule,
