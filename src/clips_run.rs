@@ -863,6 +863,14 @@ impl Shell {
             procedures.push(procedure);
             e = *error;
         }
+        // CLIPS's `modify` of an ordered fact by slot names does nothing, and says nothing.
+        if let EngineError::NoSuchSlot { template, .. } = &e
+            && let Some(b) = &self.built
+            && let Some(t) = b.program.templates.iter().position(|t| t.name == *template)
+            && b.info.ordered.get(t) == Some(&true)
+        {
+            return;
+        }
         let (rule, what) = match &e {
             EngineError::Eval { rule, error: EvalError::DivisionByZero(f) } => {
                 (Some(rule), format!("[PRNTUTIL7] Attempt to divide by zero in {f} function."))
@@ -892,6 +900,13 @@ impl Shell {
             }
             EngineError::Eval { rule, error } => (Some(rule), format!("[PRODC] {error}")),
             EngineError::Action { rule, message } => (Some(rule), format!("[PRODC] {message}")),
+            EngineError::NoSuchSlot { rule, template, slot } => (
+                Some(rule),
+                format!(
+                    "\n[TMPLTDEF1] Invalid slot {slot} not defined in corresponding deftemplate {}.",
+                    short_name(template)
+                ),
+            ),
             EngineError::NoFactIndex { rule, index } => {
                 (Some(rule), format!("[PRNTUTIL1] Unable to find fact f-{index}."))
             }

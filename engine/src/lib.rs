@@ -71,6 +71,10 @@ pub enum EngineError {
     /// `Action::Exit` ran: not a failure, the program asked its host to end.
     #[error("rule `{rule}` asked to exit")]
     Exit { rule: String },
+    /// A `modify` / `duplicate` whose fact's template has no slot of that name
+    /// (`Action::Modify::of`).
+    #[error("rule `{rule}`: template `{template}` has no slot `{slot}`")]
+    NoSuchSlot { rule: String, template: String, slot: String },
     /// A rule's action named a fact by a CLIPS fact index that no live fact has.
     #[error("rule `{rule}`: no fact f-{index}")]
     NoFactIndex { rule: String, index: i64 },
@@ -1335,12 +1339,22 @@ impl Session {
             }
             // An address from before the fact's last modify names a fact CLIPS has retracted:
             // modifying it asserts the changed copy, as `duplicate` does.
-            Action::Modify { fact, slots, result } if !self.is_current(frame, *fact) => {
-                self.duplicate(*fact, slots, *result, frame, firing)?;
+            Action::Modify { fact, slots, of, result } if !self.is_current(frame, *fact) => {
+                self.duplicate(*fact, slots, *of, *result, frame, firing)?;
             }
-            Action::Modify { fact, slots, result } => {
-                let id = self.fact_var(frame, *fact, &firing.rule)?;
-                let changes = self.changes(slots, frame).map_err(|e| firing.eval_err(e))?;
+            Action::Modify { fact, slots, of, result } => {
+                let id = match self.fact_var(frame, *fact, &firing.rule) {
+                    Err(EngineError::NoFactIndex { index, .. }) => {
+                        self.no_fact_index(index, host, &firing.rule)?;
+                        if let Some(var) = result {
+                            set_var(frame, *var, Value::Symbol(self.program.symbols.truth(false)));
+                        }
+                        return Ok(Flow::Next);
+                    }
+                    id => id?,
+                };
+                let template = self.facts.fact(id).map(|f| f.template).ok_or(EngineError::UnknownFact(id))?;
+                let changes = self.changes_in(*of, template, slots, frame, firing)?;
                 let new = self.changed_slots(id, &changes).map_err(|e| firing.action_err(e.to_string()))?;
                 self.modify_fact(id, new);
                 if let Some(var) = result {
@@ -1348,8 +1362,16 @@ impl Session {
                     set_var(frame, *var, address);
                 }
             }
-            Action::Duplicate { fact, slots, result } => {
-                self.duplicate(*fact, slots, *result, frame, firing)?
+            Action::Duplicate { fact, slots, of, result } => {
+                match self.duplicate(*fact, slots, *of, *result, frame, firing) {
+                    Err(EngineError::NoFactIndex { index, .. }) => {
+                        self.no_fact_index(index, host, &firing.rule)?;
+                        if let Some(var) = result {
+                            set_var(frame, *var, Value::Symbol(self.program.symbols.truth(false)));
+                        }
+                    }
+                    done => done?,
+                }
             }
             // An address from before a modify names a fact that is gone already.
             Action::Retract { fact } if !self.is_current(frame, *fact) => {}
@@ -1479,12 +1501,7 @@ impl Session {
                     && let Some(index @ Value::Int(i)) = args.first()
                     && self.fact_named(index).is_none()
                 {
-                    let text = format!("[PRNTUTIL1] Unable to find fact f-{i}.\n");
-                    self.effect(
-                        Effect::Write { router: "werror".into(), parts: vec![Value::Str(text.into())] },
-                        host,
-                        &firing.rule,
-                    )?;
+                    self.no_fact_index(*i, host, &firing.rule)?;
                 }
                 let value = self.fact_query(*query, &args).map_err(|m| firing.action_err(m))?;
                 set_var(frame, *result, value);
@@ -1702,6 +1719,7 @@ impl Session {
         &mut self,
         fact: VarId,
         slots: &[(SlotId, Expr)],
+        of: Option<TemplateId>,
         result: Option<VarId>,
         frame: &mut Frame,
         firing: &Firing,
@@ -1710,16 +1728,16 @@ impl Session {
         let (template, new) = match self.retired_fact(frame, fact) {
             Some((template, old)) => {
                 let mut new = old.to_vec();
-                let changes = self.changes(slots, frame).map_err(|e| firing.eval_err(e))?;
+                let changes = self.changes_in(of, template, slots, frame, firing)?;
                 self.check_changes(template, &mut new, &changes)
                     .map_err(|e| firing.action_err(e.to_string()))?;
                 (template, new)
             }
             None => {
                 let id = self.fact_var(frame, fact, &firing.rule)?;
-                let changes = self.changes(slots, frame).map_err(|e| firing.eval_err(e))?;
-                let new = self.changed_slots(id, &changes).map_err(|e| firing.action_err(e.to_string()))?;
-                (self.facts.fact(id).map(|f| f.template).expect("checked live"), new)
+                let template = self.facts.fact(id).map(|f| f.template).ok_or(EngineError::UnknownFact(id))?;
+                let changes = self.changes_in(of, template, slots, frame, firing)?;
+                (template, self.changed_slots(id, &changes).map_err(|e| firing.action_err(e.to_string()))?)
             }
         };
         let stamp = self.net.stamp;
@@ -1947,6 +1965,51 @@ impl Session {
             });
         }
         Ok(id)
+    }
+
+    /// Says on `werror` that no fact has CLIPS index `index`, as CLIPS's fact functions do
+    /// where they go on, with the value `FALSE` (`modify`, `duplicate`, `fact-slot-value`).
+    fn no_fact_index(&mut self, index: i64, host: &mut dyn Host, rule: &Rule) -> Result<(), EngineError> {
+        let text = format!("[PRNTUTIL1] Unable to find fact f-{index}.\n");
+        self.effect(
+            Effect::Write { router: "werror".into(), parts: vec![Value::Str(text.into())] },
+            host,
+            rule,
+        )
+    }
+
+    /// The changes `slots` of a `modify` / `duplicate` of a fact of `template`, evaluated. Slots
+    /// numbered in another template (`Action::Modify::of`) are found by name in `template`
+    /// first, as CLIPS checks them before it evaluates a value: an error names the first one
+    /// not there.
+    fn changes_in(
+        &self,
+        of: Option<TemplateId>,
+        template: TemplateId,
+        slots: &[(SlotId, Expr)],
+        frame: &Frame,
+        firing: &Firing,
+    ) -> Result<Changes, EngineError> {
+        let Some(of) = of.filter(|&t| t != template) else {
+            return self.changes(slots, frame).map_err(|e| firing.eval_err(e));
+        };
+        let (from, to) = (self.template(of)?, self.template(template)?);
+        let mut renumbered: smallvec::SmallVec<[SlotId; 4]> = smallvec::SmallVec::new();
+        for (slot, _) in slots {
+            let Some(name) = from.slots.get(slot.index()).map(|s| &s.name) else {
+                return Err(EngineError::UnknownSlot { template: from.name.clone(), slot: slot.0 });
+            };
+            renumbered.push(to.slot_by_name(name).ok_or_else(|| EngineError::NoSuchSlot {
+                rule: firing.rule.name.clone(),
+                template: to.name.clone(),
+                slot: name.clone(),
+            })?);
+        }
+        let mut changes = self.changes(slots, frame).map_err(|e| firing.eval_err(e))?;
+        for ((slot, _), new) in changes.iter_mut().zip(renumbered) {
+            *slot = new;
+        }
+        Ok(changes)
     }
 
     /// A modify's or rewrite's slot changes, evaluated; inline for up to four (no allocation

@@ -24,7 +24,7 @@ pub use funcs::Func;
 pub use value::{Symbol, Symbols, Type, Value};
 
 /// Version of the IR's serialized form; bumped on every incompatible change.
-pub const IR_VERSION: u32 = 10;
+pub const IR_VERSION: u32 = 11;
 
 macro_rules! handle {
     ($($(#[$doc:meta])* $name:ident),* $(,)?) => {$(
@@ -749,7 +749,10 @@ pub enum Action {
     Insert { template: TemplateId, slots: Vec<(SlotId, Expr)>, logical: bool, result: Option<VarId> },
     /// `modify ?f { slot: e }`: changes slots in place; the fact keeps its identity (and gets
     /// a new time tag). `result` receives its new address (CLIPS's value of `modify`).
-    Modify { fact: VarId, slots: Vec<(SlotId, Expr)>, result: Option<VarId> },
+    /// `of`: the template `slots` are numbered in, when the front end could not know the
+    /// fact's (a CLIPS fact index, a deffunction's parameter): the engine finds the slots by
+    /// name in the fact's own template, an error if one is not there.
+    Modify { fact: VarId, slots: Vec<(SlotId, Expr)>, of: Option<TemplateId>, result: Option<VarId> },
     /// `retract ?f`
     Retract { fact: VarId },
     /// `rewrite t { slot: e }`: modify the one fact of the template (insert it when there is
@@ -794,7 +797,8 @@ pub enum Action {
     Write { router: String, parts: Vec<Expr> },
     /// `(duplicate ?f (slot e))`: a copy of the fact with changed slots, asserted as new.
     /// `result` receives the copy's address, or `FALSE` when an equal fact existed.
-    Duplicate { fact: VarId, slots: Vec<(SlotId, Expr)>, result: Option<VarId> },
+    /// `of` as for `Modify`.
+    Duplicate { fact: VarId, slots: Vec<(SlotId, Expr)>, of: Option<TemplateId>, result: Option<VarId> },
     /// A question about a fact of the working memory (CLIPS's `fact-existp` and the like), its
     /// answer into `result`. `args[0]` names the fact: its address, or its CLIPS index (an int).
     FactQuery { query: FactQuery, args: Vec<Expr>, result: VarId },

@@ -1813,24 +1813,28 @@ impl Lowerer {
     }
 
     /// `(modify ?f (slot e) ...)` / `(duplicate ...)`, into `out`, its value into `result`;
-    /// returns the fact's template.
+    /// returns the fact's template, if known.
     fn modify(
         &mut self,
         call: &Call,
         vars: &mut Vars,
         out: &mut Vec<Action>,
         result: Option<VarId>,
-    ) -> Option<TemplateId> {
+    ) -> Option<Option<TemplateId>> {
         let mut pre = Vec::new();
         let fact = call.args.first().and_then(|a| self.fact_var(a, vars, &mut pre))?;
         let (template, slots) = self.slot_changes(fact, &call.args[1..], vars, &mut pre)?;
+        // Not known from a pattern or an `assert`: the slots are numbered in the first
+        // deftemplate that has them all, found by name in the fact's own when it runs.
+        let known = vars.fact_templates.get(&fact) == Some(&template);
+        let of = (!known).then_some(template);
         out.extend(pre);
         out.push(if call.function.text == "modify" {
-            Action::Modify { fact, slots, result }
+            Action::Modify { fact, slots, of, result }
         } else {
-            Action::Duplicate { fact, slots, result }
+            Action::Duplicate { fact, slots, of, result }
         });
-        Some(template)
+        Some(known.then_some(template))
     }
 
     fn if_action(&mut self, call: &Call, vars: &mut Vars, out: &mut Vec<Action>, tail: Option<Tail>) {
@@ -2253,24 +2257,21 @@ impl Lowerer {
         vars: &mut Vars,
         pre: &mut Vec<Action>,
     ) -> Option<(TemplateId, Vec<(SlotId, Expr)>)> {
-        // A fact address from elsewhere (a deffunction's parameter, a global): the one
-        // deftemplate with every slot named.
+        // A fact address from elsewhere (a fact index, a deffunction's parameter, a global):
+        // the first deftemplate with every slot named (`Action::Modify::of`).
         let named = |t: &Template| {
             changes.iter().all(|c| matches!(c, Sexpr::Call(c) if t.slot_by_name(&c.function.text).is_some()))
         };
-        let only = || {
-            let mut candidates = (0..self.program.templates.len())
+        let first = || {
+            (0..self.program.templates.len())
                 .filter(|&i| !self.info.ordered[i] && self.program.templates[i].segments.is_none())
-                .filter(|&i| named(&self.program.templates[i]));
-            match (candidates.next(), candidates.next()) {
-                (Some(i), None) => Some(TemplateId(i as u32)),
-                _ => None,
-            }
+                .find(|&i| named(&self.program.templates[i]))
+                .map(|i| TemplateId(i as u32))
         };
-        let Some(template) = vars.fact_templates.get(&fact).copied().or_else(only) else {
+        let Some(template) = vars.fact_templates.get(&fact).copied().or_else(first) else {
             let span = changes.first().map_or(Span::default(), Sexpr::span);
-            let message = "`modify` of a fact address not bound by a pattern or an `assert`, whose slots \
-                           more than one deftemplate (or none) has, is not supported yet";
+            let message = "`modify` of a fact address not bound by a pattern or an `assert`, with slots \
+                           no deftemplate has all of, is not supported yet";
             self.error("P0705", span, message, "its template is not known here");
             return None;
         };
@@ -2577,8 +2578,9 @@ impl Lowerer {
             // Its value is the (new) fact's address, of the same template.
             let t = vars.hidden(Some(Type::Any), call.span);
             vars.bound[t.index()] = true;
-            let template = self.modify(call, vars, pre, Some(t))?;
-            vars.fact_templates.insert(t, template);
+            if let Some(template) = self.modify(call, vars, pre, Some(t))? {
+                vars.fact_templates.insert(t, template);
+            }
             return Some(Expr::Var(t));
         }
         if name == "bind" {

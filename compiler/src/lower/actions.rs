@@ -49,6 +49,7 @@ impl Lowerer<'_> {
                 Some(Action::Modify {
                     fact,
                     slots: slots.into_iter().map(|(i, e)| (prodc_ir::SlotId(i as u32), e)).collect(),
+                    of: None,
                     result: None,
                 })
             }

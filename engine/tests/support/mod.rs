@@ -329,7 +329,7 @@ impl RuleBuilder<'_> {
         let t = self.pb.tid(template);
         let fact = self.var(fact_var, None);
         let slots = self.slot_exprs(t, slots);
-        self.rule.actions.push(Action::Modify { fact, slots, result: None });
+        self.rule.actions.push(Action::Modify { fact, slots, of: None, result: None });
         self
     }
 
