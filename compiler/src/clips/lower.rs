@@ -2520,17 +2520,18 @@ impl Lowerer {
         {
             return Some(e);
         }
-        if name == "if" || name == "progn" {
+        if name == "if" || name == "switch" || name == "progn" {
             let t = vars.hidden(Some(Type::Any), call.span);
             vars.bound[t.index()] = true;
             pre.push(Action::Bind {
                 var: t,
                 value: Expr::Const(Value::Symbol(self.program.symbols.truth(false))),
             });
-            if name == "if" {
-                self.if_action(call, vars, pre, Some(Tail::Assign(t)));
-            } else {
-                self.body(&call.args, vars, pre, Some(Tail::Assign(t)));
+            let tail = Some(Tail::Assign(t));
+            match name {
+                "if" => self.if_action(call, vars, pre, tail),
+                "switch" => self.switch(call, vars, pre, tail),
+                _ => self.body(&call.args, vars, pre, tail),
             }
             return Some(Expr::Var(t));
         }

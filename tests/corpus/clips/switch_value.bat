@@ -1,0 +1,15 @@
+; `switch` used for its value: the value of the last action of the case taken, FALSE if none
+; is (no case taken, no default, or an empty one).
+(deffunction kind (?x) (switch ?x (case 1 then one) (case 2 then (printout t "[two]") two) (default many)))
+(printout t (kind 1) " " (kind 2) " " (kind 7) crlf)
+(printout t (switch 3 (case 1 then a) (case 3 then (bind ?y 9) (* ?y 2))) crlf)
+(printout t (switch 4 (case 1 then a)) crlf)
+(printout t (switch 4 (case 1 then a) (default)) crlf)
+(printout t (switch b (case a then 1) (case b then)) crlf)
+(defrule r (n ?n) => (printout t ?n " is " (switch (mod ?n 3) (case 0 then fizz) (default (str-cat "r" (mod ?n 3)))) crlf))
+(assert (n 3) (n 4))
+(run)
+(defglobal ?*z* = 0)
+(bind ?*z* (switch 1 (case 1 then (create$ a b))))
+(printout t ?*z* " " (length$ ?*z*) crlf)
+(exit)
