@@ -849,16 +849,6 @@ impl Arena {
         }
     }
 
-    /// The last of `t`'s siblings (children are linked newest first): the oldest.
-    fn oldest_sibling(&self, mut t: TokenId) -> TokenId {
-        loop {
-            match self.toks[t.0 as usize].next_sibling {
-                NIL => return t,
-                next => t = TokenId(next),
-            }
-        }
-    }
-
     fn first_child(&self, t: TokenId) -> Option<TokenId> {
         match self.toks[t.0 as usize].first_child {
             NIL => None,
@@ -1186,13 +1176,14 @@ pub(crate) struct Network {
     pub visits: u64,
     /// Parked join tokens (see `Network::park`), by node.
     parked: Vec<(NodeId, TokenId)>,
-    /// Shut records (see `Network::shut`), by node; some may have been opened or freed since.
-    shut: Vec<(NodeId, TokenId)>,
     /// Whether a test in a parked subtree failed to evaluate since the network was last
     /// cleared. The error was not reported (CLIPS would not have evaluated the test then), so
     /// shut records are rebuilt when they open, which meets and reports it as CLIPS does; none
     /// are shut meanwhile.
     parked_error: bool,
+    /// `reissue_below`'s list of what it makes again (an activation's rule and salience, or a
+    /// record to block again), kept for its buffer.
+    remade: Vec<(TokenId, Option<(RuleId, i32)>)>,
     /// Reused buffers for an activation's time tags and agenda key.
     tag_buf: Vec<u64>,
     /// The same facts' `FactStore::tie_tag`s, for the creation key.
@@ -1736,8 +1727,8 @@ impl Network {
             errors: Vec::new(),
             visits: 0,
             parked: Vec::new(),
-            shut: Vec::new(),
             parked_error: false,
+            remade: Vec::new(),
             tag_buf: Vec::new(),
             tie_tag_buf: Vec::new(),
             key_buf: Vec::new(),
@@ -2443,7 +2434,6 @@ impl Network {
         // Only the root token is left.
         self.toks = Arena::new();
         self.parked.clear();
-        self.shut.clear();
         self.parked_error = false;
         self.toks.get_mut(ROOT_TOKEN).mem_pos = 0;
         self.node_mut(ROOT).memory.tokens.push(ROOT_TOKEN);
@@ -2776,6 +2766,12 @@ impl Network {
     /// it again (`parked` false: new serial, this change's stamp, current tags, on the agenda)
     /// or withdraws it (`parked`: off the agenda, its support gone, no serial).
     fn reissue_below(&mut self, top: TokenId, parked: bool, ctx: &Ctx) {
+        // What is made again (records blocked again, activations queued) is made in the order
+        // rebuilding would make it: children oldest first (a join walks its alpha memory oldest
+        // fact first), which is what tells apart what the creation keys do not. The walk goes
+        // newest first (the links' order: no pass to find the oldest); for tokens of one node,
+        // none above another, the reverse of that pre-order is the oldest-first one.
+        let mut remade = std::mem::take(&mut self.remade);
         // Pre-order over the child and sibling links, back up by the parent links: no stack.
         let mut t = top;
         loop {
@@ -2789,9 +2785,7 @@ impl Network {
             // A blocked record is blocked again, as a rematch would make it and block it; not
             // `top`, whose own blocking is its caller's (an `exists` record that opens).
             if !parked && tok.blocker.is_some() && t != top {
-                let seq = self.next_block_seq();
-                self.toks.get_mut(t).stamp = seq;
-                self.note_block(t, None);
+                remade.push((t, None));
             }
             let tok = self.toks.get(t);
             if !tok.terminal {
@@ -2805,23 +2799,33 @@ impl Network {
                 if parked {
                     self.toks.get_mut(t).serial = 0;
                 } else {
-                    self.queue(t, rule, salience, ctx);
+                    remade.push((t, Some((rule, salience))));
                 }
             }
-            // Children oldest first, as rebuilding makes them (a join walks its alpha memory
-            // oldest fact first): that order is what tells apart what the keys do not.
             if first_child != NIL && !shut_inside {
-                t = self.toks.oldest_sibling(TokenId(first_child));
+                t = TokenId(first_child);
                 continue;
             }
-            // The next newer sibling of the nearest token on the way up that has one.
+            // The next sibling of the nearest token on the way up that has one.
             loop {
                 if t == top {
+                    for &(t, terminal) in remade.iter().rev() {
+                        match terminal {
+                            Some((rule, salience)) => self.queue(t, rule, salience, ctx),
+                            None => {
+                                let seq = self.next_block_seq();
+                                self.toks.get_mut(t).stamp = seq;
+                                self.note_block(t, None);
+                            }
+                        }
+                    }
+                    remade.clear();
+                    self.remade = remade;
                     return;
                 }
                 let tok = self.toks.get(t);
-                if tok.prev_sibling != NIL {
-                    t = TokenId(tok.prev_sibling);
+                if tok.next_sibling != NIL {
+                    t = TokenId(tok.next_sibling);
                     break;
                 }
                 t = TokenId(tok.parent);

@@ -452,3 +452,14 @@ proptest! {
         check_image(seed)?;
     }
 }
+
+/// Seeds that once failed `in_place_modify_agrees_with_rematching`: an `exists` record that
+/// shut and opened again in one modify, blocking a `not` record below it again (its block
+/// number); and a `not` record whose subtree was parked and then unparked among records whose
+/// creation keys tie (the order the rebuild makes them in breaks the tie).
+#[test]
+fn in_place_modify_regressions() {
+    for seed in [3407851993447516586, 7972434162279953514] {
+        check_in_place_modify(seed).unwrap();
+    }
+}
