@@ -1345,10 +1345,7 @@ impl Session {
             Action::Modify { fact, slots, of, result } => {
                 let id = match self.fact_var(frame, *fact, &firing.rule) {
                     Err(EngineError::NoFactIndex { index, .. }) => {
-                        self.no_fact_index(index, host, &firing.rule)?;
-                        if let Some(var) = result {
-                            set_var(frame, *var, Value::Symbol(self.program.symbols.truth(false)));
-                        }
+                        self.no_fact_index(index, *result, frame, host, &firing.rule)?;
                         return Ok(Flow::Next);
                     }
                     id => id?,
@@ -1365,10 +1362,7 @@ impl Session {
             Action::Duplicate { fact, slots, of, result } => {
                 match self.duplicate(*fact, slots, *of, *result, frame, firing) {
                     Err(EngineError::NoFactIndex { index, .. }) => {
-                        self.no_fact_index(index, host, &firing.rule)?;
-                        if let Some(var) = result {
-                            set_var(frame, *var, Value::Symbol(self.program.symbols.truth(false)));
-                        }
+                        self.no_fact_index(index, *result, frame, host, &firing.rule)?
                     }
                     done => done?,
                 }
@@ -1501,7 +1495,7 @@ impl Session {
                     && let Some(index @ Value::Int(i)) = args.first()
                     && self.fact_named(index).is_none()
                 {
-                    self.no_fact_index(*i, host, &firing.rule)?;
+                    self.no_fact_index(*i, None, frame, host, &firing.rule)?;
                 }
                 let value = self.fact_query(*query, &args).map_err(|m| firing.action_err(m))?;
                 set_var(frame, *result, value);
@@ -1968,8 +1962,19 @@ impl Session {
     }
 
     /// Says on `werror` that no fact has CLIPS index `index`, as CLIPS's fact functions do
-    /// where they go on, with the value `FALSE` (`modify`, `duplicate`, `fact-slot-value`).
-    fn no_fact_index(&mut self, index: i64, host: &mut dyn Host, rule: &Rule) -> Result<(), EngineError> {
+    /// where they go on (`modify`, `duplicate`, `fact-slot-value`), their value, into
+    /// `result`, `FALSE`.
+    fn no_fact_index(
+        &mut self,
+        index: i64,
+        result: Option<VarId>,
+        frame: &mut Frame,
+        host: &mut dyn Host,
+        rule: &Rule,
+    ) -> Result<(), EngineError> {
+        if let Some(var) = result {
+            set_var(frame, var, Value::Symbol(self.program.symbols.truth(false)));
+        }
         let text = format!("[PRNTUTIL1] Unable to find fact f-{index}.\n");
         self.effect(
             Effect::Write { router: "werror".into(), parts: vec![Value::Str(text.into())] },

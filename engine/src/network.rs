@@ -3016,7 +3016,6 @@ impl Network {
         }
     }
 
-    /// Whether tests passed; an evaluation error counts as failed and is recorded for `n`'s rule.
     /// Whether a test of node `n` for left token `left` passed; an error counts as failed and
     /// is recorded, but for a parked token: CLIPS would not have evaluated the test now.
     fn passed(&mut self, n: NodeId, left: TokenId, outcome: Result<bool, EvalError>) -> bool {
