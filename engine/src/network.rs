@@ -653,18 +653,34 @@ struct Arena {
     /// One list for all nodes, each node taking its own from it: a vector lookup per blocker
     /// set or cleared, and a fact rarely blocks records of many nodes.
     blocked_by: Vec<u32>,
+    /// Tokens made in parked subtrees since a shut record last opened or shut records were
+    /// last let go, and how many tokens were live then (`Network::unshut_idle`).
+    parked_made: usize,
+    live_then: usize,
 }
 
 impl Arena {
     fn new() -> Arena {
-        let mut arena =
-            Arena { toks: Vec::new(), free: Vec::new(), of_fact: Vec::new(), blocked_by: Vec::new() };
+        let mut arena = Arena {
+            toks: Vec::new(),
+            free: Vec::new(),
+            of_fact: Vec::new(),
+            blocked_by: Vec::new(),
+            parked_made: 0,
+            live_then: 0,
+        };
         arena.alloc(ROOT, NIL, None);
         arena
     }
 
     fn get(&self, t: TokenId) -> &Token {
         &self.toks[t.0 as usize]
+    }
+
+    /// Starts counting `parked_made` afresh.
+    fn mark_parked_made(&mut self) {
+        self.parked_made = 0;
+        self.live_then = self.toks.len() - self.free.len();
     }
     fn get_mut(&mut self, t: TokenId) -> &mut Token {
         &mut self.toks[t.0 as usize]
@@ -729,6 +745,7 @@ impl Arena {
         tok.dying = false;
         tok.pending = false;
         tok.parked = parked;
+        self.parked_made += parked as usize;
         tok.shut = false;
         tok.terminal = false;
         tok.serial = 0;
@@ -2513,6 +2530,7 @@ impl Network {
     /// `add_fact` with the fact's alpha memberships (and the failed memories to re-check for
     /// errors) already worked out, by [`Network::modify_in_place`].
     pub fn add_fact_to(&mut self, id: FactId, (mems, failed): (AlphaList, AlphaList), ctx: &Ctx) {
+        self.unshut_idle(ctx);
         let Some(fact) = ctx.facts.fact(id) else { return };
         for a in failed {
             self.alpha_errors(a, SlotValues::of(fact), ctx);
@@ -2880,6 +2898,23 @@ impl Network {
                 self.delete_token(t, ctx);
             }
         }
+        self.unshut_all(ctx);
+    }
+
+    /// Shut records stop being shut when keeping their subtrees up to date costs more than
+    /// rebuilding them would: when more tokens were made in parked subtrees since a shut record
+    /// last opened than there were tokens then (at least 4,096). A `not` blocked for good above
+    /// a growing join, where CLIPS keeps nothing, is then kept up to date only that long. Not
+    /// in the middle of a modify that parked tokens (`parked` not empty).
+    fn unshut_idle(&mut self, ctx: &Ctx) {
+        if self.toks.parked_made > self.toks.live_then.max(4096) && self.parked.is_empty() {
+            self.unshut_all(ctx);
+            self.toks.mark_parked_made();
+        }
+    }
+
+    /// Every shut record leaves its memory with its subtree, as CLIPS's blocked records are.
+    fn unshut_all(&mut self, ctx: &Ctx) {
         let mut shut = Vec::new();
         for (i, node) in self.nodes.iter().enumerate() {
             if let Some(node @ Node { kind: Kind::Neg { .. }, .. }) = node {
@@ -3478,6 +3513,7 @@ impl Network {
     /// (`parks_records`), the subtree is rebuilt.
     fn open(&mut self, n: NodeId, rec: TokenId, ctx: &Ctx) {
         self.toks.get_mut(rec).shut = false;
+        self.toks.mark_parked_made();
         let parent_parked = self.toks.get(TokenId(self.toks.get(rec).parent)).parked;
         if !self.parks_records(n) {
             self.remove_mem(n, rec, ctx);

@@ -1,0 +1,21 @@
+; A `not` blocked while a join below it grows: prodc keeps the subtree of a shut record only
+; until keeping it up to date costs more than rebuilding it would, then lets it go as CLIPS
+; does; when the `not` holds again, the matches are all there, in CLIPS's order.
+(defglobal ?*pairs* = 0)
+(defrule pair (not (done)) (item ?x) (item ?y&:(< ?x ?y))
+   => (bind ?*pairs* (+ ?*pairs* 1)) (if (< ?y 3) then (printout t "pair " ?x " " ?y crlf)))
+(defrule gen ?g <- (gen ?i&:(< ?i 150)) => (retract ?g) (assert (item ?i)) (assert (gen (+ ?i 1))))
+(defrule last (declare (salience -10)) (not (done)) (gen 150) => (printout t "pairs " ?*pairs* crlf))
+(assert (done))
+(assert (gen 0))
+(run)
+(printout t "pairs while blocked " ?*pairs* crlf)
+(retract 1)
+(run)
+(defglobal ?*d* = nil)
+(bind ?*d* (assert (done)))
+(assert (item 200) (item -1))
+(retract ?*d*)
+(run 3)
+(printout t "pairs " ?*pairs* crlf)
+(exit)
