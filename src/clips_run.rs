@@ -412,6 +412,14 @@ impl Shell {
                     unchanged(rule)
                         && !pending.contains(&(program.rules[rule.index()].name.clone(), tags.to_vec()))
                 });
+                // The activations that wait keep the order their changes gave them; the new
+                // rules' come after them, as CLIPS makes them when the rule is defined.
+                session.keep_agenda_order_of(&b.session, |rule| {
+                    let new = &program.rules[rule.index()];
+                    let old =
+                        b.program.rules.iter().position(|old| old.name == new.name && old.span == new.span);
+                    old.map(|i| RuleId(i as u32))
+                });
                 // CLIPS makes only the new rules' activations (each drawing a random number).
                 let made = session.agenda().iter().filter(|a| !unchanged(a.rule)).count();
                 session.continue_random_from(&b.session, made);

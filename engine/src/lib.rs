@@ -458,6 +458,26 @@ impl Session {
         refused
     }
 
+    /// Gives the activations on the agenda that `other`'s has too (the same rule, by `same`,
+    /// with facts of the same time tags) the places they have there, and puts the others after
+    /// them, as made since: for a session built again from `other`'s facts
+    /// ([`Session::carry_facts_from`]), whose agenda is otherwise in the order the carried facts
+    /// made it, not the order `other`'s changes did.
+    pub fn keep_agenda_order_of(&mut self, other: &Session, same: impl Fn(RuleId) -> Option<RuleId>) {
+        let places: std::collections::HashMap<(RuleId, Vec<u64>), network::Place> = other
+            .net
+            .activation_places()
+            .into_iter()
+            .map(|(rule, facts, place)| ((rule, facts.iter().map(|&f| other.facts.tag(f)).collect()), place))
+            .collect();
+        let facts = &self.facts;
+        let place = |rule: RuleId, tok: &[FactId]| {
+            let tags: Vec<u64> = tok.iter().map(|&f| facts.tag(f)).collect();
+            places.get(&(same(rule)?, tags)).copied()
+        };
+        self.net.place_activations(place, other.net.stamp + 1, facts);
+    }
+
     /// Takes the activations for which `fired` holds off the agenda as if they had fired
     /// (refraction): with [`Session::carry_facts_from`], a rebuilt session's agenda can be the
     /// old one's. `fired` sees the rule and the time tags of the activation's facts.

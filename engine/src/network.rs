@@ -641,6 +641,16 @@ impl Token {
     }
 }
 
+/// Where an activation stands on the agenda (`Network::activation_places`), in terms another
+/// network built from the same rules can take over: its change, the step of its rule's path
+/// the change entered at, and (made by a retract) the unblocked record's block number.
+#[derive(Clone, Copy, Debug)]
+pub(crate) struct Place {
+    stamp: u64,
+    entry_step: Option<usize>,
+    by_retract: Option<u64>,
+}
+
 /// The token arena: slots reused through a free list, so tokens cost no allocation once the
 /// arena has grown to the largest conflict set.
 struct Arena {
@@ -4025,6 +4035,50 @@ impl Network {
                 _ => None,
             })
             .collect()
+    }
+
+    /// Where each activation on the agenda stands among the others: its rule, its token's
+    /// facts and its place (what a session built again can take over: `place_activations`).
+    pub fn activation_places(&self) -> Vec<(RuleId, Tok, Place)> {
+        self.agenda_tokens()
+            .into_iter()
+            .map(|(t, rule, _)| {
+                let tok = self.toks.get(t);
+                let entry_step = (tok.entry != NIL).then(|| {
+                    let plan = self.make_tie_plan(tok.node);
+                    plan.steps.iter().position(|s| s.node.0 == tok.entry)
+                });
+                let place =
+                    Place { stamp: tok.stamp, entry_step: entry_step.flatten(), by_retract: tok.by_retract };
+                (rule, tok.facts.clone(), place)
+            })
+            .collect()
+    }
+
+    /// Gives each activation the place `place` finds for it (from another network's
+    /// `activation_places`, whose changes are numbered below `stamps_before`); the others, and
+    /// every change from now on, come after all of those (their change numbers moved past
+    /// `stamps_before`). Then the agenda is put in order again.
+    pub fn place_activations(
+        &mut self,
+        place: impl Fn(RuleId, &[FactId]) -> Option<Place>,
+        stamps_before: u64,
+        facts: &FactStore,
+    ) {
+        for (t, rule, _) in self.agenda_tokens() {
+            let Some(p) = place(rule, &self.toks.get(t).facts) else {
+                self.toks.get_mut(t).stamp += stamps_before;
+                continue;
+            };
+            let node = self.toks.get(t).node;
+            let entry = p.entry_step.and_then(|i| self.make_tie_plan(node).steps.get(i).map(|s| s.node.0));
+            let tok = self.toks.get_mut(t);
+            tok.stamp = p.stamp;
+            tok.entry = entry.unwrap_or(NIL);
+            tok.by_retract = p.by_retract;
+        }
+        self.stamp += stamps_before;
+        self.set_strategy(self.strategy, facts);
     }
 
     /// Takes the activations for which `fired` holds off the agenda as if they had fired

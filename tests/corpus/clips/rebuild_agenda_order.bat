@@ -1,7 +1,7 @@
 ; A fact of a relation no construct named yet, asserted at the top level while activations wait: the
-; shell builds the session again (clips_run.rs, ensure_built), and the agenda it derives again from
-; the facts loses the order the activations were made in (here the retract of (hold) by flip:
-; CLIPS fires every low before tst x2).
+; shell builds the session again (clips_run.rs, ensure_built); the waiting activations keep the
+; order their changes gave them (here the retract of (hold) by flip: CLIPS fires every low before
+; tst x2), not the order the carried facts would make them in.
 (deftemplate w (slot g) (slot n) (slot p))
 (defglobal ?*d* = nil)
 (defrule pairs (declare (salience 0)) (not (stop ?g)) (w (g ?g) (n ?a) (p ?p)) (w (g ?g) (n ?b) (p ?q&:(< ?p ?q))) => (printout t "pair " ?g " " ?a " " ?b crlf))
