@@ -404,22 +404,20 @@ impl Shell {
                     b.session.agenda().into_iter().map(|a| (a.name, a.tags)).collect();
                 // A rule is the one defined before if its definition is the same form: lowered
                 // again, its IR may differ (template ids move as relations are added).
-                let unchanged = |rule: RuleId| {
+                let defined_before = |rule: RuleId| {
                     let new = &program.rules[rule.index()];
-                    b.program.rules.iter().any(|old| old.name == new.name && old.span == new.span)
+                    let old =
+                        b.program.rules.iter().position(|old| old.name == new.name && old.span == new.span);
+                    old.map(|i| RuleId(i as u32))
                 };
+                let unchanged = |rule: RuleId| defined_before(rule).is_some();
                 session.refract_where(|rule, tags| {
                     unchanged(rule)
                         && !pending.contains(&(program.rules[rule.index()].name.clone(), tags.to_vec()))
                 });
                 // The activations that wait keep the order their changes gave them; the new
                 // rules' come after them, as CLIPS makes them when the rule is defined.
-                session.keep_agenda_order_of(&b.session, |rule| {
-                    let new = &program.rules[rule.index()];
-                    let old =
-                        b.program.rules.iter().position(|old| old.name == new.name && old.span == new.span);
-                    old.map(|i| RuleId(i as u32))
-                });
+                session.keep_agenda_order_of(&b.session, defined_before);
                 // CLIPS makes only the new rules' activations (each drawing a random number).
                 let made = session.agenda().iter().filter(|a| !unchanged(a.rule)).count();
                 session.continue_random_from(&b.session, made);
