@@ -83,7 +83,7 @@ impl Strategy {
 /// least two of the strategy's, the rule id). The engine builds keys into one reused buffer
 /// (`agenda_key_into`); the agenda copies the words it keeps into its own buffers.
 #[derive(Clone, Debug, PartialEq, Eq, PartialOrd, Ord)]
-pub(crate) struct AgendaKey(Vec<u64>);
+pub(crate) struct AgendaKey(pub(crate) Vec<u64>);
 
 /// Encodes "newest first, longer wins" as an ascending sequence.
 fn recency(sorted_desc: &[u64], out: &mut Vec<u64>) {
@@ -92,6 +92,7 @@ fn recency(sorted_desc: &[u64], out: &mut Vec<u64>) {
 }
 
 #[allow(clippy::too_many_arguments)]
+#[cfg(test)]
 pub(crate) fn agenda_key(
     strategy: Strategy,
     salience: i32,
@@ -173,6 +174,21 @@ pub(crate) fn agenda_key_into(
     debug_assert!(order.len() > GROUP);
 }
 
+/// The first [`GROUP`] words of the key `agenda_key_into` makes, which do not depend on the
+/// creation key or the tie tags: what an activation is filed under before its whole key is
+/// known (`Agenda::insert_lazy`). `scratch` is a buffer to build the key in.
+pub(crate) fn agenda_group(
+    strategy: Strategy,
+    salience: i32,
+    specificity: u32,
+    stamp: u64,
+    tags: &[u64],
+    scratch: &mut Vec<u64>,
+) -> [u64; GROUP] {
+    agenda_key_into(strategy, salience, specificity, RuleId(0), stamp, tags, &[], &[], scratch);
+    [scratch[0], scratch[1]]
+}
+
 /// How many leading key words make an agenda group: salience and the strategy's first word
 /// (with depth and breadth, the change's stamp; with simplicity and complexity, the
 /// specificity, so a group gets activations of many changes and is sorted again when one
@@ -186,6 +202,11 @@ const GROUP: usize = 2;
 /// activation is an append (no comparison, no allocation once the buffers have grown) and each
 /// group is sorted at most once, only if it reaches the top alive. Many groups die unsorted
 /// (Manners' `count` modify makes a change's worth of activations that the next modify removes).
+///
+/// Lazy keys: an entry may arrive with its group's words only (`insert_lazy`); the rest of its
+/// key is asked of the caller (`key_of`: the whole key into the buffer) when its group is first
+/// sorted. An entry that dies before, or is alone in its group when taken, never has it
+/// made (a modify loop's one activation per change; half of Manners' activations).
 ///
 /// Lazy deletion: removing an activation only counts it out (its id leaves the caller's live
 /// set); dead entries are skipped when they reach the top, dropped before a group is sorted, and
@@ -201,14 +222,16 @@ pub(crate) struct Agenda<T> {
     /// Emptied groups, kept for their buffers: a change's activations then cost no
     /// reallocation as its group grows.
     spare: Vec<Group<T>>,
-    /// The buffer a group's words are laid out in when it is sorted (`Group::sort`).
-    scratch: Vec<u64>,
+    /// The buffers a group's words are laid out in when it is sorted (`Group::sort`) and a lazy
+    /// entry's key is made in.
+    scratch: Scratch,
 }
 
 /// One group's entries and the rest of their keys (the words after the group's), all entries'
 /// words in one buffer.
 struct Group<T> {
     entries: Vec<Entry<T>>,
+    /// The words of the entries whose keys are known, in the entries' order.
     words: Vec<u64>,
     /// Entries are sorted best last (popped from the end); false once one arrives unsorted.
     sorted: bool,
@@ -220,9 +243,10 @@ impl<T> Default for Group<T> {
     }
 }
 
-/// An entry: its key words are `words[start..start + len]` of its group; the id breaks ties
-/// between a dead entry and a live one with an equal key (an activation removed and made again
-/// by the same change).
+/// An entry: its key words are `words[start..start + len]` of its group, none (`len` 0) while
+/// its key is not known yet (a known key has words past the group's: the rule id at least);
+/// the id breaks ties between a dead entry and a live one with an equal key (an activation
+/// removed and made again by the same change).
 #[derive(Clone, Copy, Debug)]
 struct Entry<T> {
     start: u32,
@@ -262,6 +286,33 @@ impl<T: Ord + Copy> Group<T> {
         before - kept
     }
 
+    /// Makes the keys of the entries that have none (`key_of`, into `buf`: the whole key), laid
+    /// out with the others' in the entries' order in `scratch`, which gets the old buffer in
+    /// exchange.
+    fn fill_keys(
+        &mut self,
+        key_of: &mut impl FnMut(T, &mut Vec<u64>),
+        buf: &mut Vec<u64>,
+        scratch: &mut Vec<u64>,
+    ) {
+        if self.entries.iter().all(|e| e.len > 0) {
+            return;
+        }
+        scratch.clear();
+        for i in 0..self.entries.len() {
+            let e = self.entries[i];
+            let start = scratch.len() as u32;
+            if e.len > 0 {
+                scratch.extend_from_slice(self.key(&e));
+            } else {
+                key_of(e.id, buf);
+                scratch.extend_from_slice(rest_of(buf));
+            }
+            self.entries[i] = Entry { start, len: scratch.len() as u32 - start, ..e };
+        }
+        std::mem::swap(&mut self.words, scratch);
+    }
+
     /// Sorts the entries best last: by key (ascending is better), then id; their words are
     /// laid out again in that order, in `scratch`, which gets the old buffer in exchange: a
     /// group's words are as large as its change's activations (Manners: thousands), and a
@@ -281,18 +332,33 @@ impl<T: Ord + Copy> Group<T> {
     }
 }
 
+/// The words of a whole key past its group's (one word if the caller gave no key: a token that
+/// is no activation, which is never live).
+fn rest_of(key: &[u64]) -> &[u64] {
+    key.get(GROUP..).filter(|r| !r.is_empty()).unwrap_or(&[u64::MAX])
+}
+
+/// The buffers `pop_from` works in.
+#[derive(Default)]
+struct Scratch {
+    words: Vec<u64>,
+    key: Vec<u64>,
+}
+
 /// The best live entry of `group`, taken off (dead ones on the way dropped), with the agenda's
 /// counts of entries and live ones.
 fn pop_from<T: Ord + Copy>(
     group: &mut Group<T>,
     entries: &mut usize,
     live: &mut usize,
-    scratch: &mut Vec<u64>,
+    scratch: &mut Scratch,
     is_live: &impl Fn(T) -> bool,
+    key_of: &mut impl FnMut(T, &mut Vec<u64>),
 ) -> Option<T> {
     if !group.sorted {
         *entries -= group.retain(is_live);
-        group.sort(scratch);
+        group.fill_keys(key_of, &mut scratch.key, &mut scratch.words);
+        group.sort(&mut scratch.words);
     }
     while let Some(e) = group.entries.pop() {
         *entries -= 1;
@@ -323,7 +389,7 @@ impl<T: Ord + Copy> Default for Agenda<T> {
             live: 0,
             entries: 0,
             spare: Vec::new(),
-            scratch: Vec::new(),
+            scratch: Scratch::default(),
         }
     }
 }
@@ -345,7 +411,17 @@ impl<T: Ord + Copy> Agenda<T> {
     pub fn insert_words(&mut self, key: &[u64], id: T, is_live: impl Fn(T) -> bool) {
         let mut group = [0; GROUP];
         group.copy_from_slice(&key[..GROUP]);
-        let rest = &key[GROUP..];
+        self.insert_entry(group, &key[GROUP..], id, is_live);
+    }
+
+    /// An entry filed under its group's words (`agenda_group`) alone: the rest of its key is
+    /// made when needed (see Lazy keys above).
+    pub fn insert_lazy(&mut self, group: [u64; GROUP], id: T, is_live: impl Fn(T) -> bool) {
+        self.insert_entry(group, &[], id, is_live);
+    }
+
+    /// `rest`: the key's words past the group's, empty for a key not known yet.
+    fn insert_entry(&mut self, group: [u64; GROUP], rest: &[u64], id: T, is_live: impl Fn(T) -> bool) {
         self.live += 1;
         self.entries += 1;
         match &mut self.hot {
@@ -378,8 +454,13 @@ impl<T: Ord + Copy> Agenda<T> {
         }
     }
 
-    /// The first live entry, taken off (`is_live` tells live ids from dead ones).
-    pub fn pop(&mut self, is_live: impl Fn(T) -> bool) -> Option<T> {
+    /// The first live entry, taken off (`is_live` tells live ids from dead ones; `key_of` makes
+    /// the whole key of an entry inserted lazily).
+    pub fn pop(
+        &mut self,
+        is_live: impl Fn(T) -> bool,
+        mut key_of: impl FnMut(T, &mut Vec<u64>),
+    ) -> Option<T> {
         loop {
             let hot_first = match (&self.hot, self.groups.first_key_value()) {
                 (None, None) => return None,
@@ -388,7 +469,14 @@ impl<T: Ord + Copy> Agenda<T> {
             };
             let found = if hot_first {
                 let (_, group) = self.hot.as_mut().expect("hot group");
-                let found = pop_from(group, &mut self.entries, &mut self.live, &mut self.scratch, &is_live);
+                let found = pop_from(
+                    group,
+                    &mut self.entries,
+                    &mut self.live,
+                    &mut self.scratch,
+                    &is_live,
+                    &mut key_of,
+                );
                 if group.entries.is_empty() {
                     let (_, group) = self.hot.take().expect("hot group");
                     keep_spare(&mut self.spare, group);
@@ -396,8 +484,14 @@ impl<T: Ord + Copy> Agenda<T> {
                 found
             } else {
                 let mut first = self.groups.first_entry().expect("a group");
-                let found =
-                    pop_from(first.get_mut(), &mut self.entries, &mut self.live, &mut self.scratch, &is_live);
+                let found = pop_from(
+                    first.get_mut(),
+                    &mut self.entries,
+                    &mut self.live,
+                    &mut self.scratch,
+                    &is_live,
+                    &mut key_of,
+                );
                 if first.get().entries.is_empty() {
                     keep_spare(&mut self.spare, first.remove());
                 }
@@ -416,15 +510,36 @@ impl<T: Ord + Copy> Agenda<T> {
         all
     }
 
-    /// The live entries in order.
-    pub fn sorted(&self, is_live: impl Fn(T) -> bool) -> Vec<T> {
+    /// The live entries in order (`key_of` as for `pop`; the keys it makes are not kept).
+    pub fn sorted(&self, is_live: impl Fn(T) -> bool, mut key_of: impl FnMut(T, &mut Vec<u64>)) -> Vec<T> {
         let mut out = Vec::new();
+        let mut buf = Vec::new();
         for (_, group) in self.all_groups() {
-            let mut live: Vec<&Entry<T>> = group.entries.iter().filter(|e| is_live(e.id)).collect();
-            live.sort_unstable_by(|a, b| (group.key(a), a.id).cmp(&(group.key(b), b.id)));
-            out.extend(live.into_iter().map(|e| e.id));
+            let mut live: Vec<(Vec<u64>, T)> = Vec::new();
+            for e in group.entries.iter().filter(|e| is_live(e.id)) {
+                let rest = match e.len {
+                    0 => {
+                        key_of(e.id, &mut buf);
+                        rest_of(&buf).to_vec()
+                    }
+                    _ => group.key(e).to_vec(),
+                };
+                live.push((rest, e.id));
+            }
+            live.sort_unstable();
+            out.extend(live.into_iter().map(|(_, id)| id));
         }
         out
+    }
+
+    /// Makes the key of every live entry inserted lazily (`is_live` and `key_of` as for `pop`),
+    /// while what it reads is still what it was when the entry came; drops the dead ones.
+    pub fn fill_keys(&mut self, is_live: impl Fn(T) -> bool, mut key_of: impl FnMut(T, &mut Vec<u64>)) {
+        self.retain(is_live);
+        let Scratch { words, key } = &mut self.scratch;
+        for group in self.groups.values_mut().chain(self.hot.iter_mut().map(|(_, g)| g)) {
+            group.fill_keys(&mut key_of, key, words);
+        }
     }
 
     /// Rebuilds the agenda from its live entries with new keys.
@@ -524,28 +639,51 @@ mod tests {
         assert!(k(Strategy::Complexity, 2, 1) < k(Strategy::Complexity, 2, 9));
     }
 
-    /// The heap pops in key order, skips removed entries, and compacts without losing live ones.
+    /// The heap pops in key order, skips removed entries, and compacts without losing live ones;
+    /// entries inserted lazily (every other one) take their places when their keys are made.
     #[test]
     fn heap_agenda_pops_live_entries_in_key_order() {
+        let key_of = |i: u32| key(Strategy::Depth, u64::from(i % 7), &[u64::from(i)]);
+        let fill = |i: u32, out: &mut Vec<u64>| {
+            out.clear();
+            out.extend_from_slice(&key_of(i).0);
+        };
         let mut agenda: Agenda<u32> = Agenda::default();
         let mut live = std::collections::BTreeSet::new();
         for i in 0..200u32 {
-            agenda.insert(&key(Strategy::Depth, u64::from(i % 7), &[u64::from(i)]), i, |_| true);
+            match i % 2 {
+                0 => agenda.insert(&key_of(i), i, |_| true),
+                _ => {
+                    let group = agenda_group(Strategy::Depth, 0, 0, u64::from(i % 7), &[], &mut Vec::new());
+                    agenda.insert_lazy(group, i, |_| true);
+                }
+            }
             live.insert(i);
         }
         for i in (0..200u32).filter(|i| i % 3 != 0) {
             live.remove(&i);
             agenda.remove(|id| live.contains(&id));
         }
-        let order = agenda.sorted(|id| live.contains(&id));
+        let order = agenda.sorted(|id| live.contains(&id), fill);
         let mut expected: Vec<u32> = live.iter().copied().collect();
-        expected.sort_by_key(|&i| key(Strategy::Depth, u64::from(i % 7), &[u64::from(i)]));
+        expected.sort_by_key(|&i| key_of(i));
         assert_eq!(order, expected);
         let mut popped = Vec::new();
-        while let Some(id) = agenda.pop(|id| live.contains(&id)) {
+        while let Some(id) = agenda.pop(|id| live.contains(&id), fill) {
             live.remove(&id);
             popped.push(id);
         }
         assert_eq!(popped, expected);
+    }
+
+    /// An activation's group is its whole key's first words, whatever the rest.
+    #[test]
+    fn agenda_group_is_the_keys_lead() {
+        for s in Strategy::ALL {
+            for tags in [&[][..], &[3], &[9, 4]] {
+                let whole = agenda_key(s, -2, 3, RuleId(5), 8, tags, &[7, 1], &[2, 6]);
+                assert_eq!(agenda_group(s, -2, 3, 8, tags, &mut Vec::new())[..], whole.0[..GROUP], "{s:?}");
+            }
+        }
     }
 }

@@ -466,7 +466,7 @@ impl Session {
     pub fn keep_agenda_order_of(&mut self, other: &Session, same: impl Fn(RuleId) -> Option<RuleId>) {
         let places: std::collections::HashMap<(RuleId, Vec<u64>), network::Place> = other
             .net
-            .activation_places()
+            .activation_places(&other.facts)
             .into_iter()
             .map(|(rule, facts, place)| ((rule, facts.iter().map(|&f| other.facts.tag(f)).collect()), place))
             .collect();
@@ -483,7 +483,7 @@ impl Session {
     /// old one's. `fired` sees the rule and the time tags of the activation's facts.
     pub fn refract_where(&mut self, fired: impl Fn(RuleId, &[u64]) -> bool) {
         let facts = &self.facts;
-        self.net.refract_where(|rule, tok| {
+        self.net.refract_where(facts, |rule, tok| {
             let tags: Vec<u64> = tok.iter().map(|&f| facts.tag(f)).collect();
             fired(rule, &tags)
         });
@@ -1063,7 +1063,7 @@ impl Session {
     /// The agenda, in firing order.
     pub fn agenda(&self) -> Vec<Activation> {
         self.net
-            .agenda_entries()
+            .agenda_entries(&self.facts)
             .into_iter()
             .map(|(rule, salience, tok)| Activation {
                 rule,
@@ -1240,7 +1240,7 @@ impl Session {
             let Some(module) = top else {
                 return Ok(RunOutcome { fired, last, reason: StopReason::Empty });
             };
-            let Some((rule, token, serial)) = self.net.pop(module) else {
+            let Some((rule, token, serial)) = self.net.pop(module, &self.facts) else {
                 top = self.focus_top(false);
                 continue;
             };

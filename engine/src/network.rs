@@ -26,7 +26,7 @@ use prodc_ir::{
     TemplateId, Type, Value, VarId,
 };
 
-use crate::agenda::{Agenda, Strategy, agenda_key, agenda_key_into};
+use crate::agenda::{Agenda, AgendaKey, Strategy, agenda_group, agenda_key_into};
 use crate::describe::{NetworkDescription, NodeDescription, NodeKind};
 use std::hash::{Hash, Hasher};
 
@@ -1211,12 +1211,9 @@ pub(crate) struct Network {
     /// `reissue_below`'s list of what it makes again (an activation's rule and salience, or a
     /// record to block again), kept for its buffer.
     remade: Vec<(TokenId, Option<(RuleId, i32)>)>,
-    /// Reused buffers for an activation's time tags and agenda key.
+    /// Reused buffers for an activation's time tags and agenda key (`queue`).
     tag_buf: Vec<u64>,
-    /// The same facts' `FactStore::tie_tag`s, for the creation key.
-    tie_tag_buf: Vec<u64>,
     key_buf: Vec<u64>,
-    tie_buf: Vec<u64>,
     /// Terminal node id -> its `TiePlan`, made on first use.
     tie_plans: Vec<Option<Rc<TiePlan>>>,
     /// By CLIPS alpha node (an alpha memory and one of its indices): its rank in the order a
@@ -1740,7 +1737,6 @@ impl Network {
             block_seq: 0,
             unblocking: 0,
             next_serial: 0,
-            tie_buf: Vec::new(),
             tie_plans: Vec::new(),
             alpha_ranks: FxMap::default(),
             alpha_ranks_ready: false,
@@ -1757,7 +1753,6 @@ impl Network {
             parked_error: false,
             remade: Vec::new(),
             tag_buf: Vec::new(),
-            tie_tag_buf: Vec::new(),
             key_buf: Vec::new(),
         };
         net.toks.get_mut(ROOT_TOKEN).mem_pos = 0;
@@ -1798,6 +1793,7 @@ impl Network {
         ctx: &Ctx,
     ) -> Result<RuleNet, String> {
         self.discard_parked(ctx);
+        self.fill_agenda_keys(ctx.facts);
         self.tie_plans.clear();
         self.alpha_ranks_ready = false;
         self.note_module(id, rule);
@@ -2325,6 +2321,7 @@ impl Network {
     /// Removes a rule: its activations leave the agenda (and stop supporting logical facts),
     /// and the nodes and alpha memories no other rule uses are deleted.
     pub fn remove_rule(&mut self, rn: &RuleNet, facts: &FactStore) {
+        self.fill_agenda_keys(facts);
         self.tie_plans.clear();
         self.alpha_ranks_ready = false;
         for &n in rn.nodes.iter().rev() {
@@ -3777,19 +3774,19 @@ impl Network {
 
     /// Puts terminal token `t` on its module's agenda as a new activation (a new serial, this
     /// change's stamp), focusing the module for an `auto-focus` rule; leaves the tags in
-    /// `tag_buf`.
+    /// `tag_buf`. The activation is filed under its group only: the token keeps what the rest
+    /// of its key is made of (`activation_key`), which is made only if the key is compared
+    /// (`Agenda`, Lazy keys).
     fn queue(&mut self, t: TokenId, rule: RuleId, salience: i32, ctx: &Ctx) {
         self.tag_buf.clear();
         self.tag_buf.extend(self.toks.get(t).facts.iter().map(|&f| ctx.facts.tag(f)));
-        self.tie_tag_buf.clear();
-        let facts = self.toks.get(t).facts.iter();
-        self.tie_tag_buf.extend(facts.zip(&self.tag_buf).map(|(&f, &tag)| ctx.facts.tie_tag(f, tag)));
+        // The plan is made now, while the network's shape is the one the activation is made
+        // in: rules that come or go make the waiting keys first (`fill_agenda_keys`).
         let plan = self.tie_plan(self.toks.get(t).node);
         // `creation_key` finds a join entry from the tags: only a `not` / `exists` entered
         // needs looking up on the path (most activations are made by joins).
         let entry = self.entry.filter(|&e| !matches!(self.node(e).kind, Kind::Join(_)));
         let by_retract = (!self.log_in_creation_order).then_some(self.unblocking);
-        let entry = Self::creation_key(&plan, &self.tie_tag_buf, entry, by_retract, &mut self.tie_buf);
         let tok = self.toks.get_mut(t);
         tok.entry = entry.map_or(NIL, |n| n.0);
         tok.by_retract = by_retract;
@@ -3798,15 +3795,13 @@ impl Network {
             Strategy::Lex | Strategy::Mea => plan.condition_tags(&self.tag_buf),
             _ => ActTags::new(),
         };
-        agenda_key_into(
+        let specificity = self.rule_specificity.get(rule.index()).copied().unwrap_or(0);
+        let group = agenda_group(
             self.strategy,
             salience,
-            self.rule_specificity.get(rule.index()).copied().unwrap_or(0),
-            rule,
+            specificity,
             self.stamp,
             &condition_tags,
-            &self.tie_tag_buf,
-            &self.tie_buf,
             &mut self.key_buf,
         );
         // CLIPS draws a number from the generator of `random` for every activation it makes
@@ -3820,10 +3815,66 @@ impl Network {
         let (module, auto_focus) = self.module_of(rule);
         let toks = &self.toks;
         self.agendas[module.index()]
-            .insert_words(&self.key_buf, (t, self.next_serial), |(t, serial)| toks.queued(t, serial));
+            .insert_lazy(group, (t, self.next_serial), |(t, serial)| toks.queued(t, serial));
         if auto_focus {
             ctx.fns.push_focus(module);
         }
+    }
+
+    /// Activation `t`'s whole agenda key into `out` and its creation key into `tie`
+    /// (`creation_key`), from what `queue` kept in its token (its change's stamp, the `not` it
+    /// entered at, the block number it was unblocked by) and its facts' time tags, which stay
+    /// as they are while it waits. Nothing for a token that is no activation.
+    fn activation_key(&self, t: TokenId, facts: &FactStore, tie: &mut Vec<u64>, out: &mut Vec<u64>) {
+        out.clear();
+        let tok = self.toks.get(t);
+        let Some(&Kind::Terminal { rule, salience }) =
+            self.nodes[tok.node.0 as usize].as_ref().map(|n| &n.kind)
+        else {
+            return;
+        };
+        let tags: ActTags = tok.facts.iter().map(|&f| facts.tag(f)).collect();
+        let tie_tags: ActTags = tok.facts.iter().zip(&tags).map(|(&f, &t)| facts.tie_tag(f, t)).collect();
+        let made;
+        let plan = match self.tie_plans.get(tok.node.0 as usize).and_then(Option::as_ref) {
+            Some(plan) => &**plan,
+            None => {
+                made = self.make_tie_plan(tok.node);
+                &made
+            }
+        };
+        let entry = (tok.entry != NIL).then_some(NodeId(tok.entry));
+        Self::creation_key(plan, &tie_tags, entry, tok.by_retract, tie);
+        let condition_tags = match self.strategy {
+            Strategy::Lex | Strategy::Mea => plan.condition_tags(&tags),
+            _ => ActTags::new(),
+        };
+        let specificity = self.rule_specificity.get(rule.index()).copied().unwrap_or(0);
+        agenda_key_into(
+            self.strategy,
+            salience,
+            specificity,
+            rule,
+            tok.stamp,
+            &condition_tags,
+            &tie_tags,
+            tie,
+            out,
+        );
+    }
+
+    /// Makes the keys of the waiting activations that have none, before the network's shape
+    /// (their plans) changes.
+    fn fill_agenda_keys(&mut self, facts: &FactStore) {
+        let mut agendas = std::mem::take(&mut self.agendas);
+        let mut tie = Vec::new();
+        for agenda in &mut agendas {
+            agenda.fill_keys(
+                |(t, serial)| self.toks.queued(t, serial),
+                |(t, _), out| self.activation_key(t, facts, &mut tie, out),
+            );
+        }
+        self.agendas = agendas;
     }
 
     fn activate(&mut self, n: NodeId, t: TokenId, ctx: &Ctx) {
@@ -3907,14 +3958,18 @@ impl Network {
         self.log_phase
     }
 
-    /// Logs an activation made (just `queue`d: its creation key is in `tie_buf`) or withdrawn,
+    /// Logs an activation made (just `queue`d) or withdrawn,
     /// for `watch activations`.
     fn log_activation(&mut self, added: bool, rule: RuleId, t: TokenId, tags: Vec<u64>, store: &FactStore) {
         if !self.alpha_ranks_ready {
             self.rank_alpha_nodes();
         }
         let order = match (self.log_in_creation_order, added, self.entry) {
-            (true, true, _) => self.tie_buf.clone(),
+            (true, true, _) => {
+                let (mut tie, mut key) = (Vec::new(), Vec::new());
+                self.activation_key(t, store, &mut tie, &mut key);
+                tie
+            }
             // A `not` the new fact blocks: where the change would make the activation at that
             // node (its left memory walked newest first).
             (true, false, Some(e)) => {
@@ -3987,9 +4042,19 @@ impl Network {
     /// Takes the next activation off `module`'s agenda, leaving it in its terminal
     /// (refraction). Returns the rule, the token and the activation's serial (its TMS
     /// identity).
-    pub fn pop(&mut self, module: ModuleId) -> Option<(RuleId, TokenId, u64)> {
-        let toks = &self.toks;
-        let (t, _) = self.agendas.get_mut(module.index())?.pop(|(t, serial)| toks.queued(t, serial))?;
+    pub fn pop(&mut self, module: ModuleId, facts: &FactStore) -> Option<(RuleId, TokenId, u64)> {
+        // The agendas are taken out for `activation_key` to read the network: a move of the
+        // vector, not of an agenda.
+        let mut agendas = std::mem::take(&mut self.agendas);
+        let mut tie = Vec::new();
+        let popped = agendas.get_mut(module.index()).and_then(|agenda| {
+            agenda.pop(
+                |(t, serial)| self.toks.queued(t, serial),
+                |(t, _), out| self.activation_key(t, facts, &mut tie, out),
+            )
+        });
+        self.agendas = agendas;
+        let (t, _) = popped?;
         let tok = self.toks.get_mut(t);
         tok.queued = false;
         let Kind::Terminal { rule, .. } = self.nodes[tok.node.0 as usize].as_ref()?.kind else {
@@ -4018,18 +4083,24 @@ impl Network {
     }
 
     /// The agendas, module by module, each in firing order: rule, salience, token.
-    pub fn agenda_entries(&self) -> Vec<(RuleId, i32, Tok)> {
-        self.agenda_tokens()
+    pub fn agenda_entries(&self, facts: &FactStore) -> Vec<(RuleId, i32, Tok)> {
+        self.agenda_tokens(facts)
             .into_iter()
             .map(|(t, rule, salience)| (rule, salience, self.toks.get(t).facts.clone()))
             .collect()
     }
 
     /// `agenda_entries`, by terminal token.
-    fn agenda_tokens(&self) -> Vec<(TokenId, RuleId, i32)> {
+    fn agenda_tokens(&self, facts: &FactStore) -> Vec<(TokenId, RuleId, i32)> {
+        let mut tie = Vec::new();
         self.agendas
             .iter()
-            .flat_map(|agenda| agenda.sorted(|(t, serial)| self.toks.queued(t, serial)))
+            .flat_map(|agenda| {
+                agenda.sorted(
+                    |(t, serial)| self.toks.queued(t, serial),
+                    |(t, _), out| self.activation_key(t, facts, &mut tie, out),
+                )
+            })
             .filter_map(|(t, _)| match &self.node(self.toks.get(t).node).kind {
                 Kind::Terminal { rule, salience } => Some((t, *rule, *salience)),
                 _ => None,
@@ -4039,8 +4110,8 @@ impl Network {
 
     /// Where each activation on the agenda stands among the others: its rule, its token's
     /// facts and its place (what a session built again can take over: `place_activations`).
-    pub fn activation_places(&self) -> Vec<(RuleId, Tok, Place)> {
-        self.agenda_tokens()
+    pub fn activation_places(&self, facts: &FactStore) -> Vec<(RuleId, Tok, Place)> {
+        self.agenda_tokens(facts)
             .into_iter()
             .map(|(t, rule, _)| {
                 let tok = self.toks.get(t);
@@ -4065,7 +4136,7 @@ impl Network {
         stamps_before: u64,
         facts: &FactStore,
     ) {
-        for (t, rule, _) in self.agenda_tokens() {
+        for (t, rule, _) in self.agenda_tokens(facts) {
             let Some(p) = place(rule, &self.toks.get(t).facts) else {
                 self.toks.get_mut(t).stamp += stamps_before;
                 continue;
@@ -4084,8 +4155,8 @@ impl Network {
     /// Takes the activations for which `fired` holds off the agenda as if they had fired
     /// (refraction; they keep supporting their logical facts). `fired` sees the rule and the
     /// token's facts.
-    pub fn refract_where(&mut self, fired: impl Fn(RuleId, &[FactId]) -> bool) {
-        for (t, rule, _) in self.agenda_tokens() {
+    pub fn refract_where(&mut self, facts: &FactStore, fired: impl Fn(RuleId, &[FactId]) -> bool) {
+        for (t, rule, _) in self.agenda_tokens(facts) {
             if !fired(rule, &self.toks.get(t).facts) {
                 continue;
             }
@@ -4126,37 +4197,15 @@ impl Network {
     pub fn set_strategy(&mut self, strategy: Strategy, facts: &FactStore) {
         self.strategy = strategy;
         let mut agendas = std::mem::take(&mut self.agendas);
-        let net = &*self;
-        let (toks, nodes) = (&net.toks, &net.nodes);
+        let mut tie = Vec::new();
         for agenda in &mut agendas {
             agenda.rekey(|(t, serial)| {
-                if !toks.queued(t, serial) {
+                if !self.toks.queued(t, serial) {
                     return None;
                 }
-                let tok = toks.get(t);
-                let Some(Kind::Terminal { rule, salience }) =
-                    nodes[tok.node.0 as usize].as_ref().map(|n| &n.kind)
-                else {
-                    return None;
-                };
-                let tags: ActTags = tok.facts.iter().map(|&f| facts.tag(f)).collect();
-                let tie_tags: ActTags =
-                    tok.facts.iter().zip(&tags).map(|(&f, &t)| facts.tie_tag(f, t)).collect();
-                let entry = (tok.entry != NIL).then_some(NodeId(tok.entry));
-                let cached = net.tie_plans.get(tok.node.0 as usize).and_then(Option::as_ref);
-                let made;
-                let plan = match cached {
-                    Some(plan) => plan,
-                    None => {
-                        made = net.make_tie_plan(tok.node);
-                        &made
-                    }
-                };
-                let mut tie = Vec::new();
-                Self::creation_key(plan, &tie_tags, entry, tok.by_retract, &mut tie);
-                let specificity = net.rule_specificity.get(rule.index()).copied().unwrap_or(0);
-                let tags = plan.condition_tags(&tags);
-                Some(agenda_key(strategy, *salience, specificity, *rule, tok.stamp, &tags, &tie_tags, &tie))
+                let mut key = Vec::new();
+                self.activation_key(t, facts, &mut tie, &mut key);
+                (!key.is_empty()).then_some(AgendaKey(key))
             });
         }
         self.agendas = agendas;
