@@ -131,8 +131,7 @@ pub(crate) fn agenda_key_into(
         desc
     };
     order.clear();
-    // Highest salience first: i32::MAX - salience is non-negative and reverses the order.
-    order.push((i32::MAX as i64 - salience as i64) as u64);
+    order.push(salience_word(salience));
     let breadth = |order: &mut Vec<u64>| {
         order.push(stamp);
         order.extend(tie);
@@ -185,8 +184,23 @@ pub(crate) fn agenda_group(
     tags: &[u64],
     scratch: &mut Vec<u64>,
 ) -> [u64; GROUP] {
-    agenda_key_into(strategy, salience, specificity, RuleId(0), stamp, tags, &[], &[], scratch);
-    [scratch[0], scratch[1]]
+    let second = match strategy {
+        Strategy::Depth => u64::MAX - stamp,
+        Strategy::Breadth => stamp,
+        Strategy::Simplicity => u64::from(specificity),
+        Strategy::Complexity => u64::MAX - u64::from(specificity),
+        // The recency words: not worth writing twice (test `agenda_group_is_the_keys_lead`).
+        Strategy::Lex | Strategy::Mea => {
+            agenda_key_into(strategy, salience, specificity, RuleId(0), stamp, tags, &[], &[], scratch);
+            return [scratch[0], scratch[1]];
+        }
+    };
+    [salience_word(salience), second]
+}
+
+/// Highest salience first: i32::MAX - salience is non-negative and reverses the order.
+fn salience_word(salience: i32) -> u64 {
+    (i32::MAX as i64 - salience as i64) as u64
 }
 
 /// How many leading key words make an agenda group: salience and the strategy's first word

@@ -3731,9 +3731,15 @@ impl Network {
     /// The plan of terminal `node`'s path, from the cache when the network has not changed
     /// since it was made.
     fn tie_plan(&mut self, node: NodeId) -> Rc<TiePlan> {
+        self.cache_tie_plan(node);
+        self.tie_plans[node.0 as usize].clone().expect("plan cached")
+    }
+
+    /// Makes sure the plan of terminal `node` is in the cache.
+    fn cache_tie_plan(&mut self, node: NodeId) {
         let i = node.0 as usize;
-        if let Some(Some(plan)) = self.tie_plans.get(i) {
-            return plan.clone();
+        if matches!(self.tie_plans.get(i), Some(Some(_))) {
+            return;
         }
         if !self.alpha_ranks_ready {
             self.rank_alpha_nodes();
@@ -3742,8 +3748,7 @@ impl Network {
         if self.tie_plans.len() <= i {
             self.tie_plans.resize(i + 1, None);
         }
-        self.tie_plans[i] = Some(plan.clone());
-        plan
+        self.tie_plans[i] = Some(plan);
     }
 
     fn make_tie_plan(&self, node: NodeId) -> TiePlan {
@@ -3782,7 +3787,13 @@ impl Network {
         self.tag_buf.extend(self.toks.get(t).facts.iter().map(|&f| ctx.facts.tag(f)));
         // The plan is made now, while the network's shape is the one the activation is made
         // in: rules that come or go make the waiting keys first (`fill_agenda_keys`).
-        let plan = self.tie_plan(self.toks.get(t).node);
+        let node = self.toks.get(t).node;
+        self.cache_tie_plan(node);
+        // Only lex and mea read the tags.
+        let condition_tags = match (self.strategy, &self.tie_plans[node.0 as usize]) {
+            (Strategy::Lex | Strategy::Mea, Some(plan)) => plan.condition_tags(&self.tag_buf),
+            _ => ActTags::new(),
+        };
         // `creation_key` finds a join entry from the tags: only a `not` / `exists` entered
         // needs looking up on the path (most activations are made by joins).
         let entry = self.entry.filter(|&e| !matches!(self.node(e).kind, Kind::Join(_)));
@@ -3790,11 +3801,6 @@ impl Network {
         let tok = self.toks.get_mut(t);
         tok.entry = entry.map_or(NIL, |n| n.0);
         tok.by_retract = by_retract;
-        // Only lex and mea read the tags.
-        let condition_tags = match self.strategy {
-            Strategy::Lex | Strategy::Mea => plan.condition_tags(&self.tag_buf),
-            _ => ActTags::new(),
-        };
         let specificity = self.rule_specificity.get(rule.index()).copied().unwrap_or(0);
         let group = agenda_group(
             self.strategy,
