@@ -1059,6 +1059,16 @@ pub(crate) struct RuleNet {
     pub top_nodes: Vec<NodeId>,
 }
 
+/// Which order `Network::creation_key` gives a change's tokens in: the order CLIPS makes them
+/// in, or (for `watch activations`) the order it deletes the tokens below a `not` record the
+/// change blocked: each node's tokens newest first (a partial match's children are listed
+/// newest first), the nodes in the order they are made in.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+enum Order {
+    Made,
+    Deleted,
+}
+
 /// What `Network::creation_key` needs of a terminal's path from the root, worked out once per
 /// network shape (`Network::tie_plans`, dropped when rules come or go).
 struct TiePlan {
@@ -1106,6 +1116,8 @@ impl TiePlan {
     /// (by this change) or, with `None`, made by the change of its newest fact; `flip` reverses
     /// the order (a memory walked newest first). `unblocked`: the entry is a `not` a retract
     /// unblocked, for the record of block number `unblocked` (see `creation_key`).
+    /// `Order::Deleted` puts the facts below the entry newest first (see `Order`).
+    #[allow(clippy::too_many_arguments)]
     fn creation_key_on(
         &self,
         len: usize,
@@ -1113,6 +1125,7 @@ impl TiePlan {
         entry: Option<usize>,
         flip: bool,
         unblocked: Option<u64>,
+        order: Order,
         out: &mut Vec<u64>,
     ) {
         let reverse_entry = unblocked.is_some();
@@ -1139,17 +1152,21 @@ impl TiePlan {
         // entry is entered for are met newest first.
         match unblocked {
             Some(seq) => out.push(u64::MAX - seq),
-            None if left > 0 => self.creation_key_on(e, &tags[..left], None, !flip, None, out),
+            None if left > 0 => self.creation_key_on(e, &tags[..left], None, !flip, None, Order::Made, out),
             None => {}
         }
         // Below the entry: each node, and a join's fact (the entry's own fact is not repeated).
         let below = &self.steps[e + 1..len];
         out.reserve(2 * below.len());
         let mut t = left + usize::from(step.join);
+        let tag_w = |tag: u64| match order {
+            Order::Made => below_w(tag),
+            Order::Deleted => u64::MAX - below_w(tag),
+        };
         for s in below {
             out.push(below_w(u64::MAX - s.tie.0 as u64));
             if s.join {
-                out.push(below_w(tags[t]));
+                out.push(tag_w(tags[t]));
                 t += 1;
             }
         }
@@ -3712,6 +3729,7 @@ impl Network {
         tags: &[u64],
         entry: Option<NodeId>,
         by_retract: Option<u64>,
+        order: Order,
         out: &mut Vec<u64>,
     ) -> Option<NodeId> {
         out.clear();
@@ -3724,7 +3742,7 @@ impl Network {
         // blocked (CLIPS's fact lists what it blocks last blocked first): by their block
         // numbers, the entry's alpha node and node the other way.
         let unblocked = negated.and(by_retract);
-        plan.creation_key_on(plan.steps.len(), tags, entry, false, unblocked, out);
+        plan.creation_key_on(plan.steps.len(), tags, entry, false, unblocked, order, out);
         entry.map(|e| plan.steps[e].node)
     }
 
@@ -3850,7 +3868,7 @@ impl Network {
             }
         };
         let entry = (tok.entry != NIL).then_some(NodeId(tok.entry));
-        Self::creation_key(plan, &tie_tags, entry, tok.by_retract, tie);
+        Self::creation_key(plan, &tie_tags, entry, tok.by_retract, Order::Made, tie);
         let condition_tags = match self.strategy {
             Strategy::Lex | Strategy::Mea => plan.condition_tags(&tags),
             _ => ActTags::new(),
@@ -3952,7 +3970,7 @@ impl Network {
         let tie_tags: Vec<u64> =
             self.toks.get(rec).facts.iter().map(|&f| facts.tie_tag(f, facts.tag(f))).collect();
         let mut key = Vec::new();
-        Self::creation_key(&plan, &tie_tags, entry, None, &mut key);
+        Self::creation_key(&plan, &tie_tags, entry, None, Order::Made, &mut key);
         key
     }
 
@@ -3977,13 +3995,14 @@ impl Network {
                 tie
             }
             // A `not` the new fact blocks: where the change would make the activation at that
-            // node (its left memory walked newest first).
+            // node (its left memory walked newest first), the tokens below it going newest
+            // first.
             (true, false, Some(e)) => {
                 let plan = self.tie_plan(self.toks.get(t).node);
                 let facts = self.toks.get(t).facts.iter();
                 let tie_tags: Vec<u64> = facts.zip(&tags).map(|(&f, &tag)| store.tie_tag(f, tag)).collect();
                 let mut key = Vec::new();
-                Self::creation_key(&plan, &tie_tags, Some(e), None, &mut key);
+                Self::creation_key(&plan, &tie_tags, Some(e), None, Order::Deleted, &mut key);
                 key
             }
             // A retract visits the fact's alpha nodes in the reverse of the order its assert did
