@@ -4010,7 +4010,19 @@ impl Network {
             // matches with the fact first, then the `not`s it blocked (`NetworkRetract`).
             // The `not`s it unblocked, in the order it blocked them (their nodes oldest first).
             (false, true, Some(e)) if !matches!(self.node(e).kind, Kind::Join(_)) => {
-                vec![self.alpha_rank(e).own as u64, 1, self.node(e).tie.0 as u64]
+                let mut key = vec![
+                    self.alpha_rank(e).own as u64,
+                    1,
+                    self.node(e).tie.0 as u64,
+                    u64::MAX - self.unblocking,
+                ];
+                let plan = self.tie_plan(self.toks.get(t).node);
+                let facts = self.toks.get(t).facts.iter();
+                let tie_tags: Vec<u64> = facts.zip(&tags).map(|(&f, &tag)| store.tie_tag(f, tag)).collect();
+                let mut below = Vec::new();
+                Self::creation_key(&plan, &tie_tags, Some(e), None, Order::Made, &mut below);
+                key.extend(below);
+                key
             }
             (false, _, Some(e)) => {
                 let negated = !matches!(self.node(e).kind, Kind::Join(_));

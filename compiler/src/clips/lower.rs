@@ -2097,11 +2097,12 @@ impl Lowerer {
                         match self.info.template_named(&self.program, self.current, t) {
                             Some(id) => templates.push(id),
                             None => {
-                                self.error(
+                                self.error_clips_says(
                                     "P0708",
                                     *span,
                                     format!("no deftemplate `{t}`"),
                                     "not defined before the query",
+                                    format!("[PRNTUTIL1] Unable to find deftemplate {t}.\n"),
                                 );
                                 return None;
                             }

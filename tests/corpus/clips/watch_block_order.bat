@@ -1,6 +1,7 @@
 ; `watch activations` when a fact blocks a `not` above joins: the activations below it go in
 ; the order CLIPS deletes their partial matches, each join's newest first, the joins in the
-; order a change makes them in (a newer rule's first).
+; order a change makes them in (a newer rule's first); and when it goes, the activations it lets
+; be are logged in the order CLIPS makes them, the unblocked records last blocked first.
 (deftemplate w (slot g) (slot n) (slot p))
 (defrule pairs (not (stop ?g)) (w (g ?g) (n ?a) (p ?p)) (w (g ?g) (n ?b) (p ?q&:(< ?p ?q)))
    => (printout t "pair " ?g " " ?a " " ?b crlf))
@@ -13,4 +14,11 @@
 (assert (hold))
 (assert (stop a) (stop b))
 (agenda)
+(retract 5)
+(run 3)
+(assert (hold))
+(set-strategy breadth)
+(assert (w (g c) (n x5) (p 9)) (w (g c) (n x6) (p 8)))
+(retract 6 7)
+(run)
 (exit)
