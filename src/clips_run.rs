@@ -556,6 +556,19 @@ impl Shell {
                 self.retract_indices(&call.args);
             }
             "agenda" => self.list_agenda(arg_text(0).as_deref()),
+            // `(ppfact N [t [ignore-defaults]])`, to standard output.
+            "ppfact"
+                if matches!(call.args.first(), Some(Sexpr::Atom(Atom::Int(_), _)))
+                    && call
+                        .args
+                        .get(1)
+                        .is_none_or(|a| matches!(a, Sexpr::Atom(Atom::Symbol(t), _) if t == "t")) =>
+            {
+                let Some(Sexpr::Atom(Atom::Int(n), _)) = call.args.first() else { return };
+                let ignore_defaults =
+                    matches!(call.args.get(2), Some(Sexpr::Atom(Atom::Symbol(s), _)) if s != "FALSE");
+                self.pp_fact(*n, ignore_defaults);
+            }
             "list-focus-stack" => self.list_focus_stack(),
             "list-defmodules" => self.list_defmodules(),
             "rules" | "list-defrules" => self.list_constructs("defrule", arg_text(0).as_deref()),
@@ -808,11 +821,18 @@ impl Shell {
                 let span = first.span();
                 let text = self.sources.text(prodc_ir::FileId(span.file));
                 let var = text.get(span.start as usize..span.end as usize).unwrap_or("?");
-                let _ = writeln!(
-                    self.out,
-                    "[EVALUATN1] Variable {} is unbound",
-                    var.trim_start_matches(['$', '?'])
-                );
+                if var.starts_with("?*") {
+                    let _ = writeln!(
+                        self.out,
+                        "\n[GLOBLPSR1] \nGlobal variable {var} was referenced, but is not defined."
+                    );
+                } else {
+                    let _ = writeln!(
+                        self.out,
+                        "[EVALUATN1] Variable {} is unbound",
+                        var.trim_start_matches(['$', '?'])
+                    );
+                }
             }
             for d in errors {
                 self.report(&diagnostics::human(&self.sources, d));
@@ -1201,6 +1221,23 @@ impl Shell {
         }
     }
 
+    fn pp_fact(&mut self, n: i64, ignore_defaults: bool) {
+        if !self.ensure_built() {
+            return;
+        }
+        let b = self.built.as_ref().expect("built");
+        let tag = u64::try_from(n).ok().map(|n| n + 1);
+        match b.session.facts().find(|(_, f)| Some(f.time_tag) == tag) {
+            Some((_, f)) => {
+                let text = pretty_fact(&b.program, &b.info, f.template, &f.slots, ignore_defaults);
+                let _ = writeln!(self.out, "{text}");
+            }
+            None => {
+                let _ = writeln!(self.out, "[PRNTUTIL1] Unable to find fact f-{n}.");
+            }
+        }
+    }
+
     /// `(facts)`, `(facts START)`, `(facts START END)`, `(facts START END MAX)`.
     /// The facts visible in `module` (every fact with `None`), `numbers` as `(facts)` takes them.
     fn list_facts(&mut self, module: Option<ModuleId>, numbers: &[i64]) {
@@ -1439,21 +1476,63 @@ fn show_fact(program: &Program, info: &ClipsInfo, template: TemplateId, slots: &
             }
             continue;
         }
-        out.push('(');
-        out.push_str(&def.name);
-        match v {
-            Value::Multi(items) => {
-                for item in items.iter() {
-                    out.push(' ');
-                    write_value(&mut out, item, &program.symbols, true);
-                }
-            }
-            v => {
+        write_slot(&mut out, &def.name, v, program);
+    }
+    out.push(')');
+    out
+}
+
+/// A deftemplate fact's slot as `(facts)` shows it: `(name value...)`.
+fn write_slot(out: &mut String, name: &str, v: &Value, program: &Program) {
+    out.push('(');
+    out.push_str(name);
+    match v {
+        Value::Multi(items) => {
+            for item in items.iter() {
                 out.push(' ');
-                write_value(&mut out, v, &program.symbols, true);
+                write_value(out, item, &program.symbols, true);
             }
         }
-        out.push(')');
+        v => {
+            out.push(' ');
+            write_value(out, v, &program.symbols, true);
+        }
+    }
+    out.push(')');
+}
+
+/// `(ppfact)`'s text of a fact: a deftemplate fact with a slot per line, indented, as CLIPS's
+/// `PrintTemplateFact` lays it out (a space before the first slot printed and after each slot
+/// but the template's last, printed or not); the slots holding their static defaults left out
+/// with `ignore_defaults`. Any other fact as `(facts)` shows it.
+fn pretty_fact(
+    program: &Program,
+    info: &ClipsInfo,
+    template: TemplateId,
+    slots: &[Value],
+    ignore_defaults: bool,
+) -> String {
+    let t = program.template(template);
+    if info.ordered.get(template.index()).copied().unwrap_or(false) {
+        return show_fact(program, info, template, slots);
+    }
+    let dynamic = info.dynamic_defaults.get(&template);
+    let is_dynamic = |i: usize| dynamic.is_some_and(|d| d.iter().any(|(s, _)| s.index() == i));
+    let mut out = format!("({}", t.name);
+    let mut printed = false;
+    for (i, (def, v)) in t.slots.iter().zip(slots).enumerate() {
+        if ignore_defaults && !is_dynamic(i) && *v == def.default {
+            continue;
+        }
+        if !printed {
+            printed = true;
+            out.push(' ');
+        }
+        out.push_str("\n   ");
+        write_slot(&mut out, &def.name, v, program);
+        if i + 1 < t.slots.len() {
+            out.push(' ');
+        }
     }
     out.push(')');
     out

@@ -363,6 +363,9 @@ pub(crate) struct SlotConstraints {
     allowed: Vec<(String, Vec<Value>)>,
     /// `(range low high)`: each bound, `None` for `?VARIABLE`, with its text.
     range: Option<[(Option<f64>, String); 2]>,
+    /// `(cardinality least most)` of a multislot: how many values it may hold (`None`: any
+    /// number, `?VARIABLE`).
+    cardinality: Option<(usize, Option<usize>)>,
 }
 
 /// Which facet a literal breaks (`SlotConstraints::refuses`).
@@ -714,6 +717,11 @@ impl Lowerer {
                     if let Some(Sexpr::Atom(Atom::Int(n), _)) = values.first() {
                         least = (*n).max(0) as usize;
                     }
+                    let most = match values.get(1) {
+                        Some(Sexpr::Atom(Atom::Int(n), _)) => Some((*n).max(0) as usize),
+                        _ => None,
+                    };
+                    checks.cardinality = Some((least, most));
                 }
                 "range" => {
                     let bound = |v: Option<&Sexpr>| match v {
@@ -3039,13 +3047,36 @@ fn refused_literal(
     change: &Call,
 ) -> Option<Diagnostic> {
     let checks = info.constraints.get(&template)?.get(slot.index())?;
-    let (span, refusal) = change.args.iter().find_map(|a| match a {
+    let name = &change.function.text;
+    let refused_value = change.args.iter().find_map(|a| match a {
         Sexpr::Atom(atom, span) => {
             checks.refuses(&atom_constant(atom, &program.symbols)?).map(|r| (*span, r))
         }
         Sexpr::Call(_) => None,
-    })?;
-    let name = &change.function.text;
+    });
+    let Some((span, refusal)) = refused_value else {
+        // Literal values only: how many a variable or a call gives is known when it runs.
+        let (least, most) = checks.cardinality?;
+        let n = change.args.len();
+        let literal = change.args.iter().all(|a| {
+            matches!(a, Sexpr::Atom(Atom::Int(_) | Atom::Float(_) | Atom::Symbol(_) | Atom::Str(_), _))
+        });
+        if !literal || (least <= n && most.is_none_or(|m| n <= m)) {
+            return None;
+        }
+        let why = format!("satisfy the cardinality restrictions for slot {name}");
+        let clips =
+            format!("\n[CSTRNCHK1] Literal slot values found in the assert command\ndoes not {why}.\n");
+        let message = format!(
+            "{n} values for multislot `{name}` of `{}`, which its cardinality does not allow",
+            program.template(template).name
+        );
+        return Some(
+            Diagnostic::error("P0708", message)
+                .primary(change.span, format!("does not {why}"))
+                .clips_says(clips),
+        );
+    };
     let why = match refusal {
         Refusal::Types => format!("match the allowed types for slot {name}"),
         Refusal::Values => format!("match the allowed values for slot {name}"),
