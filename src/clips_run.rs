@@ -233,8 +233,21 @@ impl Shell {
     fn define(&mut self, form: Form) {
         // A construct named in a module (`A::name`, `(defglobal A ...)`) makes it the current
         // module, as a defmodule does.
-        if let Some(m) = clips::module_named(&form) {
-            self.current_module = m.to_string();
+        match clips::module_named(&form) {
+            Some(m) => self.current_module = m.to_string(),
+            // An unqualified construct goes into the current module, which a command may have
+            // changed since the last construct that named one: the constructs say so.
+            None => {
+                let implied = self.forms.iter().rev().find_map(clips::module_named).unwrap_or("MAIN");
+                if implied != self.current_module {
+                    // Empty, so that no error of the construct is inside it (`ensure_built`).
+                    let span = prodc_ir::Span { end: form.span.start, ..form.span };
+                    let name = |text: &str| prodc_compiler::clips::ast::Name { text: text.into(), span };
+                    let module = Sexpr::Atom(Atom::Symbol(self.current_module.clone()), span);
+                    let call = Call { function: name("set-current-module"), args: vec![module], span };
+                    self.forms.push(Form { kind: FormKind::Command(call), span });
+                }
+            }
         }
         let rule = matches!(form.kind, FormKind::Defrule(_));
         self.forms.push(form);
@@ -576,6 +589,7 @@ impl Shell {
             "list-deffacts" => self.list_constructs("deffacts", arg_text(0).as_deref()),
             "list-deftemplates" => self.list_constructs("deftemplate", arg_text(0).as_deref()),
             "list-defglobals" => self.list_constructs("defglobal", arg_text(0).as_deref()),
+            "show-defglobals" => self.show_defglobals(arg_text(0).as_deref()),
             "refresh" => match arg_text(0) {
                 Some(rule) => self.refresh(&rule),
                 None => self.error("`(refresh)` needs a rule name"),
@@ -1275,7 +1289,7 @@ impl Shell {
     /// `(agenda)` of the current module, `(agenda M)` of module M, `(agenda *)` of every
     /// module (each under its name, indented).
     fn list_agenda(&mut self, module: Option<&str>) {
-        self.list_by_module(module, ("activation", "activations"), |b, m| {
+        self.list_by_module(module, Some(("activation", "activations")), |b, m| {
             let agenda = b.session.agenda();
             let in_module = |a: &&prodc_engine::Activation| {
                 b.program.rules.get(a.rule.index()).map(|r| r.module) == Some(m)
@@ -1295,7 +1309,7 @@ impl Shell {
     /// `(rules)`): the constructs of a kind, by module as `list_agenda` lists.
     fn list_constructs(&mut self, kind: &'static str, module: Option<&str>) {
         let plural = if kind == "deffacts" { kind.to_string() } else { format!("{kind}s") };
-        self.list_by_module(module, (kind, &plural), |b, m| {
+        self.list_by_module(module, Some((kind, &plural)), |b, m| {
             let mut names: Vec<String> = Vec::new();
             if kind == "deftemplate" {
                 // Implied templates too (an ordered relation is a deftemplate of its own).
@@ -1340,12 +1354,30 @@ impl Shell {
         }
     }
 
+    /// `(show-defglobals [MODULE | *])`: each global of the module with its value.
+    fn show_defglobals(&mut self, module: Option<&str>) {
+        self.list_by_module(module, None, |b, m| {
+            let mut shown = std::collections::HashSet::new();
+            let globals = b.info.defined.iter().filter(|d| d.kind == "defglobal" && d.module == m);
+            globals
+                .filter(|d| shown.insert(d.name.clone()))
+                .filter_map(|d| {
+                    let i = b.program.globals.iter().position(|g| g.name == d.name)?;
+                    let value = b.session.global(prodc_ir::GlobalId(i as u32))?;
+                    let mut line = format!("?*{}* = ", d.name);
+                    write_value(&mut line, &value, &b.program.symbols, true);
+                    Some(line)
+                })
+                .collect()
+        });
+    }
+
     /// Lists `items` of the current module (of module M with `M`; of every module, each under
-    /// its name, with `*`), then `For a total of N things.` when there are any.
+    /// its name, with `*`), then (with `counted`) `For a total of N things.` when there are any.
     fn list_by_module(
         &mut self,
         module: Option<&str>,
-        (one, many): (&str, &str),
+        counted: Option<(&str, &str)>,
         items: impl Fn(&Built, ModuleId) -> Vec<String>,
     ) {
         let wanted = match module {
@@ -1381,6 +1413,7 @@ impl Shell {
                 listed += 1;
             }
         }
+        let Some((one, many)) = counted else { return };
         match listed {
             0 => {}
             1 => {

@@ -2852,6 +2852,12 @@ pub fn module_named(form: &Form) -> Option<&str> {
         | FormKind::Deffunction { name, .. }
         | FormKind::Defrule(Defrule { name, .. }) => name.text.split_once("::").map(|(m, _)| m),
         FormKind::Defglobal { module, .. } => module.as_ref().map(|m| m.text.as_str()),
+        // The shell's note that the current module changed between constructs (CLIPS's
+        // `set-current-module`, `focus`, a run's end).
+        FormKind::Command(call) if call.function.text == "set-current-module" => match call.args.first() {
+            Some(Sexpr::Atom(Atom::Symbol(m), _)) => Some(m.as_str()),
+            _ => None,
+        },
         FormKind::Unsupported { .. } | FormKind::Command(_) => None,
     }
 }

@@ -1,0 +1,13 @@
+; (show-defglobals [MODULE | *]): each global with its value, of the current module, a module or all.
+(defglobal ?*a* = 1 ?*s* = "str" ?*m* = (create$ a "b" 2.5) ?*f* = 3.0)
+(defmodule B (export ?ALL))
+(defglobal B ?*b* = sym)
+(show-defglobals)
+(show-defglobals MAIN)
+(show-defglobals *)
+(set-current-module MAIN)
+(show-defglobals)
+(defrule r => (bind ?*a* 10))
+(run)
+(show-defglobals)
+(exit)
