@@ -3797,12 +3797,15 @@ impl Network {
 
     /// Puts terminal token `t` on its module's agenda as a new activation (a new serial, this
     /// change's stamp), focusing the module for an `auto-focus` rule; leaves the tags in
-    /// `tag_buf`. The activation is filed under its group only: the token keeps what the rest
+    /// `tag_buf` (with `watch activations`, lex and mea). The activation is filed under its group only: the token keeps what the rest
     /// of its key is made of (`activation_key`), which is made only if the key is compared
     /// (`Agenda`, Lazy keys).
     fn queue(&mut self, t: TokenId, rule: RuleId, salience: i32, ctx: &Ctx) {
+        // The tags: for lex and mea, and for the log of `watch activations`.
         self.tag_buf.clear();
-        self.tag_buf.extend(self.toks.get(t).facts.iter().map(|&f| ctx.facts.tag(f)));
+        if self.watch_activations || matches!(self.strategy, Strategy::Lex | Strategy::Mea) {
+            self.tag_buf.extend(self.toks.get(t).facts.iter().map(|&f| ctx.facts.tag(f)));
+        }
         // The plan is made now, while the network's shape is the one the activation is made
         // in: rules that come or go make the waiting keys first (`fill_agenda_keys`).
         let node = self.toks.get(t).node;
@@ -3857,8 +3860,7 @@ impl Network {
         else {
             return;
         };
-        let tags: ActTags = tok.facts.iter().map(|&f| facts.tag(f)).collect();
-        let tie_tags: ActTags = tok.facts.iter().zip(&tags).map(|(&f, &t)| facts.tie_tag(f, t)).collect();
+        let tie_tags: ActTags = tok.facts.iter().map(|&f| facts.tie_tag(f, facts.tag(f))).collect();
         let made;
         let plan = match self.tie_plans.get(tok.node.0 as usize).and_then(Option::as_ref) {
             Some(plan) => &**plan,
@@ -3869,8 +3871,12 @@ impl Network {
         };
         let entry = (tok.entry != NIL).then_some(NodeId(tok.entry));
         Self::creation_key(plan, &tie_tags, entry, tok.by_retract, Order::Made, tie);
+        // Only lex and mea read the tags.
         let condition_tags = match self.strategy {
-            Strategy::Lex | Strategy::Mea => plan.condition_tags(&tags),
+            Strategy::Lex | Strategy::Mea => {
+                let tags: ActTags = tok.facts.iter().map(|&f| facts.tag(f)).collect();
+                plan.condition_tags(&tags)
+            }
             _ => ActTags::new(),
         };
         let specificity = self.rule_specificity.get(rule.index()).copied().unwrap_or(0);
