@@ -1371,7 +1371,8 @@ impl Session {
                     id => id?,
                 };
                 let template = self.facts.fact(id).map(|f| f.template).ok_or(EngineError::UnknownFact(id))?;
-                let changes = self.changes_in(*of, template, slots, frame, firing)?;
+                let mut changes = Changes::new();
+                self.changes_in(*of, template, slots, frame, firing, &mut changes)?;
                 let new = self.changed_slots(id, &changes).map_err(|e| firing.action_err(e.to_string()))?;
                 self.modify_fact(id, new);
                 if let Some(var) = result {
@@ -1394,7 +1395,8 @@ impl Session {
                 self.retract_fact(id);
             }
             Action::Rewrite { template, slots } => {
-                let changes = self.changes(slots, frame).map_err(|e| firing.eval_err(e))?;
+                let mut changes = Changes::new();
+                self.changes(slots, frame, &mut changes).map_err(|e| firing.eval_err(e))?;
                 self.rewrite_fact(*template, &changes).map_err(|e| firing.action_err(e.to_string()))?;
             }
             Action::Send { signal, to, args } => {
@@ -1742,7 +1744,8 @@ impl Session {
         let (template, new) = match self.retired_fact(frame, fact) {
             Some((template, old)) => {
                 let mut new = old.to_vec();
-                let changes = self.changes_in(of, template, slots, frame, firing)?;
+                let mut changes = Changes::new();
+                self.changes_in(of, template, slots, frame, firing, &mut changes)?;
                 self.check_changes(template, &mut new, &changes)
                     .map_err(|e| firing.action_err(e.to_string()))?;
                 (template, new)
@@ -1750,7 +1753,8 @@ impl Session {
             None => {
                 let id = self.fact_var(frame, fact, &firing.rule)?;
                 let template = self.facts.fact(id).map(|f| f.template).ok_or(EngineError::UnknownFact(id))?;
-                let changes = self.changes_in(of, template, slots, frame, firing)?;
+                let mut changes = Changes::new();
+                self.changes_in(of, template, slots, frame, firing, &mut changes)?;
                 (template, self.changed_slots(id, &changes).map_err(|e| firing.action_err(e.to_string()))?)
             }
         };
@@ -2003,7 +2007,8 @@ impl Session {
         )
     }
 
-    /// The changes `slots` of a `modify` / `duplicate` of a fact of `template`, evaluated. Slots
+    /// The changes `slots` of a `modify` / `duplicate` of a fact of `template`, evaluated into
+    /// `out` (filled in place: returned, the inline vector was copied at each level). Slots
     /// numbered in another template (`Action::Modify::of`) are found by name in `template`
     /// first, as CLIPS checks them before it evaluates a value: an error names the first one
     /// not there.
@@ -2014,9 +2019,10 @@ impl Session {
         slots: &[(SlotId, Expr)],
         frame: &Frame,
         firing: &Firing,
-    ) -> Result<Changes, EngineError> {
+        out: &mut Changes,
+    ) -> Result<(), EngineError> {
         let Some(of) = of.filter(|&t| t != template) else {
-            return self.changes(slots, frame).map_err(|e| firing.eval_err(e));
+            return self.changes(slots, frame, out).map_err(|e| firing.eval_err(e));
         };
         let (from, to) = (self.template(of)?, self.template(template)?);
         let mut renumbered: smallvec::SmallVec<[SlotId; 4]> = smallvec::SmallVec::new();
@@ -2030,22 +2036,21 @@ impl Session {
                 slot: name.clone(),
             })?);
         }
-        let mut changes = self.changes(slots, frame).map_err(|e| firing.eval_err(e))?;
-        for ((slot, _), new) in changes.iter_mut().zip(renumbered) {
+        self.changes(slots, frame, out).map_err(|e| firing.eval_err(e))?;
+        for ((slot, _), new) in out.iter_mut().zip(renumbered) {
             *slot = new;
         }
-        Ok(changes)
+        Ok(())
     }
 
-    /// A modify's or rewrite's slot changes, evaluated; inline for up to four (no allocation
-    /// per action).
-    fn changes(&self, slots: &[(SlotId, Expr)], env: &Frame) -> Result<Changes, EvalError> {
+    /// A modify's or rewrite's slot changes, evaluated into `out`; inline for up to four (no
+    /// allocation per action).
+    fn changes(&self, slots: &[(SlotId, Expr)], env: &Frame, out: &mut Changes) -> Result<(), EvalError> {
         // A loop, not `collect` into a `Result` (see `Action::Call`).
-        let mut changes = Changes::new();
         for (s, e) in slots {
-            changes.push((*s, eval::eval(e, env)?));
+            out.push((*s, eval::eval(e, env)?));
         }
-        Ok(changes)
+        Ok(())
     }
 
     /// A template's defaults overridden by the action's slot expressions, type-checked.
