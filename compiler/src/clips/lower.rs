@@ -334,8 +334,16 @@ struct Lowerer {
     info: ClipsInfo,
     diagnostics: Vec<Diagnostic>,
     procs: HashMap<String, ProcId>,
-    /// Deffunctions that are one expression of their parameters.
+    /// Deffunctions that are one expression of their parameters: inlined where patterns call
+    /// them (a call there cannot run actions).
     inline: HashMap<ProcId, Expr>,
+    /// How deep in action bodies (a rule's actions, a deffunction's, a command's) the lowering
+    /// is: there a deffunction is called, not inlined, so that an error halts it by name
+    /// (`[PRCCODE4] ... deffunction f.`), as in CLIPS; but see `inline_in_bodies`.
+    in_body: u32,
+    /// Calls inlined in bodies too: in a rule's actions (for speed), and while a deffunction is
+    /// lowered to tell whether it may be inlined.
+    inline_in_bodies: bool,
     /// Deffunctions defined more than once (by short name): not inlined.
     redefined: std::collections::HashSet<String>,
     globals: HashMap<String, GlobalId>,
@@ -414,7 +422,7 @@ impl SlotConstraints {
 }
 
 /// The variables of the rule or procedure being lowered.
-#[derive(Default)]
+#[derive(Clone, Default)]
 struct Vars {
     defs: Vec<VarDef>,
     by_name: HashMap<String, VarId>,
@@ -907,10 +915,22 @@ impl Lowerer {
         // Set before the body is lowered, so that a recursive call checks its arity.
         self.program.procedures[id.index()].params = count;
         self.program.procedures[id.index()].rest = rest;
+        let params_only = vars.clone();
+        // Lowered with the calls in it inlined, to tell whether it is one expression of its
+        // parameters, then (if it called any) again as its calls will run it, calling them.
         let mut actions = Vec::new();
+        let (inlining, reported) =
+            (std::mem::replace(&mut self.inline_in_bodies, true), self.diagnostics.len());
         self.body(body, &mut vars, &mut actions, Some(Tail::Return));
-        // A function that only computes a value is inlined where it is called: patterns can
-        // call it then, and rules pay no call.
+        self.inline_in_bodies = inlining;
+        let (mut called_vars, mut called) = (params_only, Vec::new());
+        let inlined_any = self.diagnostics.len() == reported && {
+            let kept = self.diagnostics.len();
+            self.body(body, &mut called_vars, &mut called, Some(Tail::Return));
+            self.diagnostics.truncate(kept);
+            called != actions
+        };
+        // A function that only computes a value is inlined where patterns call it.
         match actions.as_slice() {
             [Action::Return(Some(e))]
                 if rest.is_none()
@@ -924,8 +944,10 @@ impl Lowerer {
             }
         }
         let p = &mut self.program.procedures[id.index()];
-        p.vars = vars.defs;
-        p.body = actions;
+        (p.vars, p.body) = match inlined_any {
+            true => (called_vars.defs, called),
+            false => (vars.defs, actions),
+        };
     }
 
     // ------------------------------------------------------------------ rules
@@ -979,7 +1001,11 @@ impl Lowerer {
             }
             notation.push_str(&self.join_notation(&conditions));
             let mut actions = Vec::new();
+            // A rule's actions inline the calls (the rules pay no call), at the cost of the
+            // `[PRCCODE4]` line naming the deffunction when one of them fails.
+            let inlining = std::mem::replace(&mut self.inline_in_bodies, true);
             self.body(&r.rhs, &mut vars, &mut actions, None);
+            self.inline_in_bodies = inlining;
             if logical {
                 make_logical(&mut actions);
             }
@@ -1604,6 +1630,7 @@ impl Lowerer {
             // An empty body (a function's, a branch not given) has the value FALSE in CLIPS.
             return tail_value(self.false_value(), out, t);
         }
+        self.in_body += 1;
         for (i, e) in body.iter().enumerate() {
             if let (Some(t), true) = (tail, i + 1 == body.len()) {
                 self.tail(e, vars, out, t);
@@ -1611,6 +1638,7 @@ impl Lowerer {
                 self.action(e, vars, out);
             }
         }
+        self.in_body -= 1;
     }
 
     /// The last expression of a body whose value is wanted: returned from a deffunction, or
@@ -2472,7 +2500,8 @@ impl Lowerer {
         let spread = call.args.iter().any(|a| matches!(a, Sexpr::Call(c) if c.function.text == "expand$"));
         if let Some(&proc) = self.procs.get(name) {
             let args = self.args(&call.args, vars, pre)?;
-            if let Some(body) = self.inline.get(&proc).cloned()
+            if let Some(body) =
+                self.inline.get(&proc).cloned().filter(|_| self.in_body == 0 || self.inline_in_bodies)
                 && args.len() == self.program.procedures[proc.index()].params as usize
                 && !spread
             {
