@@ -300,31 +300,19 @@ impl<T: Ord + Copy> Group<T> {
         before - kept
     }
 
-    /// Makes the keys of the entries that have none (`key_of`, into `buf`: the whole key), laid
-    /// out with the others' in the entries' order in `scratch`, which gets the old buffer in
-    /// exchange.
-    fn fill_keys(
-        &mut self,
-        key_of: &mut impl FnMut(T, &mut Vec<u64>),
-        buf: &mut Vec<u64>,
-        scratch: &mut Vec<u64>,
-    ) {
-        if self.entries.iter().all(|e| e.len > 0) {
-            return;
+    /// Makes the keys of the entries that have none (`key_of`, into `buf`: the whole key), at
+    /// the end of the words, out of the entries' order: the caller sorts the group next, which
+    /// lays them out again. Returns whether it made any.
+    fn fill_keys(&mut self, key_of: &mut impl FnMut(T, &mut Vec<u64>), buf: &mut Vec<u64>) -> bool {
+        let mut made = false;
+        for e in self.entries.iter_mut().filter(|e| e.len == 0) {
+            key_of(e.id, buf);
+            let start = self.words.len() as u32;
+            self.words.extend_from_slice(rest_of(buf));
+            (e.start, e.len) = (start, self.words.len() as u32 - start);
+            made = true;
         }
-        scratch.clear();
-        for i in 0..self.entries.len() {
-            let e = self.entries[i];
-            let start = scratch.len() as u32;
-            if e.len > 0 {
-                scratch.extend_from_slice(self.key(&e));
-            } else {
-                key_of(e.id, buf);
-                scratch.extend_from_slice(rest_of(buf));
-            }
-            self.entries[i] = Entry { start, len: scratch.len() as u32 - start, ..e };
-        }
-        std::mem::swap(&mut self.words, scratch);
+        made
     }
 
     /// Sorts the entries best last: by key (ascending is better), then id; their words are
@@ -371,7 +359,7 @@ fn pop_from<T: Ord + Copy>(
 ) -> Option<T> {
     if !group.sorted {
         *entries -= group.retain(is_live);
-        group.fill_keys(key_of, &mut scratch.key, &mut scratch.words);
+        group.fill_keys(key_of, &mut scratch.key);
         group.sort(&mut scratch.words);
     }
     while let Some(e) = group.entries.pop() {
@@ -552,7 +540,10 @@ impl<T: Ord + Copy> Agenda<T> {
         self.retain(is_live);
         let Scratch { words, key } = &mut self.scratch;
         for group in self.groups.values_mut().chain(self.hot.iter_mut().map(|(_, g)| g)) {
-            group.fill_keys(&mut key_of, key, words);
+            // Sorted, so that the words are in the entries' order again.
+            if group.fill_keys(&mut key_of, key) {
+                group.sort(words);
+            }
         }
     }
 
