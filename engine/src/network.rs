@@ -3797,9 +3797,9 @@ impl Network {
 
     /// Puts terminal token `t` on its module's agenda as a new activation (a new serial, this
     /// change's stamp), focusing the module for an `auto-focus` rule; leaves the tags in
-    /// `tag_buf` (with `watch activations`, lex and mea). The activation is filed under its group only: the token keeps what the rest
-    /// of its key is made of (`activation_key`), which is made only if the key is compared
-    /// (`Agenda`, Lazy keys).
+    /// `tag_buf` (with `watch activations`, lex and mea). The activation is filed under its
+    /// group only: the token keeps what the rest of its key is made of (`activation_key`),
+    /// which is made only if the key is compared (`Agenda`, Lazy keys).
     fn queue(&mut self, t: TokenId, rule: RuleId, salience: i32, ctx: &Ctx) {
         // The tags: for lex and mea, and for the log of `watch activations`.
         self.tag_buf.clear();
