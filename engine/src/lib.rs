@@ -1503,13 +1503,8 @@ impl Session {
                 return Ok(Flow::Return(value));
             }
             Action::CallProc { proc, args, result } => {
-                let value = match self.call_expression_proc(*proc, args, frame, firing) {
-                    Some(value) => value?,
-                    None => {
-                        let args = self.values(args, frame).map_err(|e| firing.eval_err(e))?;
-                        self.call_proc(*proc, args, firing, host)?
-                    }
-                };
+                let args = self.values(args, frame).map_err(|e| firing.eval_err(e))?;
+                let value = self.call_proc(*proc, args, firing, host)?;
                 if let Some(var) = result {
                     frame.values[var.index()] = Some(value);
                 }
@@ -1850,42 +1845,6 @@ impl Session {
                 }
             }
         })
-    }
-
-    /// `call_proc` of a procedure that is one expression of its parameters (what the front end
-    /// inlines where patterns call it), in a frame of the arguments alone: no actions to run,
-    /// so no vector of arguments, no program handle, no call depth to count. `None` for any
-    /// other procedure, or arguments that do not fill its parameters one to one.
-    fn call_expression_proc(
-        &self,
-        id: prodc_ir::ProcId,
-        args: &[Expr],
-        frame: &Frame,
-        firing: &Firing,
-    ) -> Option<Result<Value, EngineError>> {
-        let proc = self.program.procedures.get(id.index())?;
-        let [Action::Return(Some(body))] = proc.body.as_slice() else { return None };
-        let spread = |a: &Expr| matches!(a, Expr::Fn(prodc_ir::funcs::Func::Expand, _));
-        if proc.rest.is_some()
-            || proc.vars.len() != args.len()
-            || proc.params as usize != args.len()
-            || args.iter().any(spread)
-        {
-            return None;
-        }
-        let mut values = VarValues::new();
-        for a in args {
-            match eval::eval(a, frame) {
-                Ok(v) => values.push(Some(v)),
-                Err(e) => return Some(Err(firing.eval_err(e))),
-            }
-        }
-        let callee = Frame { values, fact_vars: FactVars::new(), fns: self.fns.clone() };
-        let in_proc = |e| EngineError::InProcedure {
-            procedure: proc.name.clone(),
-            error: Box::new(firing.eval_err(e)),
-        };
-        Some(eval::eval(body, &callee).map_err(in_proc))
     }
 
     /// Runs a procedure in a frame of its own; its value is what it returns, else `FALSE`.
