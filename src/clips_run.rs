@@ -76,10 +76,20 @@ pub struct Shell {
 }
 
 /// Where rule firings send their effects: `printout` to its router (`clips_io::route`).
+/// During a run, it also samples `watch statistics` and writes long output out as it grows.
 struct Output<'a> {
     out: &'a mut String,
     symbols: &'a Symbols,
     routers: &'a clips_io::Shared,
+    stats: Option<&'a mut Statistics>,
+    /// Whether output is written to stdout as it comes (`Shell::stream`).
+    stream: bool,
+}
+
+impl<'a> Output<'a> {
+    fn new(out: &'a mut String, symbols: &'a Symbols, routers: &'a clips_io::Shared) -> Output<'a> {
+        Output { out, symbols, routers, stats: None, stream: false }
+    }
 }
 
 impl Host for Output<'_> {
@@ -89,6 +99,45 @@ impl Host for Output<'_> {
         }
         Ok(())
     }
+
+    fn fired(&mut self, session: &Session) {
+        if let Some(stats) = self.stats.as_deref_mut() {
+            stats.sample(session);
+        }
+        if self.stream && self.out.len() > 1 << 16 {
+            write_out(self.out);
+        }
+    }
+}
+
+/// What `(watch statistics)` reports of a run: CLIPS 6.30 samples the fact and activation
+/// counts before the run and after each firing, and prints each mean rounded over those
+/// `fired + 1` samples.
+#[derive(Default)]
+struct Statistics {
+    sum_facts: usize,
+    max_facts: usize,
+    sum_acts: usize,
+    max_acts: usize,
+}
+
+impl Statistics {
+    fn sample(&mut self, session: &Session) {
+        let (f, a) = (session.fact_count(), session.agenda_len());
+        self.sum_facts += f;
+        self.max_facts = self.max_facts.max(f);
+        self.sum_acts += a;
+        self.max_acts = self.max_acts.max(a);
+    }
+}
+
+/// Writes `out` to stdout and empties it.
+fn write_out(out: &mut String) {
+    use std::io::Write as _;
+    let mut stdout = std::io::stdout().lock();
+    let _ = stdout.write_all(out.as_bytes());
+    let _ = stdout.flush();
+    out.clear();
 }
 
 /// With watch output on, effects are printed from the trace, in order with the rest.
@@ -135,11 +184,7 @@ impl Shell {
     /// With `stream`, hands the output so far to stdout.
     fn flush_out(&mut self) {
         if self.stream && !self.out.is_empty() {
-            use std::io::Write as _;
-            let mut stdout = std::io::stdout().lock();
-            let _ = stdout.write_all(self.out.as_bytes());
-            let _ = stdout.flush();
-            self.out.clear();
+            write_out(&mut self.out);
         }
     }
 
@@ -880,7 +925,7 @@ impl Shell {
             b.session.exec_actions(
                 &body.body,
                 &body.vars,
-                &mut Output { out: &mut self.out, symbols: &symbols.symbols, routers: &self.routers },
+                &mut Output::new(&mut self.out, &symbols.symbols, &self.routers),
             )
         };
         self.flush_trace();
@@ -1023,8 +1068,7 @@ impl Shell {
             return;
         }
         let watch = self.watch;
-        let mut fired = 0u64;
-        let (mut sum_facts, mut max_facts, mut sum_acts, mut max_acts) = (0usize, 0usize, 0usize, 0usize);
+        let mut stats = Statistics::default();
         // Where the current module ends up if the run empties the focus stack: the bottom one.
         let bottom = {
             let b = self.built.as_mut().expect("built");
@@ -1032,14 +1076,65 @@ impl Shell {
             let stack = b.session.focus_stack();
             b.program.module_name(stack.last().copied().unwrap_or_default()).to_string()
         };
-        // CLIPS 6.30 samples the fact and activation counts before the run and after each
-        // firing, and prints each mean rounded over those `fired + 1` samples.
         if watch.statistics {
-            let s = &self.built.as_ref().expect("built").session;
-            (sum_facts, max_facts, sum_acts, max_acts) =
-                (s.fact_count(), s.fact_count(), s.agenda_len(), s.agenda_len());
+            stats.sample(&self.built.as_ref().expect("built").session);
         }
-        let mut cycle = 0;
+        // The trace of a watch is printed firing by firing, and a program that reads input has
+        // what it printed go out before each firing: one firing at a time. Else the session
+        // runs on its own.
+        let fired = match any_watch(watch) || self.routers.borrow().direct {
+            true => self.run_by_firing(limit, &mut stats),
+            false => self.run_through(limit, &mut stats),
+        };
+        // After `(exit)`, CLIPS prints nothing more, not even the statistics.
+        let Some(fired) = fired else { return };
+        // CLIPS 6.30 counts the limit down as rules fire and then compares what is left of it
+        // with the rules fired: it says so when the run fired half its limit (or 0 of 0).
+        if limit.is_some_and(|l| l == 2 * fired) {
+            self.out.push_str("rule firing limit reached\n");
+        }
+        let b = self.built.as_ref().expect("built");
+        self.current_module = match b.session.focus_stack().first() {
+            Some(&top) => b.program.module_name(top).to_string(),
+            None => bottom,
+        };
+        if watch.statistics {
+            let mean = |sum: usize| (sum as f64 / (fired + 1) as f64 + 0.5) as u64;
+            let _ = writeln!(self.out, "{fired} rules fired");
+            let Statistics { sum_facts, max_facts, sum_acts, max_acts } = stats;
+            let _ = writeln!(self.out, "{} mean number of facts ({max_facts} maximum).", mean(sum_facts));
+            let _ = writeln!(self.out, "1 mean number of instances (1 maximum).");
+            let _ = writeln!(self.out, "{} mean number of activations ({max_acts} maximum).", mean(sum_acts));
+        }
+    }
+
+    /// `run`'s firings in one `Session::run`; how many fired (`None` after `(exit)`).
+    fn run_through(&mut self, limit: Option<u64>, stats: &mut Statistics) -> Option<u64> {
+        let b = self.built.as_mut().expect("built");
+        let start = b.session.fired();
+        let mut host = Output {
+            out: &mut self.out,
+            symbols: &b.program.symbols,
+            routers: &self.routers,
+            stats: self.watch.statistics.then_some(stats),
+            stream: self.stream,
+        };
+        match b.session.run(limit, &mut host) {
+            Ok(outcome) => Some(outcome.fired),
+            Err(e) => {
+                // The firing that failed is not counted.
+                let fired = (b.session.fired() - start).saturating_sub(1);
+                self.run_error(e);
+                (!self.exited).then_some(fired)
+            }
+        }
+    }
+
+    /// `run`'s firings one at a time, the trace printed after each; how many fired (`None`
+    /// after `(exit)`).
+    fn run_by_firing(&mut self, limit: Option<u64>, stats: &mut Statistics) -> Option<u64> {
+        let watch = self.watch;
+        let (mut fired, mut cycle) = (0, 0);
         loop {
             if limit.is_some_and(|l| fired >= l) {
                 break;
@@ -1052,19 +1147,15 @@ impl Shell {
             let outcome = if any_watch(watch) {
                 b.session.run(Some(1), &mut Silent)
             } else {
-                b.session.run(
-                    Some(1),
-                    &mut Output { out: &mut self.out, symbols: &b.program.symbols, routers: &self.routers },
-                )
+                b.session.run(Some(1), &mut Output::new(&mut self.out, &b.program.symbols, &self.routers))
             };
             let outcome = match outcome {
                 Ok(o) => o,
                 Err(e) => {
                     self.flush_trace();
                     self.run_error(e);
-                    // After `(exit)`, CLIPS prints nothing more, not even the statistics.
                     if self.exited {
-                        return;
+                        return None;
                     }
                     break;
                 }
@@ -1078,12 +1169,7 @@ impl Shell {
             }
             fired += 1;
             if watch.statistics {
-                let s = &self.built.as_ref().expect("built").session;
-                let (f, a) = (s.fact_count(), s.agenda_len());
-                sum_facts += f;
-                max_facts = max_facts.max(f);
-                sum_acts += a;
-                max_acts = max_acts.max(a);
+                stats.sample(&self.built.as_ref().expect("built").session);
             }
             if any_watch(watch) {
                 cycle = self.flush_trace_from(cycle);
@@ -1105,23 +1191,7 @@ impl Shell {
                 self.flush_out();
             }
         }
-        // CLIPS 6.30 counts the limit down as rules fire and then compares what is left of it
-        // with the rules fired: it says so when the run fired half its limit (or 0 of 0).
-        if limit.is_some_and(|l| l == 2 * fired) {
-            self.out.push_str("rule firing limit reached\n");
-        }
-        let b = self.built.as_ref().expect("built");
-        self.current_module = match b.session.focus_stack().first() {
-            Some(&top) => b.program.module_name(top).to_string(),
-            None => bottom,
-        };
-        if watch.statistics {
-            let mean = |sum: usize| (sum as f64 / (fired + 1) as f64 + 0.5) as u64;
-            let _ = writeln!(self.out, "{fired} rules fired");
-            let _ = writeln!(self.out, "{} mean number of facts ({max_facts} maximum).", mean(sum_facts));
-            let _ = writeln!(self.out, "1 mean number of instances (1 maximum).");
-            let _ = writeln!(self.out, "{} mean number of activations ({max_acts} maximum).", mean(sum_acts));
-        }
+        Some(fired)
     }
 
     fn flush_trace(&mut self) {

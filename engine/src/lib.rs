@@ -90,6 +90,11 @@ pub const TOP_LEVEL: &str = "top level";
 /// calls, prints), or a test.
 pub trait Host {
     fn effect(&mut self, effect: Effect) -> Result<(), String>;
+
+    /// Called after each firing of [`Session::run`] that ended without an error (a halt
+    /// included), with the session as the firing left it: where a host samples what it
+    /// reports per firing (CLIPS's `watch statistics`) without running one firing at a time.
+    fn fired(&mut self, _session: &Session) {}
 }
 
 /// A host that keeps every effect, for tests.
@@ -1250,6 +1255,9 @@ impl Session {
             let halted = self.fire(rule, token, serial, host);
             self.in_firing = false;
             top = self.focus_top(true);
+            if halted.is_ok() {
+                host.fired(self);
+            }
             if halted? {
                 return Ok(RunOutcome { fired, last, reason: StopReason::Halt });
             }

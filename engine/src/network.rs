@@ -395,6 +395,11 @@ fn alpha_test(t: &AlphaTest, slots: SlotValues, ctx: &Ctx) -> Option<Result<bool
     let lhs = slots.get(t.slot)?;
     Some(match &t.rhs {
         AlphaRhs::Const(v) => compare_slot(t.op, lhs, v, t.exact),
+        // A slot against a global (`?n&:(< ?n ?*limit*)`, a loop's bound): read straight from
+        // the session, not through the interpreter.
+        AlphaRhs::Intra(Expr::Global(g)) => {
+            ctx.fns.global(*g).and_then(|rhs| compare_slot(t.op, lhs, &rhs, t.exact))
+        }
         AlphaRhs::Intra(e) => {
             eval::eval(e, &FactEnv { ctx, slots }).and_then(|rhs| compare_slot(t.op, lhs, &rhs, t.exact))
         }
