@@ -1019,7 +1019,11 @@ impl Shell {
         }
         let b = self.built.as_mut().expect("built");
         b.session.set_watch(watch_of(self.watch));
-        if let Err(e) = b.session.reset() {
+        let reset = match any_watch(self.watch) {
+            true => b.session.reset_with(&mut Silent),
+            false => b.session.reset_with(&mut Output::new(&mut self.out, &b.program.symbols, &self.routers)),
+        };
+        if let Err(e) = reset {
             self.run_error(e);
         }
         self.current_module = "MAIN".into();

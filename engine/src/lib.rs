@@ -580,6 +580,12 @@ impl Session {
     /// as CLIPS 6.30 does it, so that the trace is CLIPS's: the root's own matches go, then
     /// each fact, oldest first, each with its activations.
     pub fn reset(&mut self) -> Result<(), EngineError> {
+        self.reset_with(&mut NullHost)
+    }
+
+    /// [`Session::reset`], the effects of the deffunctions that initial facts call (their
+    /// `Fact::pre`) going to `host`.
+    pub fn reset_with(&mut self, host: &mut dyn Host) -> Result<(), EngineError> {
         // CLIPS: the focus stack holds MAIN alone (auto-focus activations push above it),
         // first of all.
         while self.fns.pop_focus_top().is_some() {}
@@ -605,11 +611,16 @@ impl Session {
         let program = self.program.clone();
         for f in &program.facts {
             let mut slots = f.slots.clone();
-            for (slot, e) in &f.dynamic {
-                let value = eval::eval(e, &*self.fns)
-                    .map_err(|error| EngineError::Eval { rule: "deffacts".into(), error })?;
-                if let Some(v) = slots.get_mut(slot.index()) {
-                    *v = value;
+            if !f.dynamic.is_empty() {
+                let (mut frame, mut firing) = self.outside_rules("deffacts", &f.pre, &f.vars);
+                self.exec(&f.pre, &mut frame, &mut firing, host)?;
+                self.in_firing = false;
+                for (slot, e) in &f.dynamic {
+                    let value = eval::eval(e, &frame)
+                        .map_err(|error| EngineError::Eval { rule: "deffacts".into(), error })?;
+                    if let Some(v) = slots.get_mut(slot.index()) {
+                        *v = value;
+                    }
                 }
             }
             self.validate(f.template, &slots)?;
@@ -1093,8 +1104,17 @@ impl Session {
         vars: &[prodc_ir::VarDef],
         host: &mut dyn Host,
     ) -> Result<bool, EngineError> {
+        let (mut frame, mut firing) = self.outside_rules(TOP_LEVEL, actions, vars);
+        let result = self.exec(actions, &mut frame, &mut firing, host);
+        self.in_firing = false;
+        result.map(|_| firing.halted)
+    }
+
+    /// The frame and the firing that `actions`, of variables `vars`, run in outside any rule,
+    /// errors naming them `name`.
+    fn outside_rules(&self, name: &str, actions: &[Action], vars: &[prodc_ir::VarDef]) -> (Frame, Firing) {
         let rule = Rc::new(Rule {
-            name: TOP_LEVEL.into(),
+            name: name.into(),
             doc: None,
             salience: 0,
             task: None,
@@ -1108,16 +1128,14 @@ impl Session {
             logical_conditions: 0,
             specificity: 0,
         });
-        let mut frame = Frame {
+        let frame = Frame {
             values: smallvec::smallvec![None; vars.len()],
             fact_vars: smallvec::smallvec![None; vars.len()],
             fns: self.fns.clone(),
         };
-        let mut firing =
+        let firing =
             Firing { rule, token: TokenId::NONE, serial: 0, support_node: None, halted: false, depth: 0 };
-        let result = self.exec(actions, &mut frame, &mut firing, host);
-        self.in_firing = false;
-        result.map(|_| firing.halted)
+        (frame, firing)
     }
 
     /// Every (rule, token) that matches now, fired or not, sorted: the conflict set without

@@ -1260,6 +1260,10 @@ struct MatchEnv<'a> {
 
 impl<'a> MatchEnv<'a> {
     /// A variable's value, borrowed from its fact's slot.
+    fn is_fact_var(&self, var: VarId) -> bool {
+        matches!(self.locs.get(var.index()), Some(Loc { slot: None, .. }))
+    }
+
     fn slot_of(&self, var: VarId) -> Result<&'a Value, EvalError> {
         let loc = self.locs.get(var.index()).ok_or(EvalError::Unavailable("unlocated variables"))?;
         let fact = self.fact_at(loc)?;
@@ -1398,6 +1402,8 @@ fn beta_test(
     };
     let Some(lhs) = f.slot(t.slot) else { return Ok(false) };
     match rhs {
+        // A fact variable (`(moves (id ?node))`, `?node` a fact's address): its address.
+        Expr::Var(v) if env.is_fact_var(*v) => compare_slot(t.op, lhs, &env.var(*v)?, t.exact),
         // A variable (`sex != ?s1`) is compared in place: no evaluation, no clone.
         Expr::Var(v) => compare_slot(t.op, lhs, env.slot_of(*v)?, t.exact),
         rhs => compare_slot(t.op, lhs, &eval::eval(rhs, &env)?, t.exact),

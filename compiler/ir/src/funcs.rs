@@ -280,6 +280,12 @@ impl Func {
         ("deg-grad", Func::DegGrad),
         ("grad-deg", Func::GradDeg),
         ("clear-focus-stack", Func::ClearFocusStack),
+        // Older names CLIPS 6.30 still takes, after the names errors give.
+        ("!=", Func::NumNe),
+        ("member", Func::Member),
+        ("nth", Func::Nth),
+        ("str-explode", Func::Explode),
+        ("str-implode", Func::Implode),
     ];
 
     pub fn by_name(name: &str) -> Option<Func> {

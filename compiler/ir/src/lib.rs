@@ -24,7 +24,7 @@ pub use funcs::Func;
 pub use value::{Symbol, Symbols, Type, Value};
 
 /// Version of the IR's serialized form; bumped on every incompatible change.
-pub const IR_VERSION: u32 = 11;
+pub const IR_VERSION: u32 = 12;
 
 macro_rules! handle {
     ($($(#[$doc:meta])* $name:ident),* $(,)?) => {$(
@@ -1060,7 +1060,18 @@ pub struct Fact {
     /// CLIPS deffacts' `default-dynamic` slot, a `(gensym*)` in a deffacts: evaluated at
     /// `reset`); their `slots` entries are placeholders.
     pub dynamic: Vec<(SlotId, Expr)>,
+    /// Actions run first, each time, whose variables (`vars`) `dynamic` reads: the calls of
+    /// deffunctions a `default-dynamic` makes (`(default-dynamic (next-name))`).
+    pub pre: Vec<Action>,
+    pub vars: Vec<VarDef>,
     pub span: Span,
+}
+
+impl Fact {
+    /// A fact of constant values.
+    pub fn constant(template: TemplateId, slots: Vec<Value>, span: Span) -> Fact {
+        Fact { template, slots, dynamic: Vec::new(), pre: Vec::new(), vars: Vec::new(), span }
+    }
 }
 
 #[cfg(test)]

@@ -196,12 +196,7 @@ pub fn lower(
     l.info.initial_fact = initial;
     // Like a deftemplate of MAIN: other modules see it when MAIN exports it.
     l.info.template_modules = vec![Some(ModuleId::MAIN)];
-    l.program.facts.push(Fact {
-        template: initial,
-        slots: Vec::new(),
-        dynamic: Vec::new(),
-        span: Span::default(),
-    });
+    l.program.facts.push(Fact::constant(initial, Vec::new(), Span::default()));
     // Modules and templates first (a rule may name a template defined after it); each
     // construct belongs to the module of the last defmodule before it, unless qualified.
     for form in forms {
@@ -853,7 +848,11 @@ impl Lowerer {
                 }
             }
         }
-        Some(Fact { template, slots: values, dynamic, span: f.span() })
+        let (pre, vars) = match pre.is_empty() {
+            true => (Vec::new(), Vec::new()),
+            false => (pre, vars.defs),
+        };
+        Some(Fact { template, slots: values, dynamic, pre, vars, span: f.span() })
     }
 
     fn defglobal(&mut self, name: &Name, init: &Sexpr) {
@@ -2337,7 +2336,8 @@ impl Lowerer {
             return None;
         };
         let multi = t.slots[slot.index()].ty == Type::Multi;
-        let items = change.args.iter().map(|a| self.value(a, vars, pre)).collect::<Option<Vec<_>>>()?;
+        let items =
+            written_values(&change.args).map(|a| self.value(a, vars, pre)).collect::<Option<Vec<_>>>()?;
 
         let value = if multi {
             Expr::Fn(Func::Create, items)
@@ -2371,7 +2371,8 @@ impl Lowerer {
         };
         let template = self.template_of(&call.function);
         if self.info.ordered[template.index()] {
-            let items = call.args.iter().map(|a| self.value(a, vars, pre)).collect::<Option<Vec<_>>>()?;
+            let items =
+                written_values(&call.args).map(|a| self.value(a, vars, pre)).collect::<Option<Vec<_>>>()?;
             return Some((template, vec![(SlotId(0), Expr::Fn(Func::Create, items))]));
         }
         let mut slots = Vec::new();
@@ -2495,6 +2496,9 @@ impl Lowerer {
     }
 
     fn call_value(&mut self, call: &Call, vars: &mut Vars, pre: &mut Vec<Action>) -> Option<Expr> {
+        if let Some(call) = clips5_call(call) {
+            return self.call_value(&call, vars, pre);
+        }
         let name = call.function.text.as_str();
         // `(f a (expand$ ?m))`: how many arguments there are is known only when it runs.
         let spread = call.args.iter().any(|a| matches!(a, Sexpr::Call(c) if c.function.text == "expand$"));
@@ -3074,6 +3078,35 @@ fn contains_or(ce: &Ce) -> bool {
 /// the top level and `load-facts` read it. Symbols are interned into the program's table.
 /// An assert's literal value that the slot's facets refuse (`SlotConstraints`), reported as
 /// CLIPS reports it when it reads the assert.
+/// A call of one of CLIPS 5's multifield functions, which CLIPS 6.30 still takes, as a call of
+/// the CLIPS 6 function, whose arguments come in another order: `(mv-subseq 2 3 ?m)` is
+/// `(subseq$ ?m 2 3)`, `(mv-delete 2 ?m)` is `(delete$ ?m 2 2)`, `(mv-replace 2 ?m x)` is
+/// `(replace$ ?m 2 2 x)`.
+fn clips5_call(call: &Call) -> Option<Call> {
+    let (name, order): (&str, &[usize]) = match (call.function.text.as_str(), call.args.len()) {
+        ("mv-subseq", 3) => ("subseq$", &[2, 0, 1]),
+        ("mv-delete", 2) => ("delete$", &[1, 0, 0]),
+        ("mv-replace", 3) => ("replace$", &[1, 0, 0, 2]),
+        _ => return None,
+    };
+    Some(Call {
+        function: Name { text: name.to_string(), span: call.function.span },
+        args: order.iter().map(|&i| call.args[i].clone()).collect(),
+        span: call.span,
+    })
+}
+
+/// A fact's values as written in `assert`, `deffacts`, `modify` and `duplicate`, where CLIPS
+/// also takes a computed value written as a return-value constraint, `(x =(+ ?n 1))`: the
+/// `=` is left out.
+fn written_values(args: &[Sexpr]) -> impl Iterator<Item = &Sexpr> {
+    let marks_call = |i: usize| {
+        matches!(&args[i], Sexpr::Atom(Atom::Symbol(s), _) if s == "=")
+            && matches!(args.get(i + 1), Some(Sexpr::Call(_)))
+    };
+    args.iter().enumerate().filter(move |&(i, _)| !marks_call(i)).map(|(_, a)| a)
+}
+
 fn refused_literal(
     info: &ClipsInfo,
     program: &Program,
@@ -3083,7 +3116,7 @@ fn refused_literal(
 ) -> Option<Diagnostic> {
     let checks = info.constraints.get(&template)?.get(slot.index())?;
     let name = &change.function.text;
-    let refused_value = change.args.iter().find_map(|a| match a {
+    let refused_value = written_values(&change.args).find_map(|a| match a {
         Sexpr::Atom(atom, span) => {
             checks.refuses(&atom_constant(atom, &program.symbols)?).map(|r| (*span, r))
         }
@@ -3092,8 +3125,8 @@ fn refused_literal(
     let Some((span, refusal)) = refused_value else {
         // Literal values only: how many a variable or a call gives is known when it runs.
         let (least, most) = checks.cardinality?;
-        let n = change.args.len();
-        let literal = change.args.iter().all(|a| {
+        let n = written_values(&change.args).count();
+        let literal = written_values(&change.args).all(|a| {
             matches!(a, Sexpr::Atom(Atom::Int(_) | Atom::Float(_) | Atom::Symbol(_) | Atom::Str(_), _))
         });
         if !literal || (least <= n && most.is_none_or(|m| n <= m)) {

@@ -145,7 +145,8 @@ impl Builder {
             .map(|slot| {
                 let span = self.span(&slot);
                 let mut parts = slot.into_inner();
-                let multi = parts.next().expect("grammar: slot kind").as_str() == "multislot";
+                let kind = parts.next().expect("grammar: slot kind").into_inner().next();
+                let multi = kind.is_some_and(|k| k.as_rule() == Rule::kw_multislot);
                 let name = self.name(parts.next().expect("grammar: slot name"));
                 let facets = parts
                     .map(|facet| {

@@ -639,7 +639,7 @@ impl<'d> Lowerer<'d> {
         let tname = inner.next().expect("grammar: fact template");
         let template = self.template_ref(&tname)?;
         let slots = self.constant_values(inner.next(), Target::Template(template))?;
-        Some(prodc_ir::Fact { template, slots, dynamic: Vec::new(), span })
+        Some(prodc_ir::Fact::constant(template, slots, span))
     }
 
     /// Every slot or field of `target`: the constants `inits` gives (`{ name: value, ... }`),

@@ -161,12 +161,7 @@ impl ProgramBuilder {
                 None => panic!("fact values are constants"),
             };
         }
-        self.program.facts.push(prodc_ir::Fact {
-            template: t,
-            slots: values,
-            dynamic: Vec::new(),
-            span: Span::default(),
-        });
+        self.program.facts.push(prodc_ir::Fact::constant(t, values, Span::default()));
     }
 
     fn constant(&mut self, e: &E) -> Option<Value> {

@@ -5,7 +5,7 @@
    =>
    (printout t ?n crlf))
 
-(deftemplate t1 (slot a) (field b))
+(deftemplate t1 (slot a) (feld b))
 
 (defrule no-arrow (point ?x) (printout t ?x))
 

@@ -1,0 +1,15 @@
+; A deffacts whose default-dynamic slots call a deffunction of several actions (a local
+; variable, a global changed, a printout): run again at every reset, fact by fact.
+(defglobal ?*n* = 1)
+(deffunction next-name ()
+   (bind ?name (sym-cat rule- ?*n*))
+   (bind ?*n* (+ ?*n* 1))
+   (printout t "made " ?name crlf)
+   (return ?name))
+(deftemplate rule (slot name (default-dynamic (next-name))) (slot if))
+(deffacts base (rule (if a)) (rule (if b)) (rule (name fixed) (if c)))
+(reset)
+(facts)
+(reset)
+(facts)
+(exit)
