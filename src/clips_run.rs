@@ -14,7 +14,9 @@ use std::sync::Arc;
 
 use prodc_compiler::clips::ast::{Atom, Call, Form, FormKind, Sexpr};
 use prodc_compiler::clips::{self, ClipsInfo, FileKind};
-use prodc_engine::{EngineError, Host, Session, StopReason, Strategy, TOP_LEVEL, TraceEvent, Watch};
+use prodc_engine::{
+    EngineError, Host, MatchFailure, Session, StopReason, Strategy, TOP_LEVEL, TraceEvent, Watch,
+};
 use prodc_ir::eval::{Effect, EvalError};
 use prodc_ir::funcs::write_value;
 use prodc_ir::{ModuleId, Program, RuleId, Span, Symbols, TemplateId, Value};
@@ -138,6 +140,28 @@ fn write_out(out: &mut String) {
     let _ = stdout.write_all(out.as_bytes());
     let _ = stdout.flush();
     out.clear();
+}
+
+/// What CLIPS prints for an evaluation error (`[PRODC] ...` for one it has no message of).
+fn clips_message(error: &EvalError) -> String {
+    match error {
+        EvalError::DivisionByZero(f) => format!("[PRNTUTIL7] Attempt to divide by zero in {f} function."),
+        EvalError::Domain(f) => format!("[EMATHFUN1] Domain error for {f} function."),
+        EvalError::ArgumentOverflow(f) => format!("[EMATHFUN2] Argument overflow for {f} function."),
+        EvalError::Singularity(f) => format!("[EMATHFUN3] Singularity at asymptote in {f} function."),
+        EvalError::FormatFlag(c) => {
+            format!("[IOFUN3] Invalid format flag \"%{c}\" specified in format function.")
+        }
+        EvalError::Argument { func, position, expected } => {
+            format!(
+                "[ARGACCES5] Function {} expected argument #{position} to be of type {expected}",
+                func.name()
+            )
+        }
+        // The shell's own host functions (`clips_io`) fail with CLIPS's messages.
+        EvalError::Host(message) if message.starts_with('[') => message.clone(),
+        error => format!("[PRODC] {error}"),
+    }
 }
 
 /// With watch output on, effects are printed from the trace, in order with the rest.
@@ -334,37 +358,63 @@ impl Shell {
     fn load(&mut self, path: &Path) {
         let Some(forms) = self.parse_file(path, FileKind::Program) else { return };
         // What was defined before, by kind, module and name: CLIPS warns of a redefinition.
-        let before: Vec<(&'static str, ModuleId, String)> =
-            match self.forms.is_empty() || !self.ensure_built() {
-                true => Vec::new(),
-                false => {
-                    let defined = self.built.as_ref().map_or(&[][..], |b| &b.info.defined[..]);
-                    defined.iter().map(|d| (d.kind, d.module, d.name.clone())).collect()
-                }
-            };
-        let file = forms.first().map(|f| f.span.file);
+        let mut before = match self.forms.is_empty() || !self.ensure_built() {
+            true => Vec::new(),
+            false => self.defined_now(),
+        };
+        let Some(file) = forms.first().map(|f| f.span.file) else { return };
+        let (mut shown, mut in_file) = (HashSet::new(), HashSet::new());
         for form in forms {
-            if !matches!(form.kind, FormKind::Command(_) | FormKind::Unsupported { .. }) {
-                self.define(form);
+            if matches!(form.kind, FormKind::Command(_) | FormKind::Unsupported { .. }) {
+                continue;
             }
+            // A construct the file defines again: CLIPS has shown the first one (as the
+            // network had it then) before the second replaces it.
+            if let Some((kind, name)) = clips::redefinable(&form)
+                && !in_file.insert((kind, name.to_string()))
+                && self.watch.compilations
+                && self.ensure_built()
+            {
+                self.show_defined(file, &before, &mut shown);
+                before = self.defined_now();
+            }
+            self.define(form);
         }
         if self.watch.compilations && self.ensure_built() {
-            let defined = self.built.as_ref().map_or(&[][..], |b| &b.info.defined[..]);
-            for clips::Defined { kind, name, joins, module, span } in defined {
-                if Some(span.file) != file {
-                    continue;
-                }
-                let joins = if joins.is_empty() { String::new() } else { format!(" {joins}") };
-                if *kind == "defmodule" && name == "MAIN" {
-                    // MAIN exists from the start: CLIPS redefines it.
-                    self.out.push_str("\n[CSTRCPSR1] WARNING: Redefining defmodule: MAIN\n");
-                } else if before.iter().any(|(k, m, n)| k == kind && m == module && n == name) {
-                    let _ = write!(self.out, "\n[CSTRCPSR1] WARNING: Redefining {kind}: {name}{joins}\n");
-                } else {
-                    let _ = writeln!(self.out, "Defining {kind}: {name}{joins}");
-                }
+            self.show_defined(file, &before, &mut shown);
+        }
+    }
+
+    /// With `watch compilations`, what the constructs of `file` defined, each one once (`shown`
+    /// holds those shown already, with their forms' spans): `Defining ...`, or CLIPS's warning
+    /// for one that was defined `before`.
+    fn show_defined(
+        &mut self,
+        file: u32,
+        before: &[(&'static str, ModuleId, String)],
+        shown: &mut HashSet<(&'static str, String, prodc_ir::Span)>,
+    ) {
+        let defined = self.built.as_ref().map_or(&[][..], |b| &b.info.defined[..]);
+        for clips::Defined { kind, name, joins, module, span } in defined {
+            if span.file != file || !shown.insert((*kind, name.clone(), *span)) {
+                continue;
+            }
+            let joins = if joins.is_empty() { String::new() } else { format!(" {joins}") };
+            if *kind == "defmodule" && name == "MAIN" {
+                // MAIN exists from the start: CLIPS redefines it.
+                self.out.push_str("\n[CSTRCPSR1] WARNING: Redefining defmodule: MAIN\n");
+            } else if before.iter().any(|(k, m, n)| k == kind && m == module && n == name) {
+                let _ = write!(self.out, "\n[CSTRCPSR1] WARNING: Redefining {kind}: {name}{joins}\n");
+            } else {
+                let _ = writeln!(self.out, "Defining {kind}: {name}{joins}");
             }
         }
+    }
+
+    /// What the built session defines, by kind, module and name.
+    fn defined_now(&self) -> Vec<(&'static str, ModuleId, String)> {
+        let defined = self.built.as_ref().map_or(&[][..], |b| &b.info.defined[..]);
+        defined.iter().map(|d| (d.kind, d.module, d.name.clone())).collect()
     }
 
     /// Lowers the environment into a new session if a construct changed; facts carry over.
@@ -755,8 +805,10 @@ impl Shell {
         match clips::fact_values(&b.program, &b.info, module, fact) {
             Ok((template, slots)) => {
                 b.session.set_watch(watch_of(self.watch));
-                if let Err(e) = b.session.insert(template, slots) {
-                    self.error(e);
+                match b.session.insert(template, slots) {
+                    Err(e @ EngineError::Matching { .. }) => self.run_error(e),
+                    Err(e) => self.error(e),
+                    Ok(_) => {}
                 }
                 self.flush_trace();
             }
@@ -957,33 +1009,27 @@ impl Shell {
             return;
         }
         let (rule, what) = match &e {
-            EngineError::Eval { rule, error: EvalError::DivisionByZero(f) } => {
-                (Some(rule), format!("[PRNTUTIL7] Attempt to divide by zero in {f} function."))
+            EngineError::Eval { rule, error } => (Some(rule), clips_message(error)),
+            // CLIPS names the join (in the rule that made it) or the pattern where the
+            // expression failed, then what was running.
+            EngineError::Matching { failures, during } => {
+                let mut text = String::new();
+                for (i, MatchFailure { rule, join_of_pattern, error }) in failures.iter().enumerate() {
+                    if i > 0 {
+                        text.push('\n');
+                    }
+                    text.push_str(&clips_message(error));
+                    if let Some(pattern) = join_of_pattern {
+                        let _ = write!(
+                            text,
+                            "\n\n[DRIVE1] This error occurred in the join network\n   Problem resides \
+                             in associated join\n      Of pattern #{pattern} in rule {}\n",
+                            short_name(rule)
+                        );
+                    }
+                }
+                (Some(during), text)
             }
-            EngineError::Eval { rule, error: EvalError::Domain(f) } => {
-                (Some(rule), format!("[EMATHFUN1] Domain error for {f} function."))
-            }
-            EngineError::Eval { rule, error: EvalError::ArgumentOverflow(f) } => {
-                (Some(rule), format!("[EMATHFUN2] Argument overflow for {f} function."))
-            }
-            EngineError::Eval { rule, error: EvalError::Singularity(f) } => {
-                (Some(rule), format!("[EMATHFUN3] Singularity at asymptote in {f} function."))
-            }
-            EngineError::Eval { rule, error: EvalError::FormatFlag(c) } => {
-                (Some(rule), format!("[IOFUN3] Invalid format flag \"%{c}\" specified in format function."))
-            }
-            EngineError::Eval { rule, error: EvalError::Argument { func, position, expected } } => (
-                Some(rule),
-                format!(
-                    "[ARGACCES5] Function {} expected argument #{position} to be of type {expected}",
-                    func.name()
-                ),
-            ),
-            // The shell's own host functions (`clips_io`) fail with CLIPS's messages.
-            EngineError::Eval { rule, error: EvalError::Host(message) } if message.starts_with('[') => {
-                (Some(rule), message.clone())
-            }
-            EngineError::Eval { rule, error } => (Some(rule), format!("[PRODC] {error}")),
             EngineError::Action { rule, message } => (Some(rule), format!("[PRODC] {message}")),
             EngineError::NoSuchSlot { rule, template, slot } => (
                 Some(rule),

@@ -65,6 +65,7 @@ pub fn action_words(program: &Program, task: Option<&Task>, action: &Action) -> 
         Action::Call { func, .. } => format!("call {}", program.functions[func.index()].name),
         Action::Print { .. } => "print".to_string(),
         Action::Halt => "halt".to_string(),
+        Action::Reset => "reset".to_string(),
         Action::Exit => "exit".to_string(),
         Action::Bind { .. } => "bind".to_string(),
         Action::SetGlobal { global, .. } => format!("bind ?*{}*", program.globals[global.index()].name),

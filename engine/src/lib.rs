@@ -62,6 +62,10 @@ pub enum EngineError {
     UnknownFunction(String),
     #[error("rule `{rule}`: {error}")]
     Eval { rule: String, error: EvalError },
+    /// Expressions failed while facts were matched (each such test counts as failed), in the
+    /// order met; `during` is what was running (a rule's actions, [`TOP_LEVEL`]).
+    #[error("rule `{}`, matching: {} (during {during})", .failures[0].rule, .failures[0].error)]
+    Matching { failures: Vec<MatchFailure>, during: String },
     #[error("rule `{rule}`: {message}")]
     Action { rule: String, message: String },
     #[error("rule `{rule}`: the host failed: {message}")]
@@ -81,6 +85,16 @@ pub enum EngineError {
     /// An error in the actions of a procedure (a CLIPS deffunction), with the procedure's name.
     #[error("{error} (in function `{procedure}`)")]
     InProcedure { procedure: String, error: Box<EngineError> },
+}
+
+/// An expression that failed while facts were matched: in `rule`'s pattern network, or (with
+/// `join_of_pattern`, from 1) in the join of one of its patterns; the rule is the one that
+/// made the node.
+#[derive(Debug, Clone, PartialEq)]
+pub struct MatchFailure {
+    pub rule: String,
+    pub join_of_pattern: Option<u32>,
+    pub error: EvalError,
 }
 
 /// The name errors give the actions of [`Session::exec_actions`] (run outside any rule).
@@ -613,8 +627,10 @@ impl Session {
             let mut slots = f.slots.clone();
             if !f.dynamic.is_empty() {
                 let (mut frame, mut firing) = self.outside_rules("deffacts", &f.pre, &f.vars);
+                // A rule's `(reset)` may be what runs this: it is in the firing still.
+                let in_firing = self.in_firing;
                 self.exec(&f.pre, &mut frame, &mut firing, host)?;
-                self.in_firing = false;
+                self.in_firing = in_firing;
                 for (slot, e) in &f.dynamic {
                     let value = eval::eval(e, &frame)
                         .map_err(|error| EngineError::Eval { rule: "deffacts".into(), error })?;
@@ -1013,9 +1029,15 @@ impl Session {
         if self.net.errors.is_empty() {
             return Ok(());
         }
-        let (rule, error) = self.net.errors.remove(0);
-        self.net.errors.clear();
-        Err(EngineError::Eval { rule: self.rule_name(rule), error })
+        let failures = std::mem::take(&mut self.net.errors)
+            .into_iter()
+            .map(|e| MatchFailure {
+                rule: self.rule_name(e.rule),
+                join_of_pattern: e.join_of_pattern,
+                error: e.error,
+            })
+            .collect();
+        Err(EngineError::Matching { failures, during: TOP_LEVEL.to_string() })
     }
 
     pub fn fact(&self, id: FactId) -> Option<&Fact> {
@@ -1349,7 +1371,12 @@ impl Session {
     ) -> Result<Flow, EngineError> {
         for action in actions {
             let flow = self.exec_one(action, frame, firing, host)?;
-            self.after_change()?;
+            self.after_change().map_err(|e| match e {
+                EngineError::Matching { failures, .. } => {
+                    EngineError::Matching { failures, during: firing.rule.name.clone() }
+                }
+                e => e,
+            })?;
             if !matches!(flow, Flow::Next) {
                 return Ok(flow);
             }
@@ -1464,6 +1491,7 @@ impl Session {
             Action::Write { router, parts } => self.write(router, parts, frame, firing, host)?,
             // An error, so that it unwinds every loop and procedure the firing is in.
             Action::Exit => return Err(EngineError::Exit { rule: firing.rule.name.clone() }),
+            Action::Reset => self.reset_with(host)?,
             Action::Halt => {
                 firing.halted = true;
                 if self.watch.rules {

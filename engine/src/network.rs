@@ -334,11 +334,23 @@ fn compare_slot(op: CmpOp, lhs: &Value, rhs: &Value, exact: bool) -> Result<bool
     compare_values(op, lhs, rhs, exact)
 }
 
-/// `compare_slot` past its inline case.
+/// `compare_slot` past its inline case. CLIPS's order comparisons (`exact`: an untyped slot)
+/// take numbers only and fail as its `<`, `>`... fail, the slot being the first argument.
 fn compare_values(op: CmpOp, lhs: &Value, rhs: &Value, exact: bool) -> Result<bool, EvalError> {
+    let number = |v: &Value| matches!(v, Value::Int(_) | Value::Float(_));
     match op {
         CmpOp::Eq if exact => Ok(lhs == rhs),
         CmpOp::Ne if exact => Ok(lhs != rhs),
+        _ if exact && !(number(lhs) && number(rhs)) => {
+            let func = match op {
+                CmpOp::Lt => Func::Lt,
+                CmpOp::Le => Func::Le,
+                CmpOp::Gt => Func::Gt,
+                _ => Func::Ge,
+            };
+            let position = if number(lhs) { 2 } else { 1 };
+            Err(EvalError::Argument { func, position, expected: "integer or float" })
+        }
         _ => eval::compare(op, lhs, rhs),
     }
 }
@@ -435,6 +447,13 @@ struct AlphaMem {
 /// Whether one of the tests evaluates an expression that may have an effect.
 fn tests_have_effects(tests: &[AlphaTest]) -> bool {
     tests.iter().any(|t| matches!(&t.rhs, AlphaRhs::Intra(e) | AlphaRhs::Pred(e) if e.has_effects()))
+}
+
+/// An expression that failed while facts were matched (`crate::MatchFailure`, by rule id).
+pub struct MatchingError {
+    pub rule: RuleId,
+    pub join_of_pattern: Option<u32>,
+    pub error: EvalError,
 }
 
 /// What [`Network::modify_in_place`] found.
@@ -1219,8 +1238,8 @@ pub(crate) struct Network {
     log_phase: u64,
     /// Whether this part is an assert, whose log is put in creation order.
     log_in_creation_order: bool,
-    /// Evaluation errors met while matching (the test counts as failed): the rule and error.
-    pub errors: Vec<(RuleId, EvalError)>,
+    /// Evaluation errors met while matching (the test counts as failed).
+    pub errors: Vec<MatchingError>,
     /// Node activations (left and right) so far: what unlinking saves shows here.
     pub visits: u64,
     /// Parked join tokens (see `Network::park`), by node.
@@ -2519,9 +2538,8 @@ impl Network {
             match result {
                 Ok(true) => {}
                 Ok(false) => return,
-                Err(e) => {
-                    let rule = mem.rule;
-                    self.errors.push((rule, e));
+                Err(error) => {
+                    self.errors.push(MatchingError { rule: mem.rule, join_of_pattern: None, error });
                     return;
                 }
             }
@@ -3086,16 +3104,24 @@ impl Network {
         }
     }
 
-    /// Whether a test of node `n` for left token `left` passed; an error counts as failed and
-    /// is recorded, but for a parked token: CLIPS would not have evaluated the test now.
+    /// Whether a test of node `n` for left token `left` passed; an error is recorded, but for a
+    /// parked token (CLIPS would not have evaluated the test now), and counts as
+    /// `passed_on_error`.
     fn passed(&mut self, n: NodeId, left: TokenId, outcome: Result<bool, EvalError>) -> bool {
         match outcome {
             Ok(pass) => pass,
             Err(e) => {
                 self.matching_error(n, left, e);
-                false
+                self.passed_on_error(n)
             }
         }
+    }
+
+    /// What a test of node `n` that fails to evaluate counts as: the condition does not hold,
+    /// as in CLIPS. For a `not` the fact matches (it blocks the record); for a join or an
+    /// `exists` it does not.
+    fn passed_on_error(&self, n: NodeId) -> bool {
+        matches!(self.node(n).kind, Kind::Neg { exists: false, .. })
     }
 
     /// Records error `e` of a test of node `n` for left token `left` (see `passed`).
@@ -3104,7 +3130,14 @@ impl Network {
             self.parked_error = true;
         } else {
             let rule = self.node(n).rule;
-            self.errors.push((rule, e));
+            // The patterns (joins, `not`s, `exists`) down to `n`: a test is its pattern's.
+            let mut patterns = 0;
+            let mut at = Some(n);
+            while let Some(node) = at.map(|a| self.node(a)) {
+                patterns += matches!(node.kind, Kind::Join(_) | Kind::Neg { .. } | Kind::Ncc { .. }) as u32;
+                at = node.parent;
+            }
+            self.errors.push(MatchingError { rule, join_of_pattern: Some(patterns), error: e });
         }
     }
 
@@ -3291,11 +3324,12 @@ impl Network {
         let tok = &self.toks.get(rec).facts;
         let side = token_side(j, tok, ctx);
         let mut errors = Vec::new();
+        let on_error = self.passed_on_error(n);
         let found = self.fact_slice(facts).iter().copied().find(|&f| {
             Some(f) != skip
                 && run_beta_tests(j, Some(&side), tok, f, ctx).unwrap_or_else(|e| {
                     errors.push(e);
-                    false
+                    on_error
                 })
         });
         let parent = TokenId(self.toks.get(rec).parent);

@@ -1039,6 +1039,7 @@ impl Runtime {
             | Action::FactSet { .. }
             | Action::Sort { .. }
             | Action::Write { .. }
+            | Action::Reset
             | Action::Duplicate { .. } => {
                 return Err("procedural CLIPS actions run only in rules, not in task actions".into());
             }

@@ -772,6 +772,9 @@ pub enum Action {
     Print { parts: Vec<Expr> },
     /// `halt`: stops the rule engine after this activation.
     Halt,
+    /// CLIPS's `(reset)` in a rule's actions: every fact goes, the initial facts come and the
+    /// globals are reset as at a top-level reset; the firing's later actions then run.
+    Reset,
     /// CLIPS's `(exit)`: stops at once (no later action of the firing runs, nor any
     /// procedure's) and asks the host to end.
     Exit,

@@ -1656,7 +1656,7 @@ impl Lowerer {
                     return tail_value(self.false_value(), out, tail);
                 }
                 "progn$" | "foreach" => return self.foreach(call, vars, out, Some(tail)),
-                "printout" | "return" | "halt" | "exit" | "retract" | "break" => {
+                "printout" | "return" | "halt" | "exit" | "reset" | "retract" | "break" => {
                     return self.action(e, vars, out);
                 }
                 _ => {}
@@ -1784,6 +1784,7 @@ impl Lowerer {
             "break" => out.push(Action::Break),
             "halt" => out.push(Action::Halt),
             "exit" => out.push(Action::Exit),
+            "reset" => out.push(Action::Reset),
             "set-current-module" => self.error(
                 "P0705",
                 span,
@@ -2698,6 +2699,7 @@ impl Lowerer {
             "break",
             "halt",
             "exit",
+            "reset",
         ];
         // Commands of CLIPS's top level that the batch shell runs, and not an action can.
         let shell_command = [
@@ -2705,7 +2707,6 @@ impl Lowerer {
             "agenda",
             "watch",
             "unwatch",
-            "reset",
             "run",
             "clear",
             "load",
@@ -2977,6 +2978,17 @@ fn make_logical(actions: &mut [Action]) {
     }
 }
 
+/// The kind and (unqualified) name of a construct that a later one of the same kind and name
+/// replaces: a defrule's or a deffacts'.
+pub fn redefinable(form: &Form) -> Option<(&'static str, &str)> {
+    let (kind, name) = match &form.kind {
+        FormKind::Defrule(r) => ("defrule", r.name.text.as_str()),
+        FormKind::Deffacts { name, .. } => ("deffacts", name.text.as_str()),
+        _ => return None,
+    };
+    Some((kind, name.rsplit("::").next().unwrap_or(name)))
+}
+
 /// The forms a later form of the same kind and name (in the same module) redefines: as in
 /// CLIPS, a defrule or deffacts defined again replaces the one before.
 fn superseded(forms: &[&Form]) -> std::collections::HashSet<usize> {
@@ -2987,12 +2999,7 @@ fn superseded(forms: &[&Form]) -> std::collections::HashSet<usize> {
         if let Some(m) = module_named(form) {
             current = m;
         }
-        let (kind, name) = match &form.kind {
-            FormKind::Defrule(r) => ("defrule", r.name.text.as_str()),
-            FormKind::Deffacts { name, .. } => ("deffacts", name.text.as_str()),
-            _ => continue,
-        };
-        let short = name.rsplit("::").next().unwrap_or(name);
+        let Some((kind, short)) = redefinable(form) else { continue };
         if let Some(before) = last.insert((kind, current, short), i) {
             earlier.insert(before);
         }

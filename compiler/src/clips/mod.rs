@@ -14,6 +14,7 @@ mod specificity;
 pub use codes::CODES;
 pub use lower::{
     ClipsInfo, Defined, IMPLIED_SLOT, INITIAL_FACT, IO_FUNCTIONS, Lowered, fact_values, lower, module_named,
+    redefinable,
 };
 
 use prodc_ir::FileId;

@@ -1,0 +1,5 @@
+(defrule c18 (a) (b) (c) => (printout t 1 crlf))
+(defrule c18 (a) (d) => (printout t 2 crlf))
+(defrule c19 (a) (b) (c) => (printout t 3 crlf))
+(deffacts f (a) (b))
+(deffacts f (a) (d))
