@@ -357,11 +357,27 @@ impl Shell {
 
     fn load(&mut self, path: &Path) {
         let Some(forms) = self.parse_file(path, FileKind::Program) else { return };
-        // What was defined before, by kind, module and name: CLIPS warns of a redefinition.
-        let mut before = match self.forms.is_empty() || !self.ensure_built() {
+        // What was defined before, by kind, module and name: CLIPS warns of a redefinition
+        // when it shows what it defines.
+        let mut before = match !self.watch.compilations || self.forms.is_empty() || !self.ensure_built() {
             true => Vec::new(),
             false => self.defined_now(),
         };
+        if !self.watch.compilations {
+            // CLIPS shows a mark per construct as it loads them, then ends the line.
+            for form in &forms {
+                match &form.kind {
+                    FormKind::Defmodule { .. } => self.out.push('+'),
+                    FormKind::Deftemplate(_) => self.out.push('%'),
+                    FormKind::Deffacts { .. } => self.out.push('$'),
+                    FormKind::Defglobal { globals, .. } => self.out.extend(globals.iter().map(|_| ':')),
+                    FormKind::Deffunction { .. } => self.out.push('!'),
+                    FormKind::Defrule(_) => self.out.push('*'),
+                    FormKind::Unsupported { .. } | FormKind::Command(_) => {}
+                }
+            }
+            self.out.push('\n');
+        }
         let Some(file) = forms.first().map(|f| f.span.file) else { return };
         let (mut shown, mut in_file) = (HashSet::new(), HashSet::new());
         for form in forms {

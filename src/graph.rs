@@ -81,7 +81,10 @@ pub fn action_words(program: &Program, task: Option<&Task>, action: &Action) -> 
             let name = prodc_ir::FactSetKind::ALL.iter().find(|k| k.1 == *kind).map_or("?", |k| k.0);
             name.to_string()
         }
-        Action::Write { router, .. } => format!("printout {router}"),
+        Action::Write { router: prodc_ir::Expr::Const(prodc_ir::Value::Symbol(s)), .. } => {
+            format!("printout {}", program.symbols.name(*s))
+        }
+        Action::Write { .. } => "printout".to_string(),
         Action::Duplicate { .. } => "duplicate".to_string(),
     }
 }

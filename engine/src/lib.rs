@@ -1690,12 +1690,20 @@ impl Session {
     #[inline(never)]
     fn write(
         &mut self,
-        router: &str,
+        router: &Expr,
         parts: &[Expr],
         frame: &Frame,
         firing: &Firing,
         host: &mut dyn Host,
     ) -> Result<(), EngineError> {
+        let router = match router {
+            Expr::Const(Value::Symbol(s)) => self.program.symbols.name(*s).to_string(),
+            router => match eval::eval(router, frame).map_err(|e| firing.eval_err(e))? {
+                Value::Symbol(s) => self.program.symbols.name(s).to_string(),
+                Value::Str(s) => s.to_string(),
+                other => other.display(&*self.program).to_string(),
+            },
+        };
         let mut values = Vec::with_capacity(parts.len());
         let mut failed = None;
         for p in parts {
@@ -1709,7 +1717,7 @@ impl Session {
             }
         }
         if failed.is_none() || !values.is_empty() {
-            self.effect(Effect::Write { router: router.to_string(), parts: values }, host, &firing.rule)?;
+            self.effect(Effect::Write { router, parts: values }, host, &firing.rule)?;
         }
         match failed {
             Some(e) => Err(firing.eval_err(e)),

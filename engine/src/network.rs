@@ -537,14 +537,90 @@ enum BetaRhs {
     /// false: an error is left for the `test` itself to meet (and report) where the rule has
     /// it. The first `head` conjuncts are an earlier join's filter, which the token passed.
     Filter { conjuncts: Vec<Expr>, head: usize },
+    /// A `Pred` that is `and` / `or` / `not` over `eq` / `neq` of variables and constants
+    /// (CLIPS's `|` connective: `(column ?c1 | ?c2 | ?c3)`), decided without the interpreter,
+    /// with the same result: such a test cannot fail to evaluate.
+    Same(SameTest, Expr),
 }
 
 impl BetaRhs {
     fn exprs(&self) -> &[Expr] {
         match self {
-            BetaRhs::Value(e) | BetaRhs::Pred(e) => std::slice::from_ref(e),
+            BetaRhs::Value(e) | BetaRhs::Pred(e) | BetaRhs::Same(_, e) => std::slice::from_ref(e),
             BetaRhs::Filter { conjuncts, .. } => conjuncts,
         }
+    }
+}
+
+/// See [`BetaRhs::Same`].
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+enum SameTest {
+    /// Whether two leaves are the same value (`eq`), or not (`neq`, `same: false`).
+    Compare {
+        a: SameLeaf,
+        b: SameLeaf,
+        same: bool,
+    },
+    Any(Vec<SameTest>),
+    All(Vec<SameTest>),
+    Not(Box<SameTest>),
+}
+
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+enum SameLeaf {
+    Var(VarId),
+    Const(Value),
+}
+
+impl SameTest {
+    /// `expr` (a CLIPS test, `Func::Truth` around it) in this form, if it has it.
+    fn of(expr: &Expr) -> Option<SameTest> {
+        let Expr::Fn(f, args) = expr else { return None };
+        let all = |args: &[Expr]| args.iter().map(SameTest::of).collect::<Option<Vec<_>>>();
+        let leaf = |e: &Expr| match e {
+            Expr::Var(v) => Some(SameLeaf::Var(*v)),
+            Expr::Const(c) => Some(SameLeaf::Const(c.clone())),
+            _ => None,
+        };
+        Some(match (f, args.as_slice()) {
+            (Func::Truth, [a]) => SameTest::of(a)?,
+            (Func::Not, [a]) => SameTest::Not(Box::new(SameTest::of(a)?)),
+            (Func::Or, args) if !args.is_empty() => SameTest::Any(all(args)?),
+            (Func::And, args) if !args.is_empty() => SameTest::All(all(args)?),
+            (Func::Eq | Func::Neq, [a, b]) => {
+                SameTest::Compare { a: leaf(a)?, b: leaf(b)?, same: *f == Func::Eq }
+            }
+            _ => return None,
+        })
+    }
+
+    /// Whether the test holds, the variables' values read by `var` (`None` if one cannot be:
+    /// the caller evaluates the expression instead).
+    fn holds<'v>(&'v self, var: &impl Fn(VarId) -> Option<&'v Value>) -> Option<bool> {
+        let value = |l: &'v SameLeaf| match l {
+            SameLeaf::Var(v) => var(*v),
+            SameLeaf::Const(c) => Some(c),
+        };
+        Some(match self {
+            SameTest::Compare { a, b, same } => (value(a)? == value(b)?) == *same,
+            SameTest::Any(items) => {
+                for t in items {
+                    if t.holds(var)? {
+                        return Some(true);
+                    }
+                }
+                false
+            }
+            SameTest::All(items) => {
+                for t in items {
+                    if !t.holds(var)? {
+                        return Some(false);
+                    }
+                }
+                true
+            }
+            SameTest::Not(t) => !t.holds(var)?,
+        })
     }
 }
 
@@ -1416,6 +1492,12 @@ fn beta_test(
     let env = MatchEnv { ctx, tok, extra: Some(fact), locs: &j.locs };
     let rhs = match &t.rhs {
         BetaRhs::Pred(e) => return eval::eval_bool(e, &env),
+        BetaRhs::Same(test, e) => {
+            return match test.holds(&|v| env.slot_of(v).ok()) {
+                Some(holds) => Ok(holds),
+                None => eval::eval_bool(e, &env),
+            };
+        }
         BetaRhs::Filter { conjuncts, head } => return Ok(!filter_is_false(conjuncts, *head, &env)),
         BetaRhs::Value(rhs) => rhs,
     };
@@ -2030,7 +2112,11 @@ impl Network {
                         let rhs = AlphaRhs::Pred(expr);
                         alpha_tests.push(AlphaTest { slot: SlotId(0), op: CmpOp::Eq, rhs, exact: false });
                     } else {
-                        let rhs = BetaRhs::Pred(localize(expr, scope, &mut locs, rule)?);
+                        let expr = localize(expr, scope, &mut locs, rule)?;
+                        let rhs = match SameTest::of(&expr) {
+                            Some(test) => BetaRhs::Same(test, expr),
+                            None => BetaRhs::Pred(expr),
+                        };
                         let (slot, op) = (SlotId(0), CmpOp::Eq);
                         tests.push(BetaTest { slot, op, rhs, exact: false, infallible: false });
                     }

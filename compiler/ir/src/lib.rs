@@ -796,8 +796,9 @@ pub enum Action {
     Return(Option<Expr>),
     /// Calls a procedure; its value goes into `result`.
     CallProc { proc: ProcId, args: Vec<Expr>, result: Option<VarId> },
-    /// `(printout router e ...)`: the values go to the host, which renders and routes them.
-    Write { router: String, parts: Vec<Expr> },
+    /// `(printout router e ...)`: the values go to the host, which renders and routes them;
+    /// the router is a logical name's symbol or string (`t`), or what gives one (`?*out*`).
+    Write { router: Expr, parts: Vec<Expr> },
     /// `(duplicate ?f (slot e))`: a copy of the fact with changed slots, asserted as new.
     /// `result` receives the copy's address, or `FALSE` when an equal fact existed.
     /// `of` as for `Modify`.

@@ -1705,14 +1705,16 @@ impl Lowerer {
                     return self.error("P0710", span, "`printout` needs a logical name, like `t`", "here");
                 };
                 let router = match router {
-                    Sexpr::Atom(Atom::Symbol(s), _) | Sexpr::Atom(Atom::Str(s), _) => s.clone(),
+                    Sexpr::Atom(Atom::Symbol(s), _) => {
+                        Expr::Const(Value::Symbol(self.program.symbols.intern(s)))
+                    }
+                    Sexpr::Atom(Atom::Str(s), _) => Expr::Const(Value::Str(Arc::from(s.as_str()))),
+                    // A logical name computed when it runs (`(printout ?*output* ...)`).
                     other => {
-                        return self.error(
-                            "P0710",
-                            other.span(),
-                            "the logical name must be a symbol",
-                            "here",
-                        );
+                        let mut pre = Vec::new();
+                        let Some(router) = self.value(other, vars, &mut pre) else { return };
+                        out.extend(pre);
+                        router
                     }
                 };
                 // CLIPS prints each argument as it evaluates it: a part whose evaluation has
@@ -2601,6 +2603,7 @@ impl Lowerer {
             let t = vars.hidden(Some(Type::Any), call.span);
             vars.bound[t.index()] = true;
             pre.push(Action::Bind { var: t, value: text });
+            let router = Expr::Const(Value::Symbol(self.program.symbols.intern(&router)));
             pre.push(Action::Write { router, parts: vec![Expr::Var(t)] });
             return Some(Expr::Var(t));
         }

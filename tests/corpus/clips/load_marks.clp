@@ -1,0 +1,7 @@
+(defmodule MAIN (export ?ALL))
+(deftemplate cell (slot v))
+(deffacts cells (cell (v 1)) (cell (v 2)))
+(defglobal ?*out* = t ?*quiet* = nil)
+(deffunction show (?x) (printout ?*out* "cell " ?x crlf))
+(defrule each (cell (v ?v)) => (show ?v) (printout ?*quiet* "not shown" crlf))
+(defrule bigger (cell (v ?v&:(> ?v 1))) => (printout ?*out* "bigger " ?v crlf))
