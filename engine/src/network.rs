@@ -561,6 +561,12 @@ enum SameTest {
         b: SameLeaf,
         same: bool,
     },
+    /// Whether `a` is one of `options` (CLIPS's `?x&?a|?b|?c`: an `or` of `eq`s of one leaf),
+    /// read once.
+    OneOf {
+        a: SameLeaf,
+        options: Vec<SameLeaf>,
+    },
     Any(Vec<SameTest>),
     All(Vec<SameTest>),
     Not(Box<SameTest>),
@@ -585,13 +591,44 @@ impl SameTest {
         Some(match (f, args.as_slice()) {
             (Func::Truth, [a]) => SameTest::of(a)?,
             (Func::Not, [a]) => SameTest::Not(Box::new(SameTest::of(a)?)),
-            (Func::Or, args) if !args.is_empty() => SameTest::Any(all(args)?),
+            // One alternative (`(and (eq ?x ?a))`, as a `|` of one term lowers): that one.
+            (Func::Or | Func::And, [a]) => SameTest::of(a)?,
+            (Func::Or, args) if !args.is_empty() => {
+                let items = all(args)?;
+                match SameTest::common_eq_leaf(&items) {
+                    Some(a) => {
+                        let options = items
+                            .into_iter()
+                            .filter_map(|t| match t {
+                                SameTest::Compare { b, .. } => Some(b),
+                                _ => None,
+                            })
+                            .collect();
+                        SameTest::OneOf { a, options }
+                    }
+                    None => SameTest::Any(items),
+                }
+            }
             (Func::And, args) if !args.is_empty() => SameTest::All(all(args)?),
             (Func::Eq | Func::Neq, [a, b]) => {
                 SameTest::Compare { a: leaf(a)?, b: leaf(b)?, same: *f == Func::Eq }
             }
             _ => return None,
         })
+    }
+
+    /// The leaf every item compares with `eq`, first (`(or (eq ?x ?a) (eq ?x ?b))`), if any.
+    fn common_eq_leaf(items: &[SameTest]) -> Option<SameLeaf> {
+        let mut common = None;
+        for t in items {
+            let SameTest::Compare { a, same: true, .. } = t else { return None };
+            match &common {
+                None => common = Some(a.clone()),
+                Some(c) if c == a => {}
+                Some(_) => return None,
+            }
+        }
+        common
     }
 
     /// Whether the test holds, the variables' values read by `var` (`None` if one cannot be:
@@ -603,6 +640,15 @@ impl SameTest {
         };
         Some(match self {
             SameTest::Compare { a, b, same } => (value(a)? == value(b)?) == *same,
+            SameTest::OneOf { a, options } => {
+                let a = value(a)?;
+                for o in options {
+                    if value(o)? == a {
+                        return Some(true);
+                    }
+                }
+                false
+            }
             SameTest::Any(items) => {
                 for t in items {
                     if t.holds(var)? {
