@@ -537,9 +537,11 @@ enum BetaRhs {
     /// false: an error is left for the `test` itself to meet (and report) where the rule has
     /// it. The first `head` conjuncts are an earlier join's filter, which the token passed.
     Filter { conjuncts: Vec<Expr>, head: usize },
-    /// A `Pred` that is `and` / `or` / `not` over `eq` / `neq` of variables and constants
-    /// (CLIPS's `|` connective: `(column ?c1 | ?c2 | ?c3)`), decided without the interpreter,
-    /// with the same result: such a test cannot fail to evaluate.
+    /// A `Pred` that is `and` / `or` / `not` over `eq` / `neq` of variables, constants and
+    /// what is read in place from them (`nth$`, `if`): CLIPS's `|` connective
+    /// (`(column ?c1 | ?c2 | ?c3)`), waltz's `(eq (nth$ ?kb ?ql) (converse (nth$ ?k ?ls)))`.
+    /// Decided without the interpreter, with the same result; where a value needs the
+    /// interpreter (an index out of range), it is evaluated as a `Pred`.
     Same(SameTest, Expr),
 }
 
@@ -576,6 +578,46 @@ enum SameTest {
 enum SameLeaf {
     Var(VarId),
     Const(Value),
+    /// `(nth$ index list)`, an element read in place.
+    Nth(Box<SameLeaf>, Box<SameLeaf>),
+    /// `(if test then a else b)` as a value (an inlined deffunction: `converse` in waltz).
+    If(Box<SameTest>, Box<SameLeaf>, Box<SameLeaf>),
+}
+
+impl SameLeaf {
+    fn of(e: &Expr) -> Option<SameLeaf> {
+        let leaf = |e: &Expr| SameLeaf::of(e).map(Box::new);
+        Some(match e {
+            Expr::Var(v) => SameLeaf::Var(*v),
+            Expr::Const(c) => SameLeaf::Const(c.clone()),
+            Expr::Fn(Func::Nth, args) if let [index, list] = args.as_slice() => {
+                SameLeaf::Nth(leaf(index)?, leaf(list)?)
+            }
+            Expr::Fn(Func::If, args) if let [c, then, otherwise] = args.as_slice() => {
+                SameLeaf::If(Box::new(SameTest::of(c)?), leaf(then)?, leaf(otherwise)?)
+            }
+            _ => return None,
+        })
+    }
+
+    /// The leaf's value, where it is (`None` where the interpreter is needed: an index out
+    /// of range, whose `nil` it makes, or not an integer, which it reports).
+    fn value<'v>(&'v self, var: &impl Fn(VarId) -> Option<&'v Value>) -> Option<&'v Value> {
+        match self {
+            SameLeaf::Var(v) => var(*v),
+            SameLeaf::Const(c) => Some(c),
+            SameLeaf::Nth(index, list) => {
+                let (Value::Int(i), Value::Multi(items)) = (index.value(var)?, list.value(var)?) else {
+                    return None;
+                };
+                items.get(usize::try_from(*i).ok()?.checked_sub(1)?)
+            }
+            SameLeaf::If(test, then, otherwise) => match test.holds(var)? {
+                true => then.value(var),
+                false => otherwise.value(var),
+            },
+        }
+    }
 }
 
 impl SameTest {
@@ -583,11 +625,7 @@ impl SameTest {
     fn of(expr: &Expr) -> Option<SameTest> {
         let Expr::Fn(f, args) = expr else { return None };
         let all = |args: &[Expr]| args.iter().map(SameTest::of).collect::<Option<Vec<_>>>();
-        let leaf = |e: &Expr| match e {
-            Expr::Var(v) => Some(SameLeaf::Var(*v)),
-            Expr::Const(c) => Some(SameLeaf::Const(c.clone())),
-            _ => None,
-        };
+        let leaf = SameLeaf::of;
         Some(match (f, args.as_slice()) {
             (Func::Truth, [a]) => SameTest::of(a)?,
             (Func::Not, [a]) => SameTest::Not(Box::new(SameTest::of(a)?)),
@@ -634,10 +672,7 @@ impl SameTest {
     /// Whether the test holds, the variables' values read by `var` (`None` if one cannot be:
     /// the caller evaluates the expression instead).
     fn holds<'v>(&'v self, var: &impl Fn(VarId) -> Option<&'v Value>) -> Option<bool> {
-        let value = |l: &'v SameLeaf| match l {
-            SameLeaf::Var(v) => var(*v),
-            SameLeaf::Const(c) => Some(c),
-        };
+        let value = |l: &'v SameLeaf| l.value(var);
         Some(match self {
             SameTest::Compare { a, b, same } => (value(a)? == value(b)?) == *same,
             SameTest::OneOf { a, options } => {
