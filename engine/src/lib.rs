@@ -1696,13 +1696,10 @@ impl Session {
         firing: &Firing,
         host: &mut dyn Host,
     ) -> Result<(), EngineError> {
-        let router = match router {
-            Expr::Const(Value::Symbol(s)) => self.program.symbols.name(*s).to_string(),
-            router => match eval::eval(router, frame).map_err(|e| firing.eval_err(e))? {
-                Value::Symbol(s) => self.program.symbols.name(s).to_string(),
-                Value::Str(s) => s.to_string(),
-                other => other.display(&*self.program).to_string(),
-            },
+        let router = match eval::eval(router, frame).map_err(|e| firing.eval_err(e))? {
+            Value::Symbol(s) => self.program.symbols.name(s).to_string(),
+            Value::Str(s) => s.to_string(),
+            other => other.display(&*self.program).to_string(),
         };
         let mut values = Vec::with_capacity(parts.len());
         let mut failed = None;
