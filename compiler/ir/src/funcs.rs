@@ -901,6 +901,11 @@ fn call_unchecked(f: Func, args: &[Value], env: &dyn Env) -> Res {
             truth((i % 2 == 0) == (f == EvenP), env)
         }
         StrCat | SymCat => {
+            // Single values only, as CLIPS takes them.
+            if let Some(i) = args.iter().position(|v| matches!(v, Value::Multi(_))) {
+                let expected = "string, instance name, symbol, float, or integer";
+                return Err(EvalError::Argument { func: f, position: i as u32 + 1, expected });
+            }
             let s = env.symbols()?;
             let mut out = String::new();
             for v in args {
