@@ -2844,9 +2844,6 @@ impl PatternOut {
     }
 }
 
-/// `(< ?field e)`, `(> e ?field)`, `(eq ?field e)`...: the comparison of the field with an
-/// expression that does not read the field, as (op, e) with the field on the left. Numeric `=`
-/// and `<>` stay tests (slot equality is by identity).
 /// The deftemplates an `export` / `import` specification names (after the module of an
 /// import): `?ALL`, `deftemplate ?ALL`, `deftemplate a b`; other construct kinds name none.
 fn templates_named(words: &[&str]) -> Names {
@@ -2859,6 +2856,9 @@ fn templates_named(words: &[&str]) -> Names {
     }
 }
 
+/// `(< ?field e)`, `(> e ?field)`, `(eq ?field e)`...: the comparison of the field with an
+/// expression that does not read the field, as (op, e) with the field on the left. Numeric `=`
+/// and `<>` stay tests (slot equality is by identity).
 fn field_comparison(test: &Expr, field: VarId) -> Option<(CmpOp, Expr)> {
     let Expr::Fn(f, args) = test else { return None };
     let [a, b] = args.as_slice() else { return None };
@@ -3099,6 +3099,11 @@ fn clips5_call(call: &Call) -> Option<Call> {
         ("mv-replace", 3) => ("replace$", &[1, 0, 0, 2]),
         _ => return None,
     };
+    // The index is given twice to `delete$` and `replace$`: a call there (which may have an
+    // effect) would run twice, so such a call is not rewritten (and is an unknown function).
+    if order.len() > call.args.len() && matches!(call.args[0], Sexpr::Call(_)) {
+        return None;
+    }
     Some(Call {
         function: Name { text: name.to_string(), span: call.function.span },
         args: order.iter().map(|&i| call.args[i].clone()).collect(),
