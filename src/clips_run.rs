@@ -862,7 +862,8 @@ impl Shell {
         for (_, f) in b.session.facts() {
             let name = short_name(&b.program.template(f.template).name);
             if templates.is_empty() || templates.iter().any(|t| short_name(t) == name) {
-                text.push_str(&show_fact(&b.program, &b.info, f.template, &f.slots));
+                let slots: Vec<Value> = f.slots.iter().map(escaped_strings).collect();
+                text.push_str(&show_fact(&b.program, &b.info, f.template, &slots));
                 text.push('\n');
             }
         }
@@ -1652,6 +1653,18 @@ fn show_fact(program: &Program, info: &ClipsInfo, template: TemplateId, slots: &
 }
 
 /// A deftemplate fact's slot as `(facts)` shows it: `(name value...)`.
+/// `v` with a backslash before each `"` and `\\` of its strings (in a multifield too): as
+/// `save-facts` writes them, so that `load-facts` reads them back.
+fn escaped_strings(v: &Value) -> Value {
+    match v {
+        Value::Str(s) if s.contains(['"', '\\']) => {
+            Value::Str(s.replace('\\', "\\\\").replace('"', "\\\"").into())
+        }
+        Value::Multi(items) => Value::Multi(items.iter().map(escaped_strings).collect()),
+        v => v.clone(),
+    }
+}
+
 fn write_slot(out: &mut String, name: &str, v: &Value, program: &Program) {
     out.push('(');
     out.push_str(name);
