@@ -1583,7 +1583,9 @@ impl Session {
             Action::FactSet { kind, members, pre, query, body, result } => {
                 let set = FactSet { kind: *kind, members, pre, query, body, result: *result };
                 let saved = self.query_facts.len();
+                self.facts.begin_query();
                 let flow = self.fact_set(&set, frame, firing, host);
+                self.facts.end_query();
                 self.query_facts.truncate(saved);
                 if let flow @ Flow::Return(_) = flow? {
                     return Ok(flow);

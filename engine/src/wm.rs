@@ -181,6 +181,13 @@ pub(crate) struct FactStore {
     last_tag: u64,
     /// Whether a split was ever added: until then no fact has an ordinal to look up.
     any_splits: bool,
+    /// How many fact-set queries are running (`begin_query`): while any is, `left` keeps, for
+    /// each key that leaves a template's log, the key that followed it then. CLIPS's retracted
+    /// fact keeps its pointer to the next fact of its template, and a query standing on it
+    /// goes on from there: a fact a query modifies is not met again as the newest, unless
+    /// something the query has still to reach came after it.
+    queries: u32,
+    left: FxMap<(u32, u64), Option<u64>>,
 }
 
 /// A split's place in its template's log: its fact's tag, then its ordinal (up to 2^16 splits
@@ -389,10 +396,31 @@ impl FactStore {
         &mut self.by_template[i]
     }
 
+    /// Notes that `key` leaves `template`'s log, while queries run (see `left`).
+    fn note_leaving(&mut self, template: TemplateId, key: u64) {
+        if self.queries > 0 {
+            let next = self.by_template.get(template.index()).and_then(|log| log.after(key)).map(|(k, _)| k);
+            self.left.insert((template.0, key), next);
+        }
+    }
+
+    /// A fact-set query starts: until it ends, facts leaving are noted (see `left`).
+    pub fn begin_query(&mut self) {
+        self.queries += 1;
+    }
+
+    pub fn end_query(&mut self) {
+        self.queries = self.queries.saturating_sub(1);
+        if self.queries == 0 {
+            self.left.clear();
+        }
+    }
+
     fn unindex(&mut self, id: FactId) {
         let Some(entry) = self.get(id) else { return };
         let (template, tag, hash) = (entry.fact.template, entry.fact.time_tag, entry.content);
         if let Some((_, ordinal)) = entry.split_of {
+            self.note_leaving(template, split_key(tag, ordinal));
             if let Some(m) = self.by_template.get_mut(template.index()) {
                 m.remove(split_key(tag, ordinal));
             }
@@ -407,6 +435,7 @@ impl FactStore {
             }
         }
         self.by_tag.remove(tag);
+        self.note_leaving(template, tag);
         if let Some(m) = self.by_template.get_mut(template.index()) {
             m.remove(tag);
         }
@@ -447,6 +476,7 @@ impl FactStore {
             self.by_content.entry(content).or_default().push(id);
         }
         self.by_tag.retag(old_tag, tag, id);
+        self.note_leaving(template, old_tag);
         self.template_facts(template).retag(old_tag, tag, id);
         slots
     }
@@ -469,11 +499,19 @@ impl FactStore {
         self.by_template.get(template.index()).into_iter().flat_map(TagLog::iter)
     }
 
-    /// The oldest live fact of `template` newer than `key` (a time tag; 0 for the oldest of
-    /// all), with its key: a cursor over the template's facts that reaches facts asserted
-    /// while it moves, and steps over those retracted.
-    pub fn template_fact_after(&self, template: TemplateId, key: u64) -> Option<(u64, FactId)> {
-        self.by_template.get(template.index())?.after(key)
+    /// The live fact of `template` that follows the one logged under `key` (a time tag; 0 for
+    /// the oldest of all), with its key: a cursor over the template's facts that reaches facts
+    /// asserted while it moves. From a fact that left while a query ran, the one that followed
+    /// it then (or, if that left too, the one that followed that; see `left`).
+    pub fn template_fact_after(&self, template: TemplateId, mut key: u64) -> Option<(u64, FactId)> {
+        let log = self.by_template.get(template.index())?;
+        while let Some(&next) = self.left.get(&(template.0, key)) {
+            key = next?;
+            if let Some(id) = log.get(key) {
+                return Some((key, id));
+            }
+        }
+        log.after(key)
     }
 
     /// The live fact with time tag `tag` (CLIPS's fact `f-(tag - 1)`).
@@ -503,6 +541,8 @@ impl FactStore {
         self.by_content.clear();
         self.hashed.clear();
         self.last_tag = 0;
+        // Keys start again: no key that left stands for one to come.
+        self.left.clear();
     }
 }
 
