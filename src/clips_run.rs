@@ -547,6 +547,8 @@ impl Shell {
                 session.continue_random_from(&b.session, made);
             }
             None => {
+                // The rules were defined one by one: so were their activations.
+                session.order_as_defined();
                 if let Some(t) = program.template_by_name(clips::INITIAL_FACT) {
                     let _ = session.insert(t, Vec::new());
                 }

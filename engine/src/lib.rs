@@ -497,6 +497,13 @@ impl Session {
         self.net.place_activations(place, other.net.stamp + 1, facts);
     }
 
+    /// Orders the activations on the agenda as CLIPS makes them when the rules are defined one
+    /// after the other: each rule's as a change of its own, after those of the rules defined
+    /// before it (for a session just built from a program).
+    pub fn order_as_defined(&mut self) {
+        self.net.place_activations(|_, _| None, 0, &self.facts);
+    }
+
     /// Takes the activations for which `fired` holds off the agenda as if they had fired
     /// (refraction): with [`Session::carry_facts_from`], a rebuilt session's agenda can be the
     /// old one's. `fired` sees the rule and the time tags of the activation's facts.

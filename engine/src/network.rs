@@ -1257,6 +1257,12 @@ struct TiePlan {
     steps: Box<[TieStep]>,
     /// The index in `steps` of each join, in order: a token has one fact per join.
     joins: SmallVec<[usize; 8]>,
+    /// For a path without joins, the creation key of its activation made by the root token
+    /// alone (at a reset, or as the rule is defined); empty for the others. CLIPS 6.30 primes
+    /// first the joins entered from the left (the one all rules without patterns share, made
+    /// by the first of them; a leading `test`'s), then those entered from the right (a leading
+    /// `not` / `exists`), each kind newest first; below each, children newest first.
+    root_key: Vec<u64>,
 }
 
 struct TieStep {
@@ -2636,9 +2642,14 @@ impl Network {
                 own.push(c);
             }
         }
-        // Newest node first, as CLIPS (and however the tokens were made: at build, from an
-        // image, at a reset).
-        own.sort_by_key(|&c| std::cmp::Reverse(self.toks.get(c).node));
+        // In CLIPS's order: by join as a reset makes them (`root_prime_rank`), and in the join
+        // the rules without patterns share, the activation made last first: the newest change's
+        // (rules defined one after the other), and of one change's (a reset's) the oldest rule's.
+        // Changes and nodes say it however the tokens were made (built, loaded from an image).
+        own.sort_by_key(|&c| {
+            let tok = self.toks.get(c);
+            (self.root_prime_rank(tok.node), Reverse(tok.stamp), tok.node)
+        });
         for c in own {
             self.delete_token(c, ctx);
         }
@@ -2684,10 +2695,31 @@ impl Network {
         // Refill the root's indices, relink its children, let the root token flow.
         self.fill_alpha_indices(ctx.facts);
         self.relink_right(ROOT, true);
-        // Newest first, as CLIPS makes the root's matches at a reset (its watch log shows it).
-        let children = Nodes::from_slice(&self.node(ROOT).children.0);
-        for &c in children.iter().rev() {
+        // In the order CLIPS makes the root's matches at a reset (its watch log shows it).
+        let mut children = Nodes::from_slice(&self.node(ROOT).children.0);
+        children.sort_by_key(|&c| (self.root_prime_rank(c), Reverse(c)));
+        for &c in &children {
             self.left_activate(c, ROOT_TOKEN, &[], ctx);
+        }
+    }
+
+    /// The join CLIPS 6.30 makes the root's child `c` part of, in the order a reset primes
+    /// them (ascending: first): the joins entered from the left first (a leading `test`'s; the
+    /// one all rules without patterns share, made by the oldest of them), then those entered
+    /// from the right (a leading `not` / `exists`), each kind newest first (see
+    /// `TiePlan::root_key`); joins of patterns, which make nothing from the root alone, last.
+    fn root_prime_rank(&self, c: NodeId) -> (u8, Reverse<NodeId>) {
+        let node = self.node(c);
+        match node.kind {
+            Kind::Terminal { .. } => {
+                let children = self.node(ROOT).all_children.iter().map(|&c| self.node(c));
+                let shared =
+                    children.filter(|c| matches!(c.kind, Kind::Terminal { .. })).map(|c| c.tie).min();
+                (0, Reverse(shared.unwrap_or(node.tie)))
+            }
+            Kind::Neg { .. } | Kind::Ncc { .. } => (1, Reverse(node.tie)),
+            Kind::Join(_) => (2, Reverse(node.tie)),
+            _ => (0, Reverse(node.tie)),
         }
     }
 
@@ -3950,6 +3982,11 @@ impl Network {
         // Only a `not` / `exists` entered by a fact needs telling.
         let negated = entry.and_then(|e| plan.steps.iter().position(|s| s.node == e && !s.join));
         let entry = negated.or_else(|| plan.newest_join(tags).map(|(e, _)| e));
+        if entry.is_none() {
+            // Made by the root token alone.
+            out.extend_from_slice(&plan.root_key);
+            return None;
+        }
         // A retract unblocks the `not`s its fact blocked in the reverse of the order they were
         // blocked (CLIPS's fact lists what it blocks last blocked first): by their block
         // numbers, the entry's alpha node and node the other way.
@@ -4003,8 +4040,29 @@ impl Network {
                 steps[j].tie = newest.map_or(steps[j].tie, |t| t.max(steps[j].tie));
             }
         }
-        let joins = steps.iter().enumerate().filter(|(_, s)| s.join).map(|(i, _)| i).collect();
-        TiePlan { steps: steps.into(), joins }
+        let joins: SmallVec<[usize; 8]> =
+            steps.iter().enumerate().filter(|(_, s)| s.join).map(|(i, _)| i).collect();
+        let root_key = match steps.first() {
+            Some(first) if joins.is_empty() => {
+                let no_patterns = steps.len() == 1;
+                let join = match no_patterns {
+                    // The oldest rule without patterns made the join they share.
+                    true => {
+                        let children = self.node(ROOT).all_children.iter().map(|&c| self.node(c));
+                        children.filter(|c| matches!(c.kind, Kind::Terminal { .. })).map(|c| c.tie).min()
+                    }
+                    false => Some(first.tie),
+                };
+                let below = if no_patterns { &steps[..] } else { &steps[1..] };
+                let newest_first = |n: NodeId| u64::MAX - u64::from(n.0);
+                [u64::from(first.negated), join.map_or(0, newest_first)]
+                    .into_iter()
+                    .chain(below.iter().map(|s| newest_first(s.tie)))
+                    .collect()
+            }
+            _ => Vec::new(),
+        };
+        TiePlan { steps: steps.into(), joins, root_key }
     }
 
     /// Puts terminal token `t` on its module's agenda as a new activation (a new serial, this
@@ -4384,16 +4442,27 @@ impl Network {
     /// Gives each activation the place `place` finds for it (from another network's
     /// `activation_places`, whose changes are numbered below `stamps_before`); the others, and
     /// every change from now on, come after all of those (their change numbers moved past
-    /// `stamps_before`). Then the agenda is put in order again.
+    /// `stamps_before`). The others are the rules' defined since: CLIPS makes a rule's
+    /// activations when it is defined, a change of its own, so each rule's come after those of
+    /// the rules defined before it (in their own order). Then the agenda is put in order again.
     pub fn place_activations(
         &mut self,
         place: impl Fn(RuleId, &[FactId]) -> Option<Place>,
         stamps_before: u64,
         facts: &FactStore,
     ) {
+        let unplaced: BTreeSet<RuleId> = self
+            .agenda_tokens(facts)
+            .into_iter()
+            .filter(|&(t, rule, _)| place(rule, &self.toks.get(t).facts).is_none())
+            .map(|(_, rule, _)| rule)
+            .collect();
+        // A rule's changes take `span` numbers: its activations' stamps are below it.
+        let span = self.stamp + 1;
+        let definition_change = |rule: RuleId| unplaced.range(..rule).count() as u64 * span;
         for (t, rule, _) in self.agenda_tokens(facts) {
             let Some(p) = place(rule, &self.toks.get(t).facts) else {
-                self.toks.get_mut(t).stamp += stamps_before;
+                self.toks.get_mut(t).stamp += stamps_before + definition_change(rule);
                 continue;
             };
             let node = self.toks.get(t).node;
@@ -4403,7 +4472,7 @@ impl Network {
             tok.entry = entry.unwrap_or(NIL);
             tok.by_retract = p.by_retract;
         }
-        self.stamp += stamps_before;
+        self.stamp += stamps_before + unplaced.len().saturating_sub(1) as u64 * span;
         self.set_strategy(self.strategy, facts);
     }
 
