@@ -52,6 +52,10 @@ const NIL: u32 = u32::MAX;
 /// The root's token (the empty tuple): never deleted.
 const ROOT_TOKEN: TokenId = TokenId(0);
 
+/// Block numbers (`Network::next_block_seq`) hold the blocking change's stamp above this many
+/// bits, a count within the change below.
+const BLOCK_CHANGE_SHIFT: u32 = 24;
+
 /// Host functions callable from expressions, by the program's function id.
 pub(crate) type HostFnBox = Rc<dyn Fn(&[Value]) -> Result<Value, String>>;
 
@@ -1334,13 +1338,21 @@ impl TiePlan {
         let ordinal = tags.get(left).filter(|_| step.join).map_or(0, |&tag| split_ordinal(tag));
         out.push(w(ordinal));
         out.push(w(u64::MAX - step.rank.own as u64));
-        out.push(w(u64::MAX - step.tie.0 as u64));
-        // The block number of an unblocked record orders it among the others; the tokens an
-        // entry is entered for are met newest first.
+        // A retract unblocks the records its fact blocked through one alpha node last blocked
+        // first, whatever their nodes (CLIPS keeps one list per alpha match): by the changes
+        // that blocked them, then, of one change's, by node as that change met them, then by
+        // block number. The tokens an entry is entered for are met newest first.
         match unblocked {
-            Some(seq) => out.push(u64::MAX - seq),
-            None if left > 0 => self.creation_key_on(e, &tags[..left], None, !flip, None, Order::Made, out),
-            None => {}
+            Some(seq) => {
+                let tie = w(u64::MAX - step.tie.0 as u64);
+                out.extend([u64::MAX - (seq >> BLOCK_CHANGE_SHIFT), tie, u64::MAX - seq]);
+            }
+            None => {
+                out.push(w(u64::MAX - step.tie.0 as u64));
+                if left > 0 {
+                    self.creation_key_on(e, &tags[..left], None, !flip, None, Order::Made, out);
+                }
+            }
         }
         // Below the entry: each node, and a join's fact (the entry's own fact is not repeated).
         let below = &self.steps[e + 1..len];
@@ -3496,8 +3508,10 @@ impl Network {
         }
     }
 
+    /// The next block number: the change's stamp in the high bits (`BLOCK_CHANGE_SHIFT`), so
+    /// that a number tells which change blocked the record (`TiePlan::creation_key_on`).
     fn next_block_seq(&mut self) -> u64 {
-        self.block_seq += 1;
+        self.block_seq = self.block_seq.max(self.stamp << BLOCK_CHANGE_SHIFT) + 1;
         self.block_seq
     }
 
