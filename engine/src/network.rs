@@ -2723,6 +2723,7 @@ impl Network {
     fn root_prime_rank(&self, c: NodeId) -> (u8, Reverse<NodeId>) {
         let node = self.node(c);
         match node.kind {
+            // The oldest rule without patterns made the join they share.
             Kind::Terminal { .. } => {
                 let children = self.node(ROOT).all_children.iter().map(|&c| self.node(c));
                 let shared =
@@ -4058,18 +4059,11 @@ impl Network {
             steps.iter().enumerate().filter(|(_, s)| s.join).map(|(i, _)| i).collect();
         let root_key = match steps.first() {
             Some(first) if joins.is_empty() => {
-                let no_patterns = steps.len() == 1;
-                let join = match no_patterns {
-                    // The oldest rule without patterns made the join they share.
-                    true => {
-                        let children = self.node(ROOT).all_children.iter().map(|&c| self.node(c));
-                        children.filter(|c| matches!(c.kind, Kind::Terminal { .. })).map(|c| c.tie).min()
-                    }
-                    false => Some(first.tie),
-                };
-                let below = if no_patterns { &steps[..] } else { &steps[1..] };
+                let (kind, Reverse(join)) = self.root_prime_rank(first.node);
+                // A rule without patterns: its terminal is below the join they share.
+                let below = if steps.len() == 1 { &steps[..] } else { &steps[1..] };
                 let newest_first = |n: NodeId| u64::MAX - u64::from(n.0);
-                [u64::from(first.negated), join.map_or(0, newest_first)]
+                [u64::from(kind), newest_first(join)]
                     .into_iter()
                     .chain(below.iter().map(|s| newest_first(s.tie)))
                     .collect()
