@@ -1267,6 +1267,9 @@ struct TiePlan {
     /// by the first of them; a leading `test`'s), then those entered from the right (a leading
     /// `not` / `exists`), each kind newest first; below each, children newest first.
     root_key: Vec<u64>,
+    /// The nodes of the subnetworks of the path's NCCs (`forall`, `not (and ...)`), each with
+    /// the index of its NCC's step: a change that enters one reaches the path at the NCC.
+    subnets: Vec<(usize, TieStep)>,
 }
 
 struct TieStep {
@@ -1314,6 +1317,7 @@ impl TiePlan {
         len: usize,
         tags: &[u64],
         entry: Option<usize>,
+        at: Option<&TieStep>,
         flip: bool,
         unblocked: Option<u64>,
         order: Order,
@@ -1331,26 +1335,28 @@ impl TiePlan {
             }
         };
         let step = &self.steps[e];
+        // The node the change entered at: the entry step's, or one in its subnetwork (`at`).
+        let from = at.unwrap_or(step);
         let left = self.joins.partition_point(|&j| j < e);
-        out.push(w(u64::MAX - step.rank.block as u64));
+        out.push(w(u64::MAX - from.rank.block as u64));
         // The splits of one fact (`Template::segments`) go through the alpha nodes of their
         // block in turn; any other fact (and a `not` / `exists` entered) is split 0.
         let ordinal = tags.get(left).filter(|_| step.join).map_or(0, |&tag| split_ordinal(tag));
         out.push(w(ordinal));
-        out.push(w(u64::MAX - step.rank.own as u64));
+        out.push(w(u64::MAX - from.rank.own as u64));
         // A retract unblocks the records its fact blocked through one alpha node last blocked
         // first, whatever their nodes (CLIPS keeps one list per alpha match): by the changes
         // that blocked them, then, of one change's, by node as that change met them, then by
         // block number. The tokens an entry is entered for are met newest first.
         match unblocked {
             Some(seq) => {
-                let tie = w(u64::MAX - step.tie.0 as u64);
+                let tie = w(u64::MAX - from.tie.0 as u64);
                 out.extend([u64::MAX - (seq >> BLOCK_CHANGE_SHIFT), tie, u64::MAX - seq]);
             }
             None => {
-                out.push(w(u64::MAX - step.tie.0 as u64));
+                out.push(w(u64::MAX - from.tie.0 as u64));
                 if left > 0 {
-                    self.creation_key_on(e, &tags[..left], None, !flip, None, Order::Made, out);
+                    self.creation_key_on(e, &tags[..left], None, None, !flip, None, Order::Made, out);
                 }
             }
         }
@@ -3996,6 +4002,15 @@ impl Network {
         // entry however the engine propagated (a modify in place, one fact in two patterns).
         // Only a `not` / `exists` entered by a fact needs telling.
         let negated = entry.and_then(|e| plan.steps.iter().position(|s| s.node == e && !s.join));
+        // A change that entered an NCC's subnetwork reaches the path at the NCC, from there.
+        let inner = match negated {
+            None => entry.and_then(|e| plan.subnets.iter().find(|(_, s)| s.node == e)),
+            Some(_) => None,
+        };
+        if let Some((ncc, at)) = inner {
+            plan.creation_key_on(plan.steps.len(), tags, Some(*ncc), Some(at), false, None, order, out);
+            return Some(at.node);
+        }
         let entry = negated.or_else(|| plan.newest_join(tags).map(|(e, _)| e));
         if entry.is_none() {
             // Made by the root token alone.
@@ -4006,7 +4021,7 @@ impl Network {
         // blocked (CLIPS's fact lists what it blocks last blocked first): by their block
         // numbers, the entry's alpha node and node the other way.
         let unblocked = negated.and(by_retract);
-        plan.creation_key_on(plan.steps.len(), tags, entry, false, unblocked, order, out);
+        plan.creation_key_on(plan.steps.len(), tags, entry, None, false, unblocked, order, out);
         entry.map(|e| plan.steps[e].node)
     }
 
@@ -4070,7 +4085,24 @@ impl Network {
             }
             _ => Vec::new(),
         };
-        TiePlan { steps: steps.into(), joins, root_key }
+        let mut subnets = Vec::new();
+        for (i, step) in steps.iter().enumerate() {
+            if let Kind::Ncc { partner, .. } = self.node(step.node).kind {
+                let top = self.node(step.node).parent;
+                let mut at = Some(partner);
+                while let Some(m) = at.filter(|&m| Some(m) != top && m != ROOT) {
+                    let kind = &self.node(m).kind;
+                    let (join, negated) =
+                        (matches!(kind, Kind::Join(_)), matches!(kind, Kind::Neg { .. } | Kind::Ncc { .. }));
+                    subnets.push((
+                        i,
+                        TieStep { node: m, tie: self.node(m).tie, rank: self.alpha_rank(m), join, negated },
+                    ));
+                    at = self.node(m).parent;
+                }
+            }
+        }
+        TiePlan { steps: steps.into(), joins, root_key, subnets }
     }
 
     /// Puts terminal token `t` on its module's agenda as a new activation (a new serial, this
