@@ -37,7 +37,7 @@ pub use report::{MatchesReport, PatternMatches};
 pub use trace::{FactView, TraceEvent, Watch, render_effect, render_fact, render_trace};
 pub use wm::{Fact, FactId};
 
-use network::{Ctx, Functions, Loc, ModifyPath, Network, NodeId, RuleNet, Tok, TokenId};
+use network::{Ctx, Functions, Loc, ModifyPath, Network, RuleNet, Tok, TokenId};
 use wm::FactStore;
 
 #[derive(Debug, Clone, PartialEq, thiserror::Error)]
@@ -275,9 +275,10 @@ struct Firing {
     rule: Rc<Rule>,
     token: TokenId,
     serial: u64,
-    /// With CLIPS `logical` CEs: the node whose token (the partial match of those CEs) supports
-    /// the firing's logical inserts; `None`: the activation does.
-    support_node: Option<NodeId>,
+    /// With CLIPS `logical` CEs: the partial match of those CEs, which supports the firing's
+    /// logical inserts while it lives (whatever becomes of the rest of the activation's), with
+    /// its serial; `None`: the activation does.
+    support: Option<(TokenId, u64)>,
     halted: bool,
     /// Procedure calls in progress (a bound on recursion).
     depth: u32,
@@ -1162,8 +1163,7 @@ impl Session {
             fact_vars: smallvec::smallvec![None; vars.len()],
             fns: self.fns.clone(),
         };
-        let firing =
-            Firing { rule, token: TokenId::NONE, serial: 0, support_node: None, halted: false, depth: 0 };
+        let firing = Firing { rule, token: TokenId::NONE, serial: 0, support: None, halted: false, depth: 0 };
         (frame, firing)
     }
 
@@ -1346,11 +1346,11 @@ impl Session {
             self.trace.push(TraceEvent::Fire { cycle, rule: name, rule_id, facts });
         }
         self.in_firing = true;
-        let support_node = match rule.logical_conditions as usize {
+        let support = match rule.logical_conditions as usize {
             0 => None,
-            k => entry.net.top_nodes.get(k - 1).copied(),
+            k => entry.net.top_nodes.get(k - 1).and_then(|&node| self.net.support_serial(token, node)),
         };
-        let mut firing = Firing { rule: rule.clone(), token, serial, support_node, halted: false, depth: 0 };
+        let mut firing = Firing { rule: rule.clone(), token, serial, support, halted: false, depth: 0 };
         self.retired.clear();
         // CLIPS's `return` in a rule's actions also pops the current focus.
         if let Flow::Return(_) = self.exec(&rule.actions, &mut frame, &mut firing, host)? {
@@ -1977,15 +1977,11 @@ impl Session {
 
     /// The serial that keys the support of the firing's logical inserts: the activation's, or
     /// that of the partial match of its `logical` CEs. `None` when that is already gone (the
-    /// RHS retracted one of its facts): it supports nothing.
-    fn support_of(&mut self, firing: &Firing) -> Option<u64> {
-        if !self.net.activation_alive(firing.token, firing.serial) {
-            return None;
-        }
-        match firing.support_node {
-            None => Some(firing.serial),
-            Some(node) => self.net.support_serial(firing.token, node),
-        }
+    /// RHS retracted one of its facts): it supports nothing. A fact of the activation's past
+    /// its `logical` CEs may go: the support stays, as in CLIPS.
+    fn support_of(&self, firing: &Firing) -> Option<u64> {
+        let (token, serial) = firing.support.unwrap_or((firing.token, firing.serial));
+        self.net.activation_alive(token, serial).then_some(serial)
     }
 
     fn fact_address(&self, id: FactId) -> Value {

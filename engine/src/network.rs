@@ -4350,16 +4350,16 @@ impl Network {
         self.activation_log.push(ActivationChange { added, rule, facts, tags, phase: self.log_phase, order });
     }
 
-    /// The serial keying the support given by token `t`'s ancestor at node `at` (a partial
-    /// match of CLIPS `logical` CEs), given one at first use. Such a token's support goes when
+    /// The ancestor of token `t` at node `at` (a partial match of CLIPS `logical` CEs), with
+    /// the serial keying the support it gives, given one at first use. Such a token's support goes when
     /// it is deleted or its facts change (`reissue_below`), as an activation's does.
-    pub fn support_serial(&mut self, t: TokenId, at: NodeId) -> Option<u64> {
+    pub fn support_serial(&mut self, t: TokenId, at: NodeId) -> Option<(TokenId, u64)> {
         let a = self.ancestor_at(t, at)?;
         if self.toks.get(a).serial == 0 {
             self.next_serial += 1;
             self.toks.get_mut(a).serial = self.next_serial;
         }
-        Some(self.toks.get(a).serial)
+        Some((a, self.toks.get(a).serial))
     }
 
     /// The facts the support `serial` held lose it.
