@@ -4017,9 +4017,9 @@ impl Network {
             out.extend_from_slice(&plan.root_key);
             return None;
         }
-        // A retract unblocks the `not`s its fact blocked in the reverse of the order they were
-        // blocked (CLIPS's fact lists what it blocks last blocked first): by their block
-        // numbers, the entry's alpha node and node the other way.
+        // A retract unblocks the `not`s its fact blocked last blocked first (CLIPS's fact lists
+        // what it blocks so): the entry's alpha node the other way, then the block's change,
+        // node and number (`creation_key_on`).
         let unblocked = negated.and(by_retract);
         plan.creation_key_on(plan.steps.len(), tags, entry, None, false, unblocked, order, out);
         entry.map(|e| plan.steps[e].node)
@@ -4052,9 +4052,7 @@ impl Network {
         let mut steps = Vec::new();
         let mut cur = Some(node);
         while let Some(n) = cur.filter(|&n| n != ROOT) {
-            let join = matches!(self.node(n).kind, Kind::Join(_));
-            let negated = matches!(self.node(n).kind, Kind::Neg { .. } | Kind::Ncc { .. });
-            steps.push(TieStep { node: n, tie: self.node(n).tie, rank: self.alpha_rank(n), join, negated });
+            steps.push(self.tie_step(n));
             cur = self.node(n).parent;
         }
         steps.reverse();
@@ -4091,18 +4089,24 @@ impl Network {
                 let top = self.node(step.node).parent;
                 let mut at = Some(partner);
                 while let Some(m) = at.filter(|&m| Some(m) != top && m != ROOT) {
-                    let kind = &self.node(m).kind;
-                    let (join, negated) =
-                        (matches!(kind, Kind::Join(_)), matches!(kind, Kind::Neg { .. } | Kind::Ncc { .. }));
-                    subnets.push((
-                        i,
-                        TieStep { node: m, tie: self.node(m).tie, rank: self.alpha_rank(m), join, negated },
-                    ));
+                    subnets.push((i, self.tie_step(m)));
                     at = self.node(m).parent;
                 }
             }
         }
         TiePlan { steps: steps.into(), joins, root_key, subnets }
+    }
+
+    /// What a creation key needs of node `n` (`TiePlan`).
+    fn tie_step(&self, n: NodeId) -> TieStep {
+        let node = self.node(n);
+        TieStep {
+            node: n,
+            tie: node.tie,
+            rank: self.alpha_rank(n),
+            join: matches!(node.kind, Kind::Join(_)),
+            negated: matches!(node.kind, Kind::Neg { .. } | Kind::Ncc { .. }),
+        }
     }
 
     /// Puts terminal token `t` on its module's agenda as a new activation (a new serial, this
@@ -4351,8 +4355,8 @@ impl Network {
     }
 
     /// The ancestor of token `t` at node `at` (a partial match of CLIPS `logical` CEs), with
-    /// the serial keying the support it gives, given one at first use. Such a token's support goes when
-    /// it is deleted or its facts change (`reissue_below`), as an activation's does.
+    /// the serial keying the support it gives, given one at first use. Such a token's support
+    /// goes when it is deleted or its facts change (`reissue_below`), as an activation's does.
     pub fn support_serial(&mut self, t: TokenId, at: NodeId) -> Option<(TokenId, u64)> {
         let a = self.ancestor_at(t, at)?;
         if self.toks.get(a).serial == 0 {
